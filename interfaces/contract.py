@@ -1,0 +1,71 @@
+"""The graph's contract: every topic's name, message type and QoS, and every frame id.
+
+Nodes and tests import from here; no topic string is written anywhere else. Names are relative
+(a launch may put the graph under a namespace) except /clock. Every data topic is reliable with
+a bounded keep-last history: in lockstep nothing may be dropped between writer and reader, and
+the plant waits for the command of each period, so queues never grow past a few samples.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: type
+    qos: QoSProfile
+    description: str
+
+
+# Frames (REP 103 / REP 145). The world frame is local ENU, z up, at the rig's base.
+WORLD_FRAME = "world"
+BASE_FRAME = "base_link"
+ARM_FRAME = "arm_link"
+PENDULUM_FRAME = "pendulum_link"
+IMU_FRAME = "imu_link"       # on the bar; axes parallel to pendulum_link (z along the bar)
+RTK_FRAME = "rtk_antenna"    # on the bar's tip
+
+ARM_JOINT_NAME = "arm_joint"
+PENDULUM_JOINT_NAME = "pendulum_joint"
+JOINT_NAMES = (ARM_JOINT_NAME, PENDULUM_JOINT_NAME)
+
+CLOCK = Topic("/clock", Clock, CLOCK_QOS, "simulation time, published by the plant (lockstep)")
+JOINT_STATES = Topic("sensors/joint_states", JointState, RELIABLE,
+                     "encoders: position (rad, quantised), velocity (rad/s, differenced), "
+                     "effort (N*m, measured arm torque)")
+IMU = Topic("sensors/imu", Imu, RELIABLE,
+            "IMU on the bar: orientation in world, angular velocity (rad/s) and specific force "
+            "(m/s^2) in imu_link")
+RTK = Topic("sensors/rtk", PoseWithCovarianceStamped, RELIABLE,
+            "RTK fix of the tip in world (m, ENU); orientation unobserved (variance 1e6)")
+TRUE_STATE = Topic("sim/true_state", JointState, RELIABLE,
+                   "the simulator's exact joint state, for evaluation only")
+PUSH = Topic("sim/push", WrenchStamped, RELIABLE,
+             "request: force (N) on the pendulum tip, in header.frame_id (world), applied for "
+             "the plant's push_duration_s from the plant's next step")
+COMMAND = Topic("plant/torque_command", JointState, RELIABLE,
+                "the only command the plant obeys: effort[0] = arm torque (N*m); header.stamp is "
+                "the stamp of the sensor data it was computed from")
+PLANT_DIAGNOSTICS = Topic("plant/diagnostics", DiagnosticArray, RELIABLE,
+                          "plant health: command counters, watchdog, pushes, real-time factor")
+
+ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
+
+ORIENTATION_UNOBSERVED_VAR = 1e6

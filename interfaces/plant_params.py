@@ -1,0 +1,180 @@
+"""The plant's parameters (Table 1 of the paper and the rig around it), read from plant.yaml."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from interfaces.config import CONFIG_DIR, Section, load_yaml
+
+DEFAULT_PLANT_FILE = CONFIG_DIR / "plant.yaml"
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    """One rigid link: mass_kg, inertia_kg_m2 about its CoM, length_m, com_m, friction."""
+
+    mass_kg: float
+    inertia_kg_m2: float
+    length_m: float
+    com_m: float
+    viscous_friction_nms: float
+
+
+@dataclass(frozen=True)
+class EncoderParams:
+    rate_hz: float
+    counts_per_rev: int
+    effort_noise_std_nm: float
+
+
+@dataclass(frozen=True)
+class ImuParams:
+    rate_hz: float
+    distance_from_joint_m: float
+    orientation_noise_std_rad: float
+    gyro_noise_std_rad_s: float
+    gyro_bias_initial_std_rad_s: float
+    gyro_bias_walk_rad_s_sqrt_s: float
+    accel_noise_std_m_s2: float
+    accel_bias_initial_std_m_s2: float
+    accel_bias_walk_m_s2_sqrt_s: float
+
+
+@dataclass(frozen=True)
+class RtkParams:
+    rate_hz: float
+    horizontal_std_m: float
+    vertical_std_m: float
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Everything the plant is; derived inertias follow paper-notes.md.
+
+    J̄0 = J0 + m0·r0² + m1·l0² (arm and the pendulum's point mass about the vertical axis),
+    J̄1 = J1 + m1·r1² (pendulum about its joint), and the coupling m1·l0·r1.
+    """
+
+    arm: BodyParams
+    pendulum: BodyParams
+    gravity_m_s2: float
+    pivot_height_m: float
+    torque_limit_nm: float
+    command_timeout_s: float
+    physics_rate_hz: float
+    control_rate_hz: float
+    lockstep_timeout_s: float
+    encoder: EncoderParams
+    imu: ImuParams
+    rtk: RtkParams
+    push_duration_s: float
+    push_force_n: float
+    source: str = "<memory>"
+
+    @property
+    def arm_inertia_bar(self) -> float:
+        """J̄0 = J0 + m0·r0² + m1·l0² in kg·m²."""
+        a, p = self.arm, self.pendulum
+        return a.inertia_kg_m2 + a.mass_kg * a.com_m**2 + p.mass_kg * a.length_m**2
+
+    @property
+    def pendulum_inertia_bar(self) -> float:
+        """J̄1 = J1 + m1·r1² in kg·m² (pendulum about its joint)."""
+        p = self.pendulum
+        return p.inertia_kg_m2 + p.mass_kg * p.com_m**2
+
+    @property
+    def coupling(self) -> float:
+        """m1·l0·r1 in kg·m²."""
+        return self.pendulum.mass_kg * self.arm.length_m * self.pendulum.com_m
+
+    @property
+    def control_period_s(self) -> float:
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def physics_steps_per_period(self) -> int:
+        return round(self.physics_rate_hz / self.control_rate_hz)
+
+    def with_friction(self, arm_nms: float, pendulum_nms: float) -> "PlantParams":
+        """A copy with other viscous friction coefficients (e.g. zero, for energy checks)."""
+        from dataclasses import replace
+
+        return replace(
+            self,
+            arm=replace(self.arm, viscous_friction_nms=arm_nms),
+            pendulum=replace(self.pendulum, viscous_friction_nms=pendulum_nms),
+        )
+
+
+def _body(sec: Section) -> BodyParams:
+    return BodyParams(
+        mass_kg=sec.positive("mass_kg", 100.0),
+        inertia_kg_m2=sec.positive("inertia_kg_m2", 10.0),
+        length_m=sec.positive("length_m", 10.0),
+        com_m=sec.number("com_m", 0.0, 10.0),
+        viscous_friction_nms=sec.number("viscous_friction_nms", 0.0, 10.0),
+    )
+
+
+def _integer_divisor(source: str, name: str, rate: float, physics: float) -> None:
+    from interfaces.config import ConfigError
+
+    ratio = physics / rate
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(
+            f"{source}: '{name}' = {rate:g} Hz must divide simulation.physics_rate_hz "
+            f"= {physics:g} Hz")
+
+
+def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
+    """Load and validate plant.yaml; raises ConfigError (file, key, allowed range) on bad input."""
+    source = str(path)
+    root = Section(load_yaml(path), source)
+    arm, pend = root.section("arm"), root.section("pendulum")
+    act, sim, sens, dist = (root.section(k) for k in
+                            ("actuator", "simulation", "sensors", "disturbance"))
+    enc, imu, rtk = sens.section("encoder"), sens.section("imu"), sens.section("rtk")
+    physics = sim.number("physics_rate_hz", 100.0, 20000.0)
+    params = PlantParams(
+        arm=_body(arm),
+        pendulum=_body(pend),
+        gravity_m_s2=root.number("gravity_m_s2", 0.0, 30.0),
+        pivot_height_m=root.number("pivot_height_m", 0.0, 10.0),
+        torque_limit_nm=act.positive("torque_limit_nm", 10.0),
+        command_timeout_s=act.positive("command_timeout_s", 10.0),
+        physics_rate_hz=physics,
+        control_rate_hz=sim.number("control_rate_hz", 1.0, physics),
+        lockstep_timeout_s=sim.positive("lockstep_timeout_s", 600.0),
+        encoder=EncoderParams(
+            rate_hz=enc.number("rate_hz", 1.0, physics),
+            counts_per_rev=enc.integer("counts_per_rev", 4, 1 << 30),
+            effort_noise_std_nm=enc.number("effort_noise_std_nm", 0.0, 10.0),
+        ),
+        imu=ImuParams(
+            rate_hz=imu.number("rate_hz", 1.0, physics),
+            distance_from_joint_m=imu.number("distance_from_joint_m", 0.0, 10.0),
+            orientation_noise_std_rad=imu.number("orientation_noise_std_rad", 0.0, 1.0),
+            gyro_noise_std_rad_s=imu.number("gyro_noise_std_rad_s", 0.0, 10.0),
+            gyro_bias_initial_std_rad_s=imu.number("gyro_bias_initial_std_rad_s", 0.0, 10.0),
+            gyro_bias_walk_rad_s_sqrt_s=imu.number("gyro_bias_walk_rad_s_sqrt_s", 0.0, 10.0),
+            accel_noise_std_m_s2=imu.number("accel_noise_std_m_s2", 0.0, 100.0),
+            accel_bias_initial_std_m_s2=imu.number("accel_bias_initial_std_m_s2", 0.0, 100.0),
+            accel_bias_walk_m_s2_sqrt_s=imu.number("accel_bias_walk_m_s2_sqrt_s", 0.0, 100.0),
+        ),
+        rtk=RtkParams(
+            rate_hz=rtk.number("rate_hz", 0.1, physics),
+            horizontal_std_m=rtk.number("horizontal_std_m", 0.0, 10.0),
+            vertical_std_m=rtk.number("vertical_std_m", 0.0, 10.0),
+        ),
+        push_duration_s=dist.positive("push_duration_s", 60.0),
+        push_force_n=dist.number("push_force_n", 0.0, 1000.0),
+        source=source,
+    )
+    root.finish()
+    for name, rate in (("simulation.control_rate_hz", params.control_rate_hz),
+                       ("sensors.encoder.rate_hz", params.encoder.rate_hz),
+                       ("sensors.imu.rate_hz", params.imu.rate_hz),
+                       ("sensors.rtk.rate_hz", params.rtk.rate_hz)):
+        _integer_divisor(source, name, rate, physics)
+    return params

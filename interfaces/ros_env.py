@@ -1,0 +1,28 @@
+"""The ROS environment every process of the project runs in.
+
+Discovery stays on this machine unless the user opens it (ROS_AUTOMATIC_DISCOVERY_RANGE set to
+something else, or ROS_STATIC_PEERS); graphs that must not see each other get their own
+ROS_DOMAIN_ID.
+"""
+from __future__ import annotations
+
+import os
+import random
+
+DEFAULT_RMW = "rmw_fastrtps_cpp"
+# With LOCALHOST discovery Fast DDS maps a domain to ports 7400 + 250·id: ids 1..101 are safe.
+PRIVATE_DOMAIN_RANGE = (1, 101)
+
+
+def configure_environment(env: dict | None = None) -> dict:
+    """Set the defaults (localhost discovery, Fast DDS) in ``env`` (os.environ by default)."""
+    env = os.environ if env is None else env
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
+    return env
+
+
+def private_domain_id(rng: random.Random | None = None) -> int:
+    """A domain id for a graph of its own (random, so parallel runs rarely meet)."""
+    rng = rng or random.SystemRandom()
+    return rng.randint(*PRIVATE_DOMAIN_RANGE)

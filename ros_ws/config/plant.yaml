@@ -1,0 +1,57 @@
+# The Furuta pendulum plant: the single source of truth.
+#
+# Table 1 of the paper (SI units), the actuator, the simulation rates, the sensor noise figures and
+# the disturbance defaults. interfaces.plant_params loads and validates this file; the URDF that
+# PyBullet loads, the CasADi and numpy models and every controller are built from it.
+#
+# Angles: theta0 is the arm angle about +z (counter-clockwise seen from above, REP 103);
+# theta1 is the pendulum angle, 0 upright, +-pi hanging, positive when the bar tips towards the
+# direction of increasing theta0.
+
+arm:
+  mass_kg: 0.08                   # m0
+  inertia_kg_m2: 3.127e-2         # J0, about the arm's centre of mass, vertical axis
+  length_m: 0.15                  # l0, arm pivot to pendulum joint
+  com_m: 0.1                      # r0, arm pivot to the arm's centre of mass
+  viscous_friction_nms: 0.0475    # d0, N*m*s/rad
+pendulum:
+  mass_kg: 0.098                  # m1
+  inertia_kg_m2: 2.619e-3         # J1, about the bar's centre of mass, perpendicular to the bar
+  length_m: 0.215                 # l1, joint to tip
+  com_m: 0.148                    # r1, joint to the bar's centre of mass
+  viscous_friction_nms: 0.00128   # d1, N*m*s/rad
+gravity_m_s2: 9.8
+pivot_height_m: 0.25              # height of the arm above the world origin (geometry only)
+
+actuator:
+  torque_limit_nm: 10.0           # |tau0| <= 10 N*m (Table 1)
+  command_timeout_s: 0.05         # the actuator's own watchdog: zero torque without a fresh command
+
+simulation:
+  physics_rate_hz: 1000           # PyBullet step
+  control_rate_hz: 100            # one lockstep period; sensors and commands are synchronised to it
+  lockstep_timeout_s: 2.0         # wall-clock wait for a command before the plant steps anyway
+
+sensors:
+  encoder:                        # both joints, incremental quadrature encoders
+    rate_hz: 100
+    counts_per_rev: 8192          # 2048 lines x 4 edges
+    effort_noise_std_nm: 0.005    # motor-current torque estimate
+  imu:                            # on the pendulum bar, z along the bar, x along the arm's -radial axis
+    rate_hz: 100
+    distance_from_joint_m: 0.12
+    orientation_noise_std_rad: 0.005      # INS attitude, per axis
+    gyro_noise_std_rad_s: 0.005           # white noise per sample at rate_hz
+    gyro_bias_initial_std_rad_s: 0.005
+    gyro_bias_walk_rad_s_sqrt_s: 0.0005   # bias random walk, per sqrt(second)
+    accel_noise_std_m_s2: 0.05
+    accel_bias_initial_std_m_s2: 0.02
+    accel_bias_walk_m_s2_sqrt_s: 0.002
+  rtk:                            # RTK-GPS antenna on the pendulum tip, local ENU frame
+    rate_hz: 10
+    horizontal_std_m: 0.01
+    vertical_std_m: 0.015
+
+disturbance:
+  push_duration_s: 0.1            # default duration of a push on the pendulum tip
+  push_force_n: 1.0               # default magnitude, horizontal and tangential to the arm

@@ -1,0 +1,291 @@
+"""The plant node: a thin ROS 2 adapter over PlantSimulation.
+
+Lockstep (default): the plant owns /clock. After publishing the samples stamped t_k it waits
+for a command stamped t_k on plant/torque_command, then advances one control period. With no
+command publisher matched it runs freely; a command that does not come within
+lockstep_timeout_s (wall clock) lets the plant step anyway (the actuator's watchdog then decides
+the torque). Real time: the plant steps on a wall-clock timer at the control rate.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+
+from interfaces import contract as c
+from interfaces.config import ConfigError
+from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from sim_node.physics import Push
+from sim_node.sensors import EncoderReading, ImuReading, RtkReading
+from sim_node.simulation import NS_PER_S, PlantSimulation, Sample, TrueState
+
+HANGING_AT_REST = [0.0, math.pi, 0.0, 0.0]
+
+
+def stamp_msg(stamp_ns: int) -> Time:
+    return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
+
+
+def stamp_ns(stamp: Time) -> int:
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def _pushes(times: list[float], forces: list[float], durations: list[float],
+            default_duration_s: float) -> list[Push]:
+    if len(forces) != 3 * len(times):
+        raise ConfigError(f"parameter 'push_forces_n' needs 3 values (x, y, z in N) per entry of "
+                          f"'push_times_s': got {len(forces)} for {len(times)} pushes")
+    if durations and len(durations) != len(times):
+        raise ConfigError("parameter 'push_durations_s' must be empty or as long as "
+                          "'push_times_s'")
+    return [Push(t, durations[i] if durations else default_duration_s,
+                 (forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]))
+            for i, t in enumerate(times)]
+
+
+class PlantNode(Node):
+    """Publishes encoders, IMU, RTK, true state and /clock; obeys plant/torque_command only."""
+
+    def __init__(self, *, on_finished: Callable[[], None] | None = None, **kwargs) -> None:
+        super().__init__("plant", **kwargs)
+        plant_file = self.declare_parameter("plant_file", str(DEFAULT_PLANT_FILE)).value
+        self.lockstep = bool(self.declare_parameter("lockstep", True).value)
+        seed = int(self.declare_parameter("seed", 0).value)
+        z0 = list(self.declare_parameter("initial_state", HANGING_AT_REST).value)
+        self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
+        self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 0).value)
+        times = list(self.declare_parameter("push_times_s", Parameter.Type.DOUBLE_ARRAY).value or [])
+        forces = list(self.declare_parameter("push_forces_n", Parameter.Type.DOUBLE_ARRAY).value or [])
+        durations = list(self.declare_parameter("push_durations_s",
+                                                Parameter.Type.DOUBLE_ARRAY).value or [])
+        self.params = load_plant_params(plant_file)
+        self.lockstep_timeout_s = float(self.declare_parameter(
+            "lockstep_timeout_s", self.params.lockstep_timeout_s).value)
+        if len(z0) != 4 or not all(math.isfinite(v) for v in z0):
+            raise ConfigError(f"parameter 'initial_state' must be 4 finite numbers "
+                              f"[theta0, theta1, dtheta0, dtheta1], got {z0}")
+        self.sim = PlantSimulation(self.params, z0, seed,
+                                   _pushes(times, forces, durations, self.params.push_duration_s))
+        self._on_finished = on_finished
+        self.published: dict[str, int] = {t.name: 0 for t in c.ALL_TOPICS}
+        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
+                     for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
+                               c.PLANT_DIAGNOSTICS)}
+        self.create_subscription(c.COMMAND.type, c.COMMAND.name, self._on_command, c.COMMAND.qos)
+        self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
+        self.started = False
+        self.finished = False
+        self.lockstep_timeouts = 0
+        self._waiting_since = 0.0
+        self._wall_start = 0.0
+        self._next_diag_ns = 0
+        period = self.params.control_period_s
+        self._timer = self.create_timer(0.001 if self.lockstep else period, self._tick)
+        self.get_logger().info(
+            f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
+            f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
+            f"control, seed {seed}, z0 {z0}, duration {self.duration_s or 'unbounded'} s")
+
+    # ---- stepping --------------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        if not self.started:
+            if self._pub[c.JOINT_STATES.name].get_subscription_count() < self.wait_for_subscribers:
+                return
+            self._start()
+            return
+        if not self.lockstep:
+            self._advance()
+        elif self.count_publishers(c.COMMAND.name) == 0:
+            self._advance()
+        elif time.monotonic() - self._waiting_since > self.lockstep_timeout_s:
+            self.lockstep_timeouts += 1
+            self.get_logger().warning(
+                f"no command for t = {self.sim.now_s:.3f} s within {self.lockstep_timeout_s} s "
+                "(wall): stepping on the actuator's watchdog")
+            self._advance()
+
+    def _start(self) -> None:
+        self.started = True
+        self._wall_start = time.monotonic()
+        self._publish_clock()
+        self._publish_samples(self.sim.initial_samples())
+        self._waiting_since = time.monotonic()
+
+    def _advance(self) -> None:
+        samples = self.sim.advance_period()
+        self._publish_clock()
+        self._publish_samples(samples)
+        if self.sim.now_ns >= self._next_diag_ns:
+            self._publish_diagnostics()
+            self._next_diag_ns += NS_PER_S
+        self._waiting_since = time.monotonic()
+        if self.duration_s > 0.0 and self.sim.now_s >= self.duration_s - 1e-9:
+            self.finished = True
+            self._publish_diagnostics()
+            self.get_logger().info(f"finished {self.sim.now_s:.3f} s of simulation")
+            if self._on_finished is not None:
+                self._on_finished()
+
+    @property
+    def real_time_factor(self) -> float:
+        wall = time.monotonic() - self._wall_start
+        return self.sim.now_s / wall if self.started and wall > 0 else 0.0
+
+    # ---- inputs ----------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        if not msg.effort:
+            self.get_logger().warning("torque command without effort[0]: ignored")
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        reason = self.sim.actuator.command(float(msg.effort[0]), stamp / NS_PER_S, self.sim.now_s)
+        if reason:
+            self.get_logger().warning(f"torque command rejected: {reason}")
+        if self.lockstep and self.started and not self.finished and stamp == self.sim.now_ns:
+            self._advance()
+
+    def _on_push(self, msg: WrenchStamped) -> None:
+        if msg.header.frame_id not in ("", c.WORLD_FRAME):
+            self.get_logger().warning(f"push in frame '{msg.header.frame_id}' ignored: "
+                                      f"give the force in '{c.WORLD_FRAME}'")
+            return
+        f = msg.wrench.force
+        push = self.sim.push((f.x, f.y, f.z))
+        self.get_logger().info(f"push {push.force_n} N at t = {push.start_s:.3f} s "
+                               f"for {push.duration_s} s")
+
+    # ---- outputs ---------------------------------------------------------------------------
+    def _send(self, topic: c.Topic, msg) -> None:
+        self._pub[topic.name].publish(msg)
+        self.published[topic.name] += 1
+
+    def _publish_clock(self) -> None:
+        self._send(c.CLOCK, Clock(clock=stamp_msg(self.sim.now_ns)))
+
+    def _publish_samples(self, samples: list[Sample]) -> None:
+        for sample in samples:
+            reading = sample.reading
+            if isinstance(reading, EncoderReading):
+                self._send(c.JOINT_STATES, joint_state_msg(
+                    sample.stamp_ns, reading.position_rad, reading.velocity_rad_s,
+                    reading.effort_nm))
+            elif isinstance(reading, TrueState):
+                self._send(c.TRUE_STATE, joint_state_msg(
+                    sample.stamp_ns, reading.position_rad, reading.velocity_rad_s,
+                    reading.effort_nm))
+            elif isinstance(reading, ImuReading):
+                self._send(c.IMU, imu_msg(sample.stamp_ns, reading))
+            elif isinstance(reading, RtkReading):
+                self._send(c.RTK, rtk_msg(sample.stamp_ns, reading))
+
+    def _publish_diagnostics(self) -> None:
+        counters = self.sim.actuator.counters
+        values = {**vars(counters), "sim_time_s": f"{self.sim.now_s:.3f}",
+                  "lockstep_timeouts": self.lockstep_timeouts,
+                  "real_time_factor": f"{self.real_time_factor:.2f}",
+                  "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",
+                  "pushes": len(self.sim.pushes)}
+        rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
+                    + counters.rejected_stamp_future)
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if rejected or self.lockstep_timeouts else DiagnosticStatus.OK,
+            name="plant", hardware_id="furuta_pybullet",
+            message=f"{rejected} commands rejected" if rejected else "ok",
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = stamp_msg(self.sim.now_ns)
+        self._send(c.PLANT_DIAGNOSTICS, msg)
+
+    def summary(self) -> str:
+        z = self.sim.state
+        lines = [f"simulated {self.sim.now_s:.3f} s, real-time factor {self.real_time_factor:.1f}",
+                 "published:"]
+        lines += [f"  {name:<24} {count:6d}" for name, count in self.published.items() if count]
+        lines.append("final true state: theta0 {:+.4f} rad, theta1 {:+.4f} rad, "
+                     "dtheta0 {:+.4f} rad/s, dtheta1 {:+.4f} rad/s".format(*z))
+        lines.append(f"actuator: {vars(self.sim.actuator.counters)}")
+        return "\n".join(lines)
+
+    def destroy_node(self) -> None:
+        self.sim.close()
+        super().destroy_node()
+
+
+def joint_state_msg(stamp: int, position, velocity, effort) -> JointState:
+    msg = JointState(name=list(c.JOINT_NAMES), position=[float(v) for v in position],
+                     velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
+    msg.header.stamp = stamp_msg(stamp)
+    msg.header.frame_id = c.BASE_FRAME
+    return msg
+
+
+def _diag3(var: float) -> list[float]:
+    return [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
+
+
+def imu_msg(stamp: int, r: ImuReading) -> Imu:
+    msg = Imu()
+    msg.header.stamp = stamp_msg(stamp)
+    msg.header.frame_id = c.IMU_FRAME
+    o = msg.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in r.orientation_xyzw)
+    w = msg.angular_velocity
+    w.x, w.y, w.z = (float(v) for v in r.angular_velocity_rad_s)
+    a = msg.linear_acceleration
+    a.x, a.y, a.z = (float(v) for v in r.linear_acceleration_m_s2)
+    msg.orientation_covariance = _diag3(r.orientation_var)
+    msg.angular_velocity_covariance = _diag3(r.angular_velocity_var)
+    msg.linear_acceleration_covariance = _diag3(r.linear_acceleration_var)
+    return msg
+
+
+def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
+    msg = PoseWithCovarianceStamped()
+    msg.header.stamp = stamp_msg(stamp)
+    msg.header.frame_id = c.WORLD_FRAME
+    pos = msg.pose.pose.position
+    pos.x, pos.y, pos.z = (float(v) for v in r.position_m)
+    msg.pose.pose.orientation.w = 1.0
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = r.covariance_m2
+    cov[3:, 3:] = np.eye(3) * c.ORIENTATION_UNOBSERVED_VAR
+    msg.pose.covariance = [float(v) for v in cov.ravel()]
+    return msg
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the plant node until its duration is over or it is interrupted."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlantNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+        print(node.summary(), flush=True)
+        return 0
+    except ConfigError as exc:
+        print(f"plant: {exc}", flush=True)
+        return 2
+    except KeyboardInterrupt:
+        if node is not None:
+            print(node.summary(), flush=True)
+        return 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

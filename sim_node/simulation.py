@@ -1,0 +1,118 @@
+"""The plant as a whole, without ROS: physics, actuator, sensors and pushes on one time base.
+
+Time is kept as integer nanoseconds of simulation, so stamps are exact and runs repeat bit for
+bit. One call to ``advance_period`` applies the actuator's torque for one control period
+(``physics_steps_per_period`` PyBullet steps) and returns every sensor sample that fell due.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence, Union
+
+import numpy as np
+
+from interfaces.plant_params import PlantParams
+from sim_node.actuator import Actuator
+from sim_node.physics import PhysicsState, Push, PybulletPlant
+from sim_node.sensors import (EncoderModel, EncoderReading, ImuModel, ImuReading, RtkModel,
+                              RtkReading)
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclass
+class TrueState:
+    position_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+    effort_nm: np.ndarray
+
+
+Reading = Union[EncoderReading, ImuReading, RtkReading, TrueState]
+
+
+@dataclass
+class Sample:
+    stamp_ns: int
+    reading: Reading
+
+
+def _divisor(physics_rate_hz: float, rate_hz: float) -> int:
+    return max(1, round(physics_rate_hz / rate_hz))
+
+
+class PlantSimulation:
+    """Physics + actuator + sensors. Sensor samples are taken at multiples of their periods."""
+
+    def __init__(self, params: PlantParams, z0: Sequence[float], seed: int,
+                 pushes: Sequence[Push] = ()) -> None:
+        self.params = params
+        self.physics = PybulletPlant(params, z0)
+        self.actuator = Actuator(params.torque_limit_nm, params.command_timeout_s)
+        self.encoder = EncoderModel(params.encoder, seed)
+        self.imu = ImuModel(params.imu, params, seed)
+        self.rtk = RtkModel(params.rtk, params, seed)
+        self.pushes: list[Push] = list(pushes)
+        self.step_ns = round(NS_PER_S / params.physics_rate_hz)
+        self.steps_per_period = params.physics_steps_per_period
+        rate = params.physics_rate_hz
+        self._div_encoder = _divisor(rate, params.encoder.rate_hz)
+        self._div_imu = _divisor(rate, params.imu.rate_hz)
+        self._div_rtk = _divisor(rate, params.rtk.rate_hz)
+        self._div_truth = self.steps_per_period
+        self.step_index = 0
+        self.applied_torque_nm = 0.0
+
+    @property
+    def now_ns(self) -> int:
+        return self.step_index * self.step_ns
+
+    @property
+    def now_s(self) -> float:
+        return self.now_ns / NS_PER_S
+
+    @property
+    def period_ns(self) -> int:
+        return self.steps_per_period * self.step_ns
+
+    def push(self, force_n: Sequence[float], duration_s: float | None = None) -> Push:
+        """Schedule a push on the tip starting now."""
+        push = Push(self.now_s, duration_s or self.params.push_duration_s,
+                    tuple(float(f) for f in force_n))
+        self.pushes.append(push)
+        return push
+
+    def _samples(self, state: PhysicsState) -> list[Sample]:
+        """Samples due at the current step; the encoder comes last (it paces the estimator)."""
+        n, out = self.step_index, []
+        if n % self._div_imu == 0:
+            out.append(Sample(self.now_ns, self.imu.measure(state.z, state.ddq)))
+        if n % self._div_rtk == 0:
+            out.append(Sample(self.now_ns, self.rtk.measure(state.z)))
+        if n % self._div_truth == 0:
+            out.append(Sample(self.now_ns, TrueState(state.q.copy(), state.dq.copy(),
+                                                     np.array([self.applied_torque_nm, 0.0]))))
+        if n % self._div_encoder == 0:
+            out.append(Sample(self.now_ns, self.encoder.measure(state.q, self.applied_torque_nm)))
+        return out
+
+    def initial_samples(self) -> list[Sample]:
+        return self._samples(self.physics.state)
+
+    def advance_period(self) -> list[Sample]:
+        """Apply the actuator's torque for one control period; return the samples taken."""
+        self.applied_torque_nm = self.actuator.torque(self.now_s)
+        samples: list[Sample] = []
+        for _ in range(self.steps_per_period):
+            forces = [p.force_n for p in self.pushes if p.active(self.now_s)]
+            state = self.physics.step(self.applied_torque_nm, forces)
+            self.step_index += 1
+            samples.extend(self._samples(state))
+        return samples
+
+    @property
+    def state(self) -> np.ndarray:
+        """True [θ0, θ1, θ̇0, θ̇1]."""
+        return self.physics.state.z
+
+    def close(self) -> None:
+        self.physics.close()

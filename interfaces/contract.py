@@ -26,7 +26,7 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        durability=DurabilityPolicy.VOLATILE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Topic:
     name: str
     type: type
@@ -65,6 +65,8 @@ COMMAND = Topic("plant/torque_command", JointState, RELIABLE,
                 "the stamp of the sensor data it was computed from")
 PLANT_DIAGNOSTICS = Topic("plant/diagnostics", DiagnosticArray, RELIABLE,
                           "plant health: command counters, watchdog, pushes, real-time factor")
+
+START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autostart is false)
 
 ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
 

@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 
 from interfaces import contract as c
@@ -64,6 +65,7 @@ class PlantNode(Node):
         seed = int(self.declare_parameter("seed", 0).value)
         z0 = list(self.declare_parameter("initial_state", HANGING_AT_REST).value)
         self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
+        self.autostart = bool(self.declare_parameter("autostart", True).value)
         self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 0).value)
         times = list(self.declare_parameter("push_times_s", Parameter.Type.DOUBLE_ARRAY).value or [])
         forces = list(self.declare_parameter("push_forces_n", Parameter.Type.DOUBLE_ARRAY).value or [])
@@ -84,6 +86,7 @@ class PlantNode(Node):
                                c.PLANT_DIAGNOSTICS)}
         self.create_subscription(c.COMMAND.type, c.COMMAND.name, self._on_command, c.COMMAND.qos)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
+        self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
         self.started = False
         self.finished = False
         self.lockstep_timeouts = 0
@@ -102,9 +105,9 @@ class PlantNode(Node):
         if self.finished:
             return
         if not self.started:
-            if self._pub[c.JOINT_STATES.name].get_subscription_count() < self.wait_for_subscribers:
-                return
-            self._start()
+            subscribers = self._pub[c.JOINT_STATES.name].get_subscription_count()
+            if self.autostart and subscribers >= self.wait_for_subscribers:
+                self._start()
             return
         if not self.lockstep:
             self._advance()
@@ -114,8 +117,16 @@ class PlantNode(Node):
             self.lockstep_timeouts += 1
             self.get_logger().warning(
                 f"no command for t = {self.sim.now_s:.3f} s within {self.lockstep_timeout_s} s "
-                "(wall): stepping on the actuator's watchdog")
+                "(wall): stepping on the actuator's watchdog", throttle_duration_sec=1.0)
             self._advance()
+
+    def _on_start_request(self, _request: Trigger.Request,
+                          response: Trigger.Response) -> Trigger.Response:
+        response.success = not self.started
+        response.message = "started" if response.success else "already running"
+        if response.success:
+            self._start()
+        return response
 
     def _start(self) -> None:
         self.started = True

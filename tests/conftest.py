@@ -1,0 +1,35 @@
+"""Shared fixtures: every ROS graph a test makes runs on localhost discovery, its own domain."""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from interfaces.ros_env import configure_environment, private_domain_id
+
+configure_environment()
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+@pytest.fixture(scope="session")
+def plant_params():
+    from interfaces.plant_params import load_plant_params
+
+    return load_plant_params()
+
+
+@pytest.fixture
+def ros_domain() -> int:
+    return private_domain_id()
+
+
+@pytest.fixture
+def ros_context(ros_domain):
+    """A fresh rclpy context on a private ROS_DOMAIN_ID, shut down after the test."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    yield context
+    if context.ok():
+        rclpy.shutdown(context=context)

@@ -1,0 +1,81 @@
+"""Helpers for tests that drive a ROS graph through an rclpy executor."""
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from typing import Callable, Iterable
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+from interfaces import contract as c
+from sim_node.plant_node import PlantNode, stamp_ns
+
+
+class Collector(Node):
+    """Subscribes to the given topics and keeps every message (raw bytes too)."""
+
+    def __init__(self, context, topics: Iterable[c.Topic], name: str = "collector") -> None:
+        super().__init__(name, context=context)
+        self.topics = list(topics)
+        self.messages: dict[str, list] = defaultdict(list)
+        self.raw: dict[str, list[bytes]] = defaultdict(list)
+        self.subs = []
+        for topic in self.topics:
+            self.subs.append(self.create_subscription(
+                topic.type, topic.name, lambda m, n=topic.name: self.messages[n].append(m),
+                topic.qos))
+            self.subs.append(self.create_subscription(
+                topic.type, topic.name, lambda m, n=topic.name: self.raw[n].append(m),
+                topic.qos, raw=True))
+
+    def all_matched(self) -> bool:
+        return all(s.get_publisher_count() > 0 for s in self.subs)
+
+    def stamps_s(self, topic: c.Topic) -> list[float]:
+        return [stamp_ns(m.header.stamp) / 1e9 for m in self.messages[topic.name]]
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def make_plant(context, **overrides) -> PlantNode:
+    params = [Parameter(k, value=v) for k, v in {"autostart": False, **overrides}.items()]
+    return PlantNode(context=context, parameter_overrides=params)
+
+
+def start_plant(executor, node: Node, timeout_s: float = 10.0) -> None:
+    """Call plant/start from ``node`` once the service is there."""
+    client = node.create_client(Trigger, c.START_SERVICE)
+    assert client.wait_for_service(timeout_sec=timeout_s), "plant/start did not appear"
+    future = client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, timeout_s)
+    assert future.result().success
+
+
+def run_plant(context, collector_topics, duration_s: float, *, setup=None, timeout_s=60.0,
+              **overrides):
+    """Run a lockstep plant for duration_s with a collector; returns (plant, collector)."""
+    plant = make_plant(context, duration_s=duration_s, **overrides)
+    collector = Collector(context, collector_topics)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(plant)
+    executor.add_node(collector)
+    extra = setup(executor) if setup else []
+    assert spin_until(executor, collector.all_matched, 10.0), "collector never matched"
+    start_plant(executor, collector)
+    assert spin_until(executor, lambda: plant.finished, timeout_s), "plant did not finish"
+    # Let the last messages arrive.
+    spin_until(executor, lambda: False, 0.2)
+    executor.shutdown()
+    for node in extra:
+        node.destroy_node()
+    return plant, collector

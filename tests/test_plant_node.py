@@ -1,0 +1,182 @@
+"""The plant node on a real Fast DDS graph, driven by an rclpy executor in this process."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from graph_tools import Collector, run_plant, spin_until
+from interfaces import contract as c
+from sim_node.plant_node import stamp_msg, stamp_ns
+
+SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
+HANGING = [0.0, math.pi, 0.0, 0.0]
+
+
+def rate_hz(stamps: list[float]) -> float:
+    return (len(stamps) - 1) / (stamps[-1] - stamps[0])
+
+
+def test_topic_rates_stamps_and_frames(ros_context, plant_params):
+    plant, col = run_plant(ros_context, SENSOR_TOPICS, 3.0,
+                           initial_state=[0.0, 0.05, 0.0, 0.0])
+    expected = {c.JOINT_STATES: plant_params.encoder.rate_hz, c.IMU: plant_params.imu.rate_hz,
+                c.RTK: plant_params.rtk.rate_hz, c.TRUE_STATE: plant_params.control_rate_hz}
+    for topic, hz in expected.items():
+        stamps = col.stamps_s(topic)
+        assert abs(rate_hz(stamps) - hz) <= 0.05 * hz, topic.name
+        assert np.all(np.diff(stamps) > 0), f"{topic.name} stamps not increasing"
+        assert stamps[0] == 0.0 and stamps[-1] == pytest.approx(3.0)
+    clock = [stamp_ns(m.clock) for m in col.messages[c.CLOCK.name]]
+    assert clock == sorted(clock) and clock[-1] == 3_000_000_000
+    joint = col.messages[c.JOINT_STATES.name][-1]
+    assert list(joint.name) == list(c.JOINT_NAMES) and joint.header.frame_id == c.BASE_FRAME
+    assert col.messages[c.IMU.name][0].header.frame_id == c.IMU_FRAME
+    assert col.messages[c.RTK.name][0].header.frame_id == c.WORLD_FRAME
+    imu = col.messages[c.IMU.name][0]
+    assert imu.angular_velocity_covariance[0] > 0 and imu.orientation_covariance[0] > 0
+    print(f"\nlockstep real-time factor of the plant alone: {plant.real_time_factor:.1f}")
+    plant.destroy_node()
+
+
+def test_same_seed_gives_identical_messages(ros_context):
+    runs = []
+    for _ in range(2):
+        plant, col = run_plant(ros_context, SENSOR_TOPICS, 1.0, seed=11,
+                               initial_state=[0.0, 0.3, 0.0, 0.0])
+        runs.append(col.raw)
+        plant.destroy_node()
+        col.destroy_node()
+    for topic in SENSOR_TOPICS:
+        assert len(runs[0][topic.name]) > 5
+        assert runs[0][topic.name] == runs[1][topic.name], topic.name
+    plant, col = run_plant(ros_context, (c.IMU,), 1.0, seed=12,
+                           initial_state=[0.0, 0.3, 0.0, 0.0])
+    assert col.raw[c.IMU.name] != runs[0][c.IMU.name]     # another seed, other noise
+    plant.destroy_node()
+
+
+def test_scheduled_push_moves_the_hanging_pendulum(ros_context):
+    def swing(**push):
+        plant, col = run_plant(ros_context, (c.TRUE_STATE,), 1.5, initial_state=HANGING, **push)
+        theta1 = np.array([m.position[1] for m in col.messages[c.TRUE_STATE.name]])
+        plant.destroy_node()
+        col.destroy_node()
+        return np.abs(theta1 - math.pi).max()
+
+    assert swing() < 1e-9
+    moved = swing(push_times_s=[0.2], push_forces_n=[0.0, 2.0, 0.0], push_durations_s=[0.1])
+    assert moved > 0.1
+
+
+def test_push_requested_on_the_topic(ros_context):
+    pusher = Node("pusher", context=ros_context)
+    pub = pusher.create_publisher(c.PUSH.type, c.PUSH.name, c.PUSH.qos)
+
+    def setup(executor):
+        executor.add_node(pusher)
+        spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0)
+        msg = WrenchStamped()
+        msg.header.frame_id = c.WORLD_FRAME
+        msg.wrench.force.y = 2.0
+        pub.publish(msg)
+        spin_until(executor, lambda: False, 0.2)
+        return [pusher]
+
+    plant, col = run_plant(ros_context, (c.TRUE_STATE,), 1.0, initial_state=HANGING, setup=setup)
+    assert len(plant.sim.pushes) == 1
+    theta1 = np.array([m.position[1] for m in col.messages[c.TRUE_STATE.name]])
+    assert np.abs(theta1 - math.pi).max() > 0.1
+    plant.destroy_node()
+
+
+class Commander(Node):
+    """Answers each period's samples with a command, while ``active`` says so."""
+
+    def __init__(self, context, torque_for) -> None:
+        super().__init__("commander", context=context)
+        self.torque_for = torque_for
+        self.pub = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
+        self.create_subscription(c.JOINT_STATES.type, c.JOINT_STATES.name, self._on_joints,
+                                 c.JOINT_STATES.qos)
+
+    def _on_joints(self, msg: JointState) -> None:
+        torque = self.torque_for(stamp_ns(msg.header.stamp) / 1e9)
+        if torque is None:
+            return
+        cmd = JointState(name=[c.ARM_JOINT_NAME], effort=[torque])
+        cmd.header.stamp = msg.header.stamp
+        self.pub.publish(cmd)
+
+
+def applied_torques(col):
+    """(stamp_s, torque applied over the period ending at that stamp) from the true state."""
+    return [(stamp_ns(m.header.stamp) / 1e9, m.effort[0]) for m in col.messages[c.TRUE_STATE.name]]
+
+
+def test_command_watchdog_zeroes_torque(ros_context, plant_params):
+    commander = Commander(ros_context, lambda t: 2.0 if t < 0.3 else None)
+
+    def setup(executor):
+        executor.add_node(commander)
+        return [commander]
+
+    plant, col = run_plant(ros_context, (c.TRUE_STATE,), 0.6, setup=setup,
+                           initial_state=HANGING, lockstep_timeout_s=0.02)
+    torques = applied_torques(col)
+    timeout = plant_params.command_timeout_s
+    assert all(tau == 2.0 for t, tau in torques if 0.0 < t <= 0.3 + 1e-9)
+    assert all(tau == 0.0 for t, tau in torques if t > 0.3 + timeout + 0.011)
+    assert plant.sim.actuator.counters.watchdog_zeroed_periods > 10
+    assert plant.lockstep_timeouts > 10
+    plant.destroy_node()
+
+
+def test_nan_and_oversized_commands(ros_context):
+    sequence = {0.1: math.nan, 0.2: 50.0, 0.3: -math.inf}
+    commander = Commander(ros_context, lambda t: sequence.get(round(t, 3), 1.0))
+
+    def setup(executor):
+        executor.add_node(commander)
+        return [commander]
+
+    plant, col = run_plant(ros_context, (c.TRUE_STATE,), 0.5, setup=setup, initial_state=HANGING)
+    torques = dict((round(t, 3), tau) for t, tau in applied_torques(col))
+    assert torques[0.11] == 0.0 and torques[0.21] == 10.0 and torques[0.31] == 0.0
+    assert torques[0.41] == 1.0
+    counters = plant.sim.actuator.counters
+    assert counters.rejected_nonfinite == 2 and counters.clamped == 1
+    plant.destroy_node()
+
+
+def test_plant_in_its_own_process(ros_domain, ros_context, tmp_path):
+    """`furuta plant` as a user starts it; this process listens over Fast DDS."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    furuta = os.path.join(os.path.dirname(sys.executable), "furuta")
+    proc = subprocess.Popen([furuta, "plant", "--duration", "2", "--wait-for-subscribers", "1",
+                             "--initial-state", "0", "0.05", "0", "0"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    col = Collector(ros_context, (c.JOINT_STATES,))
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(col)
+    try:
+        spin_until(executor, lambda: proc.poll() is not None, 60.0)
+        spin_until(executor, lambda: False, 0.3)
+        out = proc.communicate(timeout=30)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert "sensors/joint_states" in out and "final true state" in out
+    assert len(col.messages[c.JOINT_STATES.name]) == 201
+    executor.shutdown()
+    col.destroy_node()

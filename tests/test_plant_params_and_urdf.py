@@ -1,0 +1,93 @@
+"""plant.yaml is read strictly, and the URDF PyBullet loads carries exactly its numbers."""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pybullet
+import pytest
+import yaml
+
+from interfaces.config import ConfigError
+from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.urdf import furuta_urdf
+from sim_node.physics import PybulletPlant
+
+
+def write_variant(tmp_path, edit):
+    data = yaml.safe_load(DEFAULT_PLANT_FILE.read_text())
+    edit(data)
+    path = tmp_path / "plant.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_default_file_holds_table_1(plant_params):
+    p = plant_params
+    assert (p.arm.mass_kg, p.arm.inertia_kg_m2, p.arm.length_m, p.arm.com_m) == \
+        (0.08, 3.127e-2, 0.15, 0.1)
+    assert (p.pendulum.mass_kg, p.pendulum.inertia_kg_m2, p.pendulum.length_m,
+            p.pendulum.com_m) == (0.098, 2.619e-3, 0.215, 0.148)
+    assert (p.arm.viscous_friction_nms, p.pendulum.viscous_friction_nms) == (0.0475, 0.00128)
+    assert p.torque_limit_nm == 10.0 and p.gravity_m_s2 == 9.8
+    assert p.arm_inertia_bar == pytest.approx(0.03127 + 0.08 * 0.01 + 0.098 * 0.0225)
+    assert p.pendulum_inertia_bar == pytest.approx(2.619e-3 + 0.098 * 0.148**2)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["arm"].pop("mass_kg"), "missing key 'arm.mass_kg'"),
+    (lambda d: d["arm"].update(mass_kg="heavy"), "'arm.mass_kg' must be a number"),
+    (lambda d: d["pendulum"].update(mass_kg=-1.0), "'pendulum.mass_kg' = -1.0 is outside"),
+    (lambda d: d["actuator"].update(torque_limit_nm=12.0),
+     "'actuator.torque_limit_nm' = 12.0 is outside the allowed range (0, 10]"),
+    (lambda d: d["sensors"]["imu"].update(gyro_noize=1.0), "unknown key 'sensors.imu.gyro_noize'"),
+    (lambda d: d["sensors"]["rtk"].update(rate_hz=3.0), "must divide simulation.physics_rate_hz"),
+    (lambda d: d["sensors"]["encoder"].update(counts_per_rev=100.5),
+     "'sensors.encoder.counts_per_rev' must be an integer"),
+])
+def test_bad_plant_files_name_the_file_and_key(tmp_path, edit, message):
+    path = write_variant(tmp_path, edit)
+    with pytest.raises(ConfigError) as err:
+        load_plant_params(path)
+    assert message in str(err.value)
+    assert str(path) in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        load_plant_params(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("arm: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_plant_params(bad)
+
+
+def test_urdf_is_generated_from_the_parameters(plant_params):
+    root = ET.fromstring(furuta_urdf(plant_params))
+    links = {link.get("name"): link for link in root.iter("link")}
+    arm = links["arm_link"].find("inertial")
+    assert float(arm.find("mass").get("value")) == plant_params.arm.mass_kg
+    assert float(arm.find("inertia").get("izz")) == plant_params.arm.inertia_kg_m2
+    assert arm.find("origin").get("xyz").split()[0] == repr(plant_params.arm.com_m)
+    bar = links["pendulum_link"].find("inertial")
+    assert float(bar.find("mass").get("value")) == plant_params.pendulum.mass_kg
+    assert float(bar.find("inertia").get("ixx")) == plant_params.pendulum.inertia_kg_m2
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    assert joints["pendulum_joint"].find("origin").get("xyz").split()[0] == \
+        repr(plant_params.arm.length_m)
+    assert joints["pendulum_joint"].find("axis").get("xyz") == "-1 0 0"
+
+
+def test_urdf_follows_a_changed_parameter_file(tmp_path):
+    path = write_variant(tmp_path, lambda d: d["pendulum"].update(mass_kg=0.2))
+    assert '<mass value="0.2"/>' in furuta_urdf(load_plant_params(path))
+
+
+def test_pybullet_loads_the_urdf_inertias(plant_params):
+    sim = PybulletPlant(plant_params)
+    arm_info = pybullet.getDynamicsInfo(sim.body, sim.joints[0], physicsClientId=sim.client)
+    bar_info = pybullet.getDynamicsInfo(sim.body, sim.joints[1], physicsClientId=sim.client)
+    assert arm_info[0] == pytest.approx(plant_params.arm.mass_kg)
+    assert bar_info[0] == pytest.approx(plant_params.pendulum.mass_kg)
+    assert bar_info[2][0] == pytest.approx(plant_params.pendulum.inertia_kg_m2)
+    sim.close()

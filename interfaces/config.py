@@ -89,6 +89,40 @@ class Section:
                 f"[{lo}, {hi}]")
         return value
 
+    def raw(self, key: str, kind: type | tuple[type, ...]) -> Any:
+        """A value of the given Python type(s), unchecked beyond that (lists, mappings, text)."""
+        value = self._raw(key)
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+            names = "/".join(k.__name__ for k in kinds)
+            raise ConfigError(f"{self._source}: '{self._key(key)}' must be a {names}, "
+                              f"got {value!r}")
+        return value
+
+    def numbers(self, key: str, length: int, lo: float = -math.inf,
+                hi: float = math.inf) -> list[float]:
+        """A list of exactly ``length`` finite reals in [lo, hi]."""
+        values = self.raw(key, list)
+        if len(values) != length or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and lo <= v <= hi for v in values):
+            raise ConfigError(f"{self._source}: '{self._key(key)}' must be {length} numbers in "
+                              f"[{lo:g}, {hi:g}], got {values!r}")
+        return [float(v) for v in values]
+
+    def boolean(self, key: str) -> bool:
+        return bool(self.raw(key, bool))
+
+    def choice(self, key: str, allowed: tuple[str, ...]) -> str:
+        value = self._raw(key)
+        if value not in allowed:
+            raise ConfigError(f"{self._source}: '{self._key(key)}' = {value!r} is not one of "
+                              f"{', '.join(allowed)}")
+        return value
+
+    def error(self, key: str, message: str) -> ConfigError:
+        return ConfigError(f"{self._source}: '{self._key(key)}' {message}")
+
     def finish(self) -> None:
         """Raise on keys that were never read, in this section and every child."""
         unknown = sorted(set(self._data) - self._used)

@@ -1,0 +1,84 @@
+"""Closed-loop simulation on the model, without a graph: for tests, tuning and benchmarks.
+
+The plant is the numpy model (RK4 with ``substeps`` per control period, torque held), possibly
+with other parameters than the controller's (model mismatch), an additive per-period state
+disturbance, and pushes on the pendulum tip.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from interfaces.plant_model import generalized_force, rk4_step
+from interfaces.plant_params import PlantParams
+
+Controller = Callable[[float, np.ndarray], float]
+
+
+@dataclass(frozen=True)
+class TipPush:
+    """A horizontal force tangential to the arm, force_n (N), on the tip from start_s."""
+
+    start_s: float
+    duration_s: float
+    force_n: float
+
+    def active(self, t: float) -> bool:
+        return self.start_s <= t < self.start_s + self.duration_s - 1e-12
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray                 # s, one per control period (and the final time)
+    z: np.ndarray                 # true state at t
+    u: np.ndarray                 # commanded torque over [t_k, t_k+1), before saturation
+    applied: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def simulate_closed_loop(controller: Controller, plant: PlantParams, z0: Sequence[float],
+                         duration_s: float, ts: float, *, substeps: int = 10,
+                         pushes: Sequence[TipPush] = (),
+                         disturbance: Callable[[int], np.ndarray] | None = None,
+                         stop: Callable[[float, np.ndarray], bool] | None = None) -> Trajectory:
+    """Run ``controller(t, z)`` at period ts on the plant; returns the sampled trajectory."""
+    steps = int(round(duration_s / ts))
+    h = ts / substeps
+    z = np.asarray(z0, dtype=float).copy()
+    ts_, zs, us, applied = [0.0], [z.copy()], [], []
+    for k in range(steps):
+        t = k * ts
+        u = float(controller(t, z))
+        tau = min(max(u if math.isfinite(u) else 0.0, -plant.torque_limit_nm),
+                  plant.torque_limit_nm)
+        for j in range(substeps):
+            tj = t + j * h
+            force = sum(p.force_n for p in pushes if p.active(tj))
+            q_ext = (0.0, 0.0)
+            if force:
+                t_hat = (-math.sin(z[0]), math.cos(z[0]), 0.0)
+                q_ext = generalized_force(z, [force * v for v in t_hat], plant,
+                                          plant.pendulum.length_m)
+            z = rk4_step(z, tau, h, plant, q_ext)
+        if disturbance is not None:
+            z = z + disturbance(k)
+        us.append(u)
+        applied.append(tau)
+        ts_.append((k + 1) * ts)
+        zs.append(z.copy())
+        if stop is not None and stop((k + 1) * ts, z):
+            break
+    return Trajectory(np.array(ts_), np.array(zs), np.array(us), np.array(applied))
+
+
+def in_zone(z: np.ndarray, zone_rad: float = math.pi / 6) -> bool:
+    return abs((z[1] + math.pi) % (2 * math.pi) - math.pi) <= zone_rad
+
+
+def count_swings(theta1: np.ndarray) -> int:
+    """Half-oscillations: sign changes of θ̇1 (from the sampled θ1)."""
+    rate = np.diff(np.unwrap(theta1))
+    rate = rate[np.abs(rate) > 1e-9]
+    return int(np.count_nonzero(np.diff(np.sign(rate)) != 0))

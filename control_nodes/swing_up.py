@@ -1,0 +1,145 @@
+"""Swing-up controllers: the paper's Takagi–Sugeno fuzzy law and an energy-based reference.
+
+Both map the state z = [θ0, θ1, θ̇0, θ̇1] to an arm torque τ0 (N·m) within their own limit;
+their tables and gains come from ros_ws/config/swing_up.yaml.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from interfaces.config import CONFIG_DIR, ConfigError, Section, load_yaml
+from interfaces.plant_params import PlantParams
+
+DEFAULT_SWING_UP_FILE = CONFIG_DIR / "swing_up.yaml"
+TWO_PI = 2.0 * math.pi
+
+
+def triangular_memberships(x: float, centres: np.ndarray) -> np.ndarray:
+    """Memberships of x in triangles centred at evenly spaced ``centres`` (shoulders outside).
+
+    μ_i(x) = max(0, 1 − |x − c_i| / Δ) with Δ the spacing; x is clipped to [c_0, c_last], so
+    the memberships always sum to 1.
+    """
+    spacing = centres[1] - centres[0]
+    x = min(max(x, centres[0]), centres[-1])
+    return np.maximum(0.0, 1.0 - np.abs(x - centres) / spacing)
+
+
+@dataclass(frozen=True)
+class FuzzyTable:
+    angle_centres_rad: np.ndarray       # e_θ1 set centres
+    rate_centres_rad_s: np.ndarray      # e_θ̇1 set centres
+    consequents_nm: np.ndarray          # [rate set, angle set] -> τ0
+    angle_sets: tuple[str, ...]
+    rate_sets: tuple[str, ...]
+    rules: dict[str, list[str]]
+    torque_limit_nm: float
+
+
+class FuzzySwingUp:
+    """Zero-order Takagi–Sugeno swing-up (paper section 3).
+
+    e = (0 − θ1) mod 2π, ė = −θ̇1;  τ0 = Σ_ij μ_i(ė) μ_j(e) τ_ij / Σ_ij μ_i(ė) μ_j(e).
+    """
+
+    def __init__(self, table: FuzzyTable) -> None:
+        self.table = table
+
+    def torque(self, z: np.ndarray) -> float:
+        t = self.table
+        e_angle = (-z[1]) % TWO_PI
+        e_rate = -z[3]
+        mu_angle = triangular_memberships(e_angle, t.angle_centres_rad)
+        mu_rate = triangular_memberships(e_rate, t.rate_centres_rad_s)
+        weights = np.outer(mu_rate, mu_angle)
+        tau = float((weights * t.consequents_nm).sum() / weights.sum())
+        return min(max(tau, -t.torque_limit_nm), t.torque_limit_nm)
+
+
+@dataclass(frozen=True)
+class EnergySwingUp:
+    """Åström–Furuta energy pumping: τ0 = sat(k (E_ref − E) sgn(−θ̇1 cosθ1) − k_a θ̇0).
+
+    E = ½ J̄1 θ̇1² + m1 g r1 (cosθ1 − 1) is the bar's energy, 0 upright at rest.
+    """
+
+    plant: PlantParams
+    gain_nm_per_j: float
+    energy_ref_j: float
+    arm_rate_gain_nms: float
+    kick_nm: float
+    torque_limit_nm: float
+
+    def energy(self, z: np.ndarray) -> float:
+        p = self.plant
+        mgr = p.pendulum.mass_kg * p.gravity_m_s2 * p.pendulum.com_m
+        return 0.5 * p.pendulum_inertia_bar * z[3] ** 2 + mgr * (math.cos(z[1]) - 1.0)
+
+    def torque(self, z: np.ndarray) -> float:
+        drive = -z[3] * math.cos(z[1])
+        if abs(drive) < 1e-3:      # hanging still: nothing to pump yet
+            tau = self.kick_nm
+        else:
+            tau = (self.gain_nm_per_j * (self.energy_ref_j - self.energy(z)) * math.copysign(1.0, drive)
+                   - self.arm_rate_gain_nms * z[2])
+        return min(max(tau, -self.torque_limit_nm), self.torque_limit_nm)
+
+
+def _fuzzy_table(sec: Section) -> FuzzyTable:
+    limit = sec.positive("torque_limit_nm", 10.0)
+    a_lo, a_hi = sec.numbers("angle_error_domain_rad", 2, 0.0, TWO_PI)
+    r_lo, r_hi = sec.numbers("rate_error_domain_rad_s", 2, -1e3, 1e3)
+    angle_sets = tuple(sec.raw("angle_error_sets", list))
+    rate_sets = tuple(sec.raw("rate_error_sets", list))
+    outputs = sec.raw("output_sets_nm", dict)
+    rules = sec.raw("rules", dict)
+    table_2 = sec.raw("table_2", list)
+    if not (a_lo < a_hi and r_lo < r_hi and len(angle_sets) >= 2 and len(rate_sets) >= 2):
+        raise sec.error("angle_error_domain_rad", "and the rate domain must be increasing, "
+                        "with at least two sets each")
+    for name, value in outputs.items():
+        if not isinstance(value, (int, float)) or abs(value) > limit:
+            raise sec.error("output_sets_nm", f"'{name}' = {value!r} must be a number within "
+                            f"+-torque_limit_nm = {limit}")
+    if set(rules) != set(rate_sets):
+        raise sec.error("rules", f"needs one row per rate set {list(rate_sets)}, got {list(rules)}")
+    consequents = np.zeros((len(rate_sets), len(angle_sets)))
+    for i, rate_set in enumerate(rate_sets):
+        row = rules[rate_set]
+        if not isinstance(row, list) or len(row) != len(angle_sets) or \
+                any(o not in outputs for o in row):
+            raise sec.error("rules", f"row '{rate_set}' must name {len(angle_sets)} output sets "
+                            f"from {sorted(outputs)}, got {row!r}")
+        consequents[i] = [outputs[o] for o in row]
+    for cell in table_2:
+        rate_set, angle_set, out = cell
+        if rules.get(rate_set, [None] * len(angle_sets))[angle_sets.index(angle_set)] != out:
+            raise sec.error("rules", f"must keep Table 2's rule ({rate_set}, {angle_set}) -> {out}")
+    return FuzzyTable(np.linspace(a_lo, a_hi, len(angle_sets)),
+                      np.linspace(r_lo, r_hi, len(rate_sets)), consequents, angle_sets,
+                      rate_sets, {k: list(v) for k, v in rules.items()}, limit)
+
+
+def load_swing_up(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_FILE
+                  ) -> tuple[FuzzySwingUp, EnergySwingUp]:
+    """Both swing-up controllers from swing_up.yaml (ConfigError names file and key)."""
+    root = Section(load_yaml(path), str(path))
+    fuzzy = FuzzySwingUp(_fuzzy_table(root.section("fuzzy")))
+    e = root.section("energy")
+    energy = EnergySwingUp(
+        plant=plant,
+        gain_nm_per_j=e.number("gain_nm_per_j", 0.0, 1e4),
+        energy_ref_j=e.number("energy_ref_j", -10.0, 10.0),
+        arm_rate_gain_nms=e.number("arm_rate_gain_nms", 0.0, 100.0),
+        kick_nm=e.number("kick_nm", -10.0, 10.0),
+        torque_limit_nm=e.positive("torque_limit_nm", plant.torque_limit_nm),
+    )
+    root.finish()
+    if fuzzy.table.torque_limit_nm > plant.torque_limit_nm:
+        raise ConfigError(f"{path}: 'fuzzy.torque_limit_nm' exceeds the actuator's "
+                          f"{plant.torque_limit_nm} N*m")
+    return fuzzy, energy

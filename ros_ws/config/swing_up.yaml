@@ -1,0 +1,55 @@
+# Swing-up controllers. Read by control_nodes.swing_up_params.
+#
+# Fuzzy swing-up (paper section 3, Table 2): a zero-order Takagi-Sugeno controller.
+#   Inputs are errors to the upright reference (reference minus measurement, as the paper says):
+#     e_theta1  = (0 - theta1) mod 2*pi   in rad, swing-up domain [pi/6, 11*pi/6]
+#     e_dtheta1 = 0 - dtheta1             in rad/s
+#   Membership functions are triangles with centres evenly spread over each domain and
+#   shoulders (membership 1) beyond the outer centres. Rule firing strength is the product of
+#   the two memberships; the torque is the weighted mean of the rule consequents (singletons).
+#
+# Rules: rows are e_dtheta1 sets, columns the e_theta1 sets in order. Table 2 gives seven cells
+# (listed in table_2); the other fourteen complete it by the energy-balance idea behind them:
+#   * the torque that pumps energy into the pendulum has the sign of  e_dtheta1 * cos(e_theta1)
+#     (the arm's reaction on the bar scales with -cos(theta1)); Table 2's pumping cells
+#     (P,NS)->NB and (N,PS)->PB obey it, and so does every completed pumping cell;
+#   * the completion keeps Table 2's odd symmetry: (e, de) -> (2*pi - e, -de) flips the torque;
+#   * pump hardest on the rising quarters (NS/PS columns), medium at the bottom (Z column);
+#   * the deceleration sets (ND/PD) brake when the bar approaches the top through them
+#     ((P,PD)->NS, (N,ND)->PS) and, as Table 2 says, do nothing when it moves away;
+#   * acceleration sets (NA/PA): Table 2 brakes an overshoot ((P,NA)->NS, (N,PA)->PS); when
+#     approaching the top there the torque is zero, so the bar enters the zone slowly;
+#   * Z row (at a turning point no power can be pumped): zero, except Table 2's kick at rest at
+#     the bottom (Z,Z)->N, which breaks the symmetry and starts the swing.
+# On the model from rest this reaches |theta1| <= pi/6 after 1.24 s and one swing reversal,
+# entering at 0.3 rad/s (tests/test_swing_up.py); see the README for the other completions tried.
+fuzzy:
+  torque_limit_nm: 3.0
+  angle_error_domain_rad: [0.5235987755982988, 5.759586531581287]
+  angle_error_sets: [NA, ND, NS, Z, PS, PD, PA]
+  rate_error_domain_rad_s: [-15.0, 15.0]
+  rate_error_sets: [N, Z, P]
+  output_sets_nm: {NB: -3.0, N: -2.0, NS: -1.0, Z: 0.0, PS: 1.0, P: 2.0, PB: 3.0}
+  rules:
+    #   NA   ND  NS   Z    PS   PD  PA
+    P: [NS,  Z,  NB,  N,   NB,  NS, Z]
+    Z: [Z,   Z,  Z,   N,   Z,   Z,  Z]
+    N: [Z,   PS, PB,  P,   PB,  Z,  PS]
+  table_2:   # the paper's cells, kept as given: [rate set, angle set, output set]
+    - [P, NA, NS]
+    - [P, ND, Z]
+    - [P, NS, NB]
+    - [Z, Z, N]
+    - [N, PS, PB]
+    - [N, PD, Z]
+    - [N, PA, PS]
+
+# Energy-based swing-up (Astrom & Furuta 2000), the reference to compare with:
+#   E = 1/2 J1bar dtheta1^2 + m1 g r1 (cos(theta1) - 1)   (0 upright at rest)
+#   tau0 = sat( k_energy (E_ref - E) sign(-dtheta1 cos(theta1)) - k_arm_rate dtheta0 )
+energy:
+  torque_limit_nm: 3.0
+  gain_nm_per_j: 40.0
+  energy_ref_j: 0.0
+  arm_rate_gain_nms: 0.0
+  kick_nm: 1.0                  # applied when the bar hangs still (no swing to pump yet)

@@ -1,0 +1,29 @@
+# Tube-based NMPC (paper section 4): u = u_ff + u_co + u_nm. Read by control_nodes.tnmpc.
+# The paper gives no sample time, horizon, weights or bounds; these are ours.
+nmpc:
+  sample_time_s: 0.01
+  horizon: 20
+  integrator_substeps: 1            # RK4 steps per shooting interval
+  state_weights: [1.0, 10.0, 0.1, 0.1]   # Q on [theta0, theta1, dtheta0, dtheta1]
+  input_weight: 0.01                # R
+  terminal_weight: lqr              # lqr (discrete Riccati at upright) or stage (P = Q)
+  qp_solver: daqp                   # daqp or qrqp (CasADi conic plugins)
+  slack_weight_linear: 1000.0       # exact penalty on the state-constraint slack
+  slack_weight_quadratic: 10000.0
+
+constraints:                        # the original sets Z and U (Table 1 and ours)
+  torque_limit_nm: 10.0
+  arm_angle_limit_rad: 3.141592653589793
+  arm_rate_limit_rad_s: 12.0
+
+ancillary:                          # the LMI (17)-(18) over the parameter box
+  pendulum_angle_range_rad: [-0.3, 0.3]   # scheduling parameter (measured)
+  pendulum_mass_scale_range: [0.9, 1.1]   # model mismatch (not measured)
+  q_lqr: [0.01, 0.2, 0.005, 0.005]        # Q_LQR (per sample)
+  r_lqr: 0.01
+  input_budget_nm: 3.0                    # |K e| <= budget on the ellipsoid e'Pe <= 1
+
+tube:
+  disturbance_half_widths: [2.0e-5, 2.0e-5, 2.0e-3, 4.0e-3]   # W_e per sample
+  estimate_half_widths: [0.002, 0.002, 0.05, 0.05]           # D (state-estimate error)
+  input_margin_nm: 0.5                                       # V

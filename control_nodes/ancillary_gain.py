@@ -2,8 +2,12 @@
 
 The error model (12) is embedded in a polytope of L = 2^np discrete-time linear models, one per
 vertex of a parameter box. Here np = 2:
-  * the pendulum angle θ1 at which the model is linearised (a scheduling parameter, measured),
+  * the pendulum angle |θ1| at which the model is linearised (a scheduling parameter, measured;
+    the linearisation at rest is even in θ1),
   * a scale on the pendulum mass m1 (an uncertain parameter: the model-mismatch box).
+The embedding linearises at rest: it describes the error dynamics for moderate arm rates only
+(at θ̇0 = 9 rad/s the centrifugal term doubles the pendulum's stiffness). Adding θ̇0 as a third
+scheduling parameter was tried: beyond |θ̇0| = 4 rad/s no common P exists with this LMI.
 With W = P⁻¹ and Y^l = κ^l W, for every vertex l
 
     [[W,                 *, *, *],
@@ -16,8 +20,8 @@ Alone, max trace(W) degenerates here (W grows along some axes while one semi-axi
 ellipsoid zᵀPz ≤ 1 goes to zero, and the gains reach ≈ 400 N·m/rad). So the ancillary input
 budget ū of the tube is added as the usual input LMI  [[ū², Y^l], [Y^lᵀ, W]] ⪰ 0, i.e.
 |κ^l z| ≤ ū on that ellipsoid; the gains then come out of LQR size.
-K(t_k) = Σ_l λ_l(t_k) κ^l with bilinear weights: θ1 from the current state, the mass at the
-middle of its range (it is not measured). Solved with cvxpy/Clarabel; the result is cached on
+K(t_k) = Σ_l λ_l(t_k) κ^l with bilinear weights: |θ1| from the current state, the mass at
+the middle of its range (it is not measured). Solved with cvxpy/Clarabel; the result is cached on
 disk under a hash of the vertex models and weights.
 """
 from __future__ import annotations
@@ -39,8 +43,23 @@ CACHE_DIR = REPO_ROOT / ".cache" / "ancillary"
 
 @dataclass(frozen=True)
 class ParameterBox:
-    pendulum_angle_rad: tuple[float, float]
+    pendulum_angle_rad: tuple[float, float]     # |θ1|
     pendulum_mass_scale: tuple[float, float]
+
+    def vertices(self):
+        """(|θ1|, mass scale) at every vertex; mass varies fastest."""
+        return list(itertools.product(self.pendulum_angle_rad, self.pendulum_mass_scale))
+
+
+def vertex_weights(box: ParameterBox, abs_theta1, clip):
+    """λ_l: linear in the scheduled |θ1|, ½–½ over the unmeasured mass.
+
+    ``clip`` clips to [0, 1] in the caller's algebra (floats or CasADi), so numpy and the
+    compiled code share this one formula.
+    """
+    lo, hi = box.pendulum_angle_rad
+    s = clip((abs_theta1 - lo) / (hi - lo))
+    return [w * 0.5 for w in (1 - s, s) for _ in range(2)]
 
 
 def scaled_plant(plant: PlantParams, mass_scale: float) -> PlantParams:
@@ -50,9 +69,9 @@ def scaled_plant(plant: PlantParams, mass_scale: float) -> PlantParams:
 
 def vertex_models(plant: PlantParams, box: ParameterBox, ts: float
                   ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(A_d, B_d) at each vertex, ordered (θ1 lo/hi) × (mass lo/hi)."""
+    """(A_d, B_d) at each vertex of ParameterBox.vertices()."""
     out = []
-    for theta1, scale in itertools.product(box.pendulum_angle_rad, box.pendulum_mass_scale):
+    for theta1, scale in box.vertices():
         a, b = linearize(scaled_plant(plant, scale), (0.0, theta1, 0.0, 0.0), 0.0)
         out.append(discretize(a, b, ts))
     return out
@@ -68,10 +87,7 @@ class AncillaryGain:
     box: ParameterBox
 
     def weights(self, theta1: float) -> np.ndarray:
-        """Bilinear λ over the box: θ1 clipped into its range, mass at its middle."""
-        lo, hi = self.box.pendulum_angle_rad
-        s = min(max((theta1 - lo) / (hi - lo), 0.0), 1.0)
-        return np.array([(1 - s) * 0.5, (1 - s) * 0.5, s * 0.5, s * 0.5])
+        return np.array(vertex_weights(self.box, abs(theta1), lambda x: min(max(x, 0.0), 1.0)))
 
     def gain(self, theta1: float) -> np.ndarray:
         """K(t_k) = Σ λ_l κ^l (u_co = K (z − z̄))."""

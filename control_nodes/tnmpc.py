@@ -11,13 +11,15 @@ paper's z̄(t_k) = ẑ(t_k) at every step would make u_co vanish identically.
 """
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from control_nodes.ancillary_gain import (AncillaryGain, ParameterBox, design_ancillary_gain)
+from control_nodes.ancillary_gain import (AncillaryGain, ParameterBox, design_ancillary_gain,
+                                         scaled_plant)
 from control_nodes.codegen import compile_functions
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
@@ -26,7 +28,7 @@ from interfaces.config import CONFIG_DIR, Section, load_yaml
 from interfaces.plant_params import PlantParams
 
 DEFAULT_TNMPC_FILE = CONFIG_DIR / "tnmpc.yaml"
-CONSTRAINED_STATES = (0, 2)   # θ0 and θ̇0 carry the state constraints
+CONSTRAINED_STATES = (2,)   # θ̇0 carries the state constraint (θ0 is a continuous joint)
 
 
 @dataclass(frozen=True)
@@ -38,9 +40,10 @@ class TnmpcConfig:
     input_budget_nm: float
     torque_limit_nm: float
     state_limits: np.ndarray        # (4,), inf where unconstrained
-    w_half: np.ndarray
-    d_half: np.ndarray
-    input_margin_nm: float
+    disturbance_half: np.ndarray    # the random part of W_e
+    mismatch_region: tuple[float, float, float]
+    estimate_half: np.ndarray
+    input_reserve_nm: float
 
 
 @dataclass
@@ -77,9 +80,8 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
         qp_solver=n.choice("qp_solver", ("daqp", "qrqp")),
     )
     limits = np.full(4, np.inf)
-    limits[0] = c.positive("arm_angle_limit_rad", 100.0)
     limits[2] = c.positive("arm_rate_limit_rad_s", 1000.0)
-    angle = a.numbers("pendulum_angle_range_rad", 2, -1.5, 1.5)
+    angle = a.numbers("pendulum_angle_range_rad", 2, 0.0, 1.5)
     mass = a.numbers("pendulum_mass_scale_range", 2, 0.1, 10.0)
     for name, (lo, hi) in (("pendulum_angle_range_rad", angle),
                            ("pendulum_mass_scale_range", mass)):
@@ -91,19 +93,68 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
         r_lqr=np.array([[a.positive("r_lqr", 1e6)]]),
         input_budget_nm=a.positive("input_budget_nm", torque),
         torque_limit_nm=torque, state_limits=limits,
-        w_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
-        d_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
-        input_margin_nm=t.number("input_margin_nm", 0.0, torque),
+        disturbance_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
+        mismatch_region=tuple(t.numbers("mismatch_region", 3, 0.0, 1000.0)),
+        estimate_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
+        input_reserve_nm=t.number("input_reserve_nm", 0.0, torque),
     )
     root.finish()
     return config
+
+
+def mismatch_bound(plant: PlantParams, config: TnmpcConfig, points: int = 7) -> np.ndarray:
+    """max |F_true(z, u) − F_nom(z, u)| per component over the region and the mass box."""
+    from interfaces.plant_model import rk4_step
+
+    th1, dth0, dth1 = config.mismatch_region
+    grid = itertools.product(np.linspace(-th1, th1, points), np.linspace(-dth0, dth0, points),
+                             np.linspace(-dth1, dth1, points),
+                             np.linspace(-config.torque_limit_nm, config.torque_limit_nm, 5))
+    plants = [scaled_plant(plant, s) for s in config.box.pendulum_mass_scale]
+    worst = np.zeros(4)
+    ts = config.nmpc.sample_time_s
+    for a, b, c, u in grid:
+        z = np.array([0.0, a, b, c])
+        nominal = rk4_step(z, u, ts, plant)
+        for true in plants:
+            worst = np.maximum(worst, np.abs(rk4_step(z, u, ts, true) - nominal))
+    return worst
+
+
+@dataclass(frozen=True)
+class TubeSets:
+    """W_e, D and V as used by the tube (derived at start-up, reported in diagnostics)."""
+
+    w_half: np.ndarray
+    d_half: np.ndarray
+    v_nm: float
+    limit_half: np.ndarray        # T_inf, the tube's limit
+    limit_k_nm: float             # max |K e| over T_inf
+
+
+def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: AncillaryGain,
+                     steps: int = 600) -> TubeSets:
+    """W_e = W_dist + mismatch; T_inf by propagation; D = T_inf + estimate; V = K T_inf + reserve."""
+    w = config.disturbance_half + mismatch_bound(plant, config)
+    probe = ZonotopeTube(w, np.zeros(4), config.state_limits, config.torque_limit_nm, 0.0)
+    half, k_margin = np.zeros(4), 0.0
+    for theta1 in np.linspace(*config.box.pendulum_angle_rad, 4):
+        gain = ancillary.gain(theta1)
+        bounds = probe.propagate(ancillary.closed_loops(gain), gain, steps)
+        half = np.maximum(half, bounds.half_widths[-1])
+        k_margin = max(k_margin, float(bounds.input_margin_nm[-1]))
+    return TubeSets(w, half + config.estimate_half, k_margin + config.input_reserve_nm,
+                    half, k_margin)
 
 
 class TubeNmpc:
     """Call ``feedback(t, ẑ)`` when the estimate arrives, then ``prepare(t + Ts)``."""
 
     def __init__(self, plant: PlantParams, config: TnmpcConfig,
-                 reference: Reference | None = None, *, compiled: bool = True) -> None:
+                 reference: Reference | None = None, *, compiled: bool = True,
+                 tightening: bool = True) -> None:
+        """tightening=False gives the QP the original constraints (for comparison); the tube
+        still decides when to re-centre."""
         import casadi as ca
 
         self.plant, self.config = plant, config
@@ -113,8 +164,12 @@ class TubeNmpc:
         self.ancillary: AncillaryGain = design_ancillary_gain(
             plant, config.box, d.sample_time_s, config.q_lqr, config.r_lqr,
             config.input_budget_nm)
-        self.tube = ZonotopeTube(config.w_half, config.d_half, config.state_limits,
-                                 config.torque_limit_nm, config.input_margin_nm)
+        self.sets = derive_tube_sets(plant, config, self.ancillary)
+        self.tightening = tightening
+        scale = 1.0 if tightening else 0.0
+        self.tube = ZonotopeTube(scale * self.sets.w_half, scale * self.sets.d_half,
+                                 config.state_limits, config.torque_limit_nm,
+                                 scale * self.sets.v_nm)
         functions = build_rti_functions(plant, d)
         functions["tnmpc_feedback_data"] = self._feedback_data_function(functions)
         how = "interpreted"
@@ -135,9 +190,7 @@ class TubeNmpc:
         import casadi as ca
 
         d = self.config.nmpc
-        tube_fn = casadi_tube(self.ancillary.vertices, self.ancillary.vertex_gains,
-                              self.config.box.pendulum_angle_rad, self.tube,
-                              d.constrained_states, d.horizon)
+        tube_fn = casadi_tube(self.ancillary, self.tube, d.constrained_states, d.horizon)
         data_fn = rti_functions["rti_feedback_data"]
         syms = [ca.SX.sym(name, data_fn.sparsity_in(i)) for i, name in
                 enumerate(data_fn.name_in()[:7])]
@@ -183,7 +236,7 @@ class TubeNmpc:
         u_bar = self.rti.solve(*out[:6])
         gain = out[6].full().ravel()
         half_n = out[7].full().ravel()
-        self._e_bound = half_n + self.config.d_half
+        self._e_bound = (half_n if self.tightening else self.sets.limit_half) + self.sets.d_half
         u_co = float(gain @ error)
         u_ff = self._uref0
         u = u_bar + u_co

@@ -69,23 +69,23 @@ class ZonotopeTube:
         return TubeBounds(half, k_margin, state_upper, input_upper)
 
 
-def casadi_tube(vertex_models, vertex_gains: np.ndarray, angle_range: tuple[float, float],
-                tube: ZonotopeTube, constrained: tuple[int, ...], horizon: int):
-    """The same propagation and tightening as a CasADi function of the scheduling angle θ1.
+def casadi_tube(ancillary, tube: ZonotopeTube, constrained: tuple[int, ...], horizon: int):
+    """The same propagation and tightening as a CasADi function of the scheduling state.
 
     tube(θ1) -> K (4), half (4, N+1), k_margin (N+1), u_upper (N), z_upper (ns·N) where
     u_upper_i bounds |ū_i| (uses T_i) and z_upper the constrained |z̄_{i+1}| (uses T_{i+1}),
-    stage-major. K(θ1) interpolates the vertex gains as AncillaryGain.gain does.
+    stage-major. K interpolates the vertex gains with the weights AncillaryGain.gain uses.
     """
     import casadi as ca
 
+    from control_nodes.ancillary_gain import vertex_weights
+
     theta1 = ca.SX.sym("theta1")
-    lo, hi = angle_range
-    s = ca.fmin(ca.fmax((theta1 - lo) / (hi - lo), 0.0), 1.0)
-    weights = ca.vertcat((1 - s) * 0.5, (1 - s) * 0.5, s * 0.5, s * 0.5)
-    gain = ca.mtimes(weights.T, ca.DM(vertex_gains))          # 1 × 4
+    weights = ca.vertcat(*vertex_weights(ancillary.box, ca.fabs(theta1),
+                                         lambda x: ca.fmin(ca.fmax(x, 0.0), 1.0)))
+    gain = ca.mtimes(weights.T, ca.DM(ancillary.vertex_gains))          # 1 × 4
     n = 4
-    closed = [ca.DM(a) + ca.DM(b) @ gain for a, b in vertex_models]
+    closed = [ca.DM(a) + ca.DM(b) @ gain for a, b in ancillary.vertices]
     w = ca.DM(tube.w_half)
     powers = [ca.DM.eye(n) for _ in closed]
     hull = [ca.DM.zeros(n) for _ in closed]
@@ -97,12 +97,9 @@ def casadi_tube(vertex_models, vertex_gains: np.ndarray, angle_range: tuple[floa
             hull[l] = hull[l] + ca.sum2(ca.fabs(mapped))
             k_support[l] = k_support[l] + ca.sum2(ca.fabs(gain @ mapped))
             powers[l] = acl @ powers[l]
-        h = hull[0]
+        h, km = hull[0], k_support[0]
         for l in range(1, len(closed)):
-            h = ca.fmax(h, hull[l])
-        km = k_support[0]
-        for l in range(1, len(closed)):
-            km = ca.fmax(km, k_support[l])
+            h, km = ca.fmax(h, hull[l]), ca.fmax(km, k_support[l])
         half_cols.append(h)
         k_margin.append(km)
     half = ca.horzcat(*half_cols)

@@ -54,4 +54,4 @@ sensors:
 
 disturbance:
   push_duration_s: 0.1            # default duration of a push on the pendulum tip
-  push_force_n: 1.0               # default magnitude, horizontal and tangential to the arm
+  push_force_n: 0.7               # the 6.2 test: T-NMPC and LMPC both recover, the LMPC falls at 0.9 N

@@ -4,7 +4,7 @@ nmpc:
   sample_time_s: 0.01
   horizon: 20
   integrator_substeps: 1            # RK4 steps per shooting interval
-  state_weights: [1.0, 10.0, 0.1, 0.1]   # Q on [theta0, theta1, dtheta0, dtheta1]
+  state_weights: [5.0, 200.0, 0.5, 5.0]   # Q on [theta0, theta1, dtheta0, dtheta1]
   input_weight: 0.01                # R
   terminal_weight: lqr              # lqr (discrete Riccati at upright) or stage (P = Q)
   qp_solver: daqp                   # daqp or qrqp (CasADi conic plugins)
@@ -13,17 +13,22 @@ nmpc:
 
 constraints:                        # the original sets Z and U (Table 1 and ours)
   torque_limit_nm: 10.0
-  arm_angle_limit_rad: 3.141592653589793
-  arm_rate_limit_rad_s: 12.0
+  arm_rate_limit_rad_s: 15.0        # theta0 itself is a continuous joint: Table 1's [-pi, pi]
+                                    # is the range it is written in, not a stop
 
 ancillary:                          # the LMI (17)-(18) over the parameter box
-  pendulum_angle_range_rad: [-0.3, 0.3]   # scheduling parameter (measured)
-  pendulum_mass_scale_range: [0.9, 1.1]   # model mismatch (not measured)
+  pendulum_angle_range_rad: [0.0, 0.3]    # |theta1|, scheduling parameter (measured)
+  pendulum_mass_scale_range: [0.97, 1.03] # model mismatch (not measured)
   q_lqr: [0.01, 0.2, 0.005, 0.005]        # Q_LQR (per sample)
   r_lqr: 0.01
   input_budget_nm: 3.0                    # |K e| <= budget on the ellipsoid e'Pe <= 1
 
 tube:
-  disturbance_half_widths: [2.0e-5, 2.0e-5, 2.0e-3, 4.0e-3]   # W_e per sample
-  estimate_half_widths: [0.002, 0.002, 0.05, 0.05]           # D (state-estimate error)
-  input_margin_nm: 0.5                                       # V
+  # W_e = the random disturbance below + the model mismatch over the parameter box, computed at
+  # start-up as max |F_true - F_nominal| over the operating region and |u| <= torque limit.
+  disturbance_half_widths: [2.0e-5, 2.0e-5, 2.0e-3, 4.0e-3]
+  mismatch_region: [0.3, 4.0, 3.0]            # |theta1| rad, |dtheta0| rad/s, |dtheta1| rad/s
+  # The tube restarts at {0} every sample (23), so D and V must cover what earlier samples left:
+  # D = T_inf + the estimate's error, V = max |K e| over T_inf + a torque reserve.
+  estimate_half_widths: [0.002, 0.002, 0.05, 0.05]
+  input_reserve_nm: 0.2

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from control_nodes.fast_call import BufferedFunction
 from control_nodes.linear import discretize, dlqr
 from interfaces.plant_model import casadi_rk4, linearize
 from interfaces.plant_params import PlantParams
@@ -96,8 +97,9 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     x_flat = ca.reshape(x, n * (horizon + 1), 1)
     prepare = ca.Function(
         "rti_prepare", [x, u, zref, uref],
-        [hess, a_qp, ca.substitute(grad, deltas, no_delta), ca.jacobian(grad, dx0),
-         (x_flat + gvec)[rows], phi[rows, :], phi, gamma, gvec],
+        [ca.densify(e) for e in
+         (hess, a_qp, ca.substitute(grad, deltas, no_delta), ca.jacobian(grad, dx0),
+          (x_flat + gvec)[rows], phi[rows, :], phi, gamma, gvec)],
         ["x", "u", "zref", "uref"], ["H", "A", "g0", "Gx", "c0", "Cx", "Phi", "Gamma", "gvec"])
 
     # feedback data: gradient and bounds for the nominal state z0 and the tightened bounds
@@ -111,9 +113,10 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     big = INF * ca.DM.ones(ns * horizon)
     feedback_data = ca.Function(
         "rti_feedback_data", [g0, gx, c0, cx, x0, u, z0, u_upper, z_upper],
-        [ca.vertcat(g0 + gx @ d0, design.slack_weight_linear),
-         ca.vertcat(-big, -z_upper - pred), ca.vertcat(z_upper - pred, big),
-         ca.vertcat(-u_upper - u, 0.0), ca.vertcat(u_upper - u, INF), d0],
+        [ca.densify(e) for e in
+         (ca.vertcat(g0 + gx @ d0, design.slack_weight_linear),
+          ca.vertcat(-big, -z_upper - pred), ca.vertcat(z_upper - pred, big),
+          ca.vertcat(-u_upper - u, 0.0), ca.vertcat(u_upper - u, INF), d0)],
         ["g0", "Gx", "c0", "Cx", "x0", "u", "z0", "u_upper", "z_upper"],
         ["g", "lba", "uba", "lbx", "ubx", "dx0"])
 
@@ -126,8 +129,9 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     u_new = u + y[:horizon]
     update = ca.Function(
         "rti_update", [x, u, dx0, y, phi_s, gamma_s, gvec_s],
-        [ca.horzcat(x_new[:, 1:], step(x_new[:, horizon], u_new[horizon - 1])),
-         ca.vertcat(u_new[1:], u_new[horizon - 1]), u_new[0]],
+        [ca.densify(e) for e in
+         (ca.horzcat(x_new[:, 1:], step(x_new[:, horizon], u_new[horizon - 1])),
+          ca.vertcat(u_new[1:], u_new[horizon - 1]), u_new[0])],
         ["x", "u", "dx0", "y", "Phi", "Gamma", "gvec"], ["x_next", "u_next", "u0"])
     return {"furuta_rk4": step, "rti_prepare": prepare, "rti_feedback_data": feedback_data,
             "rti_update": update}
@@ -148,80 +152,93 @@ def make_qp(design: NmpcDesign):
 class NominalRti:
     """RTI on the nominal model: ``prepare``, then ``feedback``, then ``update`` each sample.
 
-    ``functions`` are build_rti_functions' (compiled or not); the guess (x, u) stays a DM.
+    ``functions`` are build_rti_functions' (compiled or not). ``feedback_data`` replaces
+    rti_feedback_data (the T-NMPC computes its bounds inside it); its first seven inputs and
+    first six outputs must be rti_feedback_data's. Every call goes through a FunctionBuffer and
+    the phases share their arrays, so nothing is converted or copied between them.
     """
 
-    def __init__(self, design: NmpcDesign, functions: dict) -> None:
-        import casadi as ca
-
+    def __init__(self, design: NmpcDesign, functions: dict, feedback_data=None) -> None:
         self.design = design
-        self.fn = functions
-        self.qp = make_qp(design)
-        self.x = ca.DM.zeros(4, design.horizon + 1)
-        self.u = ca.DM.zeros(design.horizon)
-        self._prep = None
-        self._step = None
+        self.prep = BufferedFunction(functions["rti_prepare"])
+        self.upd = BufferedFunction(functions["rti_update"])
+        self.rk4 = BufferedFunction(functions["furuta_rk4"])
+        self.fb = BufferedFunction(feedback_data or functions["rti_feedback_data"])
+        self.qp_function = make_qp(design)
+        self.qp = BufferedFunction(self.qp_function)
+        x, u = self.prep.inputs["x"], self.prep.inputs["u"]
+        for name, array in (("x", x), ("u", u), ("Phi", self.prep.outputs["Phi"]),
+                            ("Gamma", self.prep.outputs["Gamma"]),
+                            ("gvec", self.prep.outputs["gvec"]),
+                            ("dx0", self.fb.outputs["dx0"]), ("y", self.qp.outputs["x"])):
+            self.upd.bind_input(name, array)
+        for name in ("g0", "Gx", "c0", "Cx"):
+            self.fb.bind_input(name, self.prep.outputs[name])
+        self.fb.bind_input("u", u)
+        self.fb.bind_input("x0", x[:4])
+        self.qp.bind_input("h", self.prep.outputs["H"])
+        self.qp.bind_input("a", self.prep.outputs["A"])
+        for name in ("g", "lba", "uba", "lbx", "ubx"):
+            self.qp.bind_input(name, self.fb.outputs[name])
+        self.x, self.u = x, u
         self.success = True
         self.status = "not run"
         self.slack = 0.0
 
     def initialize(self, z0: np.ndarray, u_guess: np.ndarray) -> None:
         """Guess: the model rolled out from z0 under u_guess (e.g. the feedforward)."""
-        import casadi as ca
-
-        x = np.zeros((4, self.design.horizon + 1))
+        x = self.x.reshape(4, -1, order="F")
         x[:, 0] = z0
+        self.u[:] = u_guess
         for i in range(self.design.horizon):
-            x[:, i + 1] = np.asarray(self.fn["furuta_rk4"](x[:, i], u_guess[i])).ravel()
-        self.x, self.u = ca.DM(x), ca.DM(np.asarray(u_guess, dtype=float))
+            x[:, i + 1] = self.predict(x[:, i], float(u_guess[i]))
 
     def predict(self, z: np.ndarray, u: float) -> np.ndarray:
-        """z⁺ = F(z, u) on the nominal model."""
-        return self.fn["furuta_rk4"](z, u).full().ravel()
+        """z⁺ = F(z, u) on the nominal model (a new array)."""
+        self.rk4.inputs["z"][:] = z
+        self.rk4.inputs["u"][0] = u
+        self.rk4()
+        return self.rk4.outputs["z_next"].copy()
 
-    @property
-    def x0(self):
-        return self.x[:, 0]
+    def prepare(self, zref: np.ndarray, uref: np.ndarray) -> None:
+        """Preparation phase: zref (N+1, 4) and uref (N,) for the coming sample."""
+        self.prep.inputs["zref"][:] = np.ravel(zref)
+        self.prep.inputs["uref"][:] = uref
+        self.prep()
 
-    def prepare(self, zref, uref) -> None:
-        """Preparation phase: zref (4, N+1) and uref (N,) as DM or numpy."""
-        self._prep = self.fn["rti_prepare"](self.x, self.u, zref, uref)
+    def _qp_ok(self, y: np.ndarray, tol: float = 1e-6) -> bool:
+        if not np.all(np.isfinite(y)):
+            return False
+        fb = self.fb.outputs
+        if np.any(y < fb["lbx"] - tol) or np.any(y > fb["ubx"] + tol):
+            return False
+        ay = self.prep.view("A") @ y
+        return bool(np.all(ay >= fb["lba"] - tol) and np.all(ay <= fb["uba"] + tol))
 
-    @property
-    def prepared(self):
-        return self._prep
-
-    def solve(self, g, lba, uba, lbx, ubx, dx0) -> float:
-        """Feedback phase given the QP data; returns ū_0 (the guess's u_0 if the QP fails)."""
-        h, a = self._prep[0], self._prep[1]
-        sol = self.qp(h=h, g=g, a=a, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
-        stats = self.qp.stats()
-        y = sol["x"]
-        self.success = bool(stats["success"]) and bool(np.all(np.isfinite(y.full())))
-        self.status = str(stats.get("return_status", "?"))
+    def solve(self) -> float:
+        """Feedback phase after ``fb`` has run: the QP, then ū_0 (guess's u_0 on failure)."""
+        self.qp()
+        y = self.qp.outputs["x"]
+        self.success = self._qp_ok(y)
+        self.status = "solved" if self.success else "failed"
         if not self.success:
-            self._step = None
-            u0 = float(self.u[0])
-            return min(max(u0, float(lbx[0] + u0)), float(ubx[0] + u0))
-        self._step = (dx0, y)
+            y[:] = 0.0
+            self.fb.outputs["dx0"][:] = 0.0
+            lo, hi = self.fb.outputs["lbx"][0], self.fb.outputs["ubx"][0]
+            return float(self.u[0] + min(max(0.0, lo), hi))
         self.slack = float(y[self.design.horizon])
         return float(self.u[0] + y[0])
 
-    def feedback(self, z0: np.ndarray, u_upper, z_upper) -> float:
+    def feedback(self, z0: np.ndarray, u_upper: np.ndarray, z_upper: np.ndarray) -> float:
         """Feedback with explicit bounds (|ū_i| ≤ u_upper_i, |S z̄_{i+1}| ≤ z_upper)."""
-        p = self._prep
-        data = self.fn["rti_feedback_data"](p[2], p[3], p[4], p[5], self.x0, self.u, z0,
-                                            u_upper, z_upper)
-        return self.solve(*data)
+        self.fb.inputs["z0"][:] = z0
+        self.fb.inputs["u_upper"][:] = u_upper
+        self.fb.inputs["z_upper"][:] = np.ravel(z_upper)
+        self.fb()
+        return self.solve()
 
     def update(self) -> None:
         """Expand the QP step into the guess and shift it one sample."""
-        import casadi as ca
-
-        p = self._prep
-        if self._step is None:
-            dx0, y = ca.DM.zeros(4), ca.DM.zeros(self.design.horizon + 1)
-        else:
-            dx0, y = self._step
-        self.x, self.u, _ = self.fn["rti_update"](self.x, self.u, dx0, y, p[6], p[7], p[8])
-        self._step = None
+        self.upd()
+        self.x[:] = self.upd.outputs["x_next"]
+        self.u[:] = self.upd.outputs["u_next"]

@@ -155,8 +155,6 @@ class TubeNmpc:
                  tightening: bool = True) -> None:
         """tightening=False gives the QP the original constraints (for comparison); the tube
         still decides when to re-centre."""
-        import casadi as ca
-
         self.plant, self.config = plant, config
         self.reference = reference or Upright()
         d = config.nmpc
@@ -177,13 +175,11 @@ class TubeNmpc:
             functions, how = compile_functions(list(functions.values()),
                                                f"tnmpc_N{d.horizon}")
         self.codegen = how
-        self.rti = NominalRti(d, functions)
-        self.fb_fn = functions["tnmpc_feedback_data"]
+        self.rti = NominalRti(d, functions, functions["tnmpc_feedback_data"])
         self.z_nominal = np.zeros(4)
         self._e_bound = np.full(4, np.inf)
         self._uref0 = 0.0
         self.recentre_count = 0
-        self._ca = ca
 
     def _feedback_data_function(self, rti_functions: dict):
         """tube(θ1) and the RTI's feedback data in one function: one call per sample."""
@@ -198,7 +194,8 @@ class TubeNmpc:
         gain, half, k_margin, u_upper, z_upper = tube_fn(theta1)
         outs = data_fn(*syms, u_upper, z_upper)
         return ca.Function("tnmpc_feedback_data", [*syms, theta1],
-                           [*outs, gain, half[:, -1], u_upper[0]],
+                           [*outs, ca.densify(gain), ca.densify(half[:, -1]),
+                            ca.densify(u_upper[0])],
                            [*data_fn.name_in()[:7], "theta1"],
                            [*data_fn.name_out(), "K", "half_N", "u_upper0"])
 
@@ -213,7 +210,7 @@ class TubeNmpc:
 
     def _prepare_at(self, zref: np.ndarray, uref: np.ndarray) -> None:
         self._uref0 = float(uref[0])
-        self.rti.prepare(self._ca.DM(zref.T), self._ca.DM(uref))
+        self.rti.prepare(zref, uref)
 
     def prepare(self, t_next: float) -> None:
         """Preparation phase for the sample at t_next (after this sample's feedback)."""
@@ -230,12 +227,12 @@ class TubeNmpc:
             self.z_nominal = z_hat.copy()
             error = np.zeros(4)
             self.recentre_count += 1
-        p = self.rti.prepared
-        out = self.fb_fn(p[2], p[3], p[4], p[5], self.rti.x0, self.rti.u, self.z_nominal,
-                         z_hat[1])
-        u_bar = self.rti.solve(*out[:6])
-        gain = out[6].full().ravel()
-        half_n = out[7].full().ravel()
+        fb = self.rti.fb
+        fb.inputs["z0"][:] = self.z_nominal
+        fb.inputs["theta1"][0] = z_hat[1]
+        fb()
+        u_bar = self.rti.solve()
+        gain, half_n = fb.outputs["K"], fb.outputs["half_N"].copy()
         self._e_bound = (half_n if self.tightening else self.sets.limit_half) + self.sets.d_half
         u_co = float(gain @ error)
         u_ff = self._uref0
@@ -243,7 +240,8 @@ class TubeNmpc:
         self.z_nominal = self.rti.predict(self.z_nominal, u_bar)
         return TnmpcStep(u=u, u_ff=u_ff, u_nm=u_bar - u_ff, u_co=u_co,
                          success=self.rti.success, recentred=recentred,
-                         input_upper_nm=float(out[8]), tube_half_widths=half_n,
+                         input_upper_nm=float(fb.outputs["u_upper0"][0]),
+                         tube_half_widths=half_n,
                          feedback_us=(time.perf_counter() - start) * 1e6,
                          qp_status=self.rti.status, slack=self.rti.slack)
 

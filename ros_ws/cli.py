@@ -29,6 +29,12 @@ def _check(args: argparse.Namespace) -> int:
     return run_check(timeout_s=args.timeout)
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from benchmarks import bench_controllers
+
+    return bench_controllers.main(args.bench_args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta",
@@ -55,6 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--timeout", type=float, default=10.0,
                        help="seconds to wait for a message across the graph (default 10)")
     check.set_defaults(func=_check)
+
+    bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss)")
+    bench.add_argument("bench_args", nargs=argparse.REMAINDER,
+                       help="passed on, e.g. --horizons 20")
+    bench.set_defaults(func=_bench)
     return parser
 
 

@@ -1,0 +1,234 @@
+"""The controllers on the model, without a graph (paper sections 3–4, 6 on the model)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from control_nodes.ancillary_gain import scaled_plant
+from control_nodes.closed_loop import count_swings, in_zone, simulate_closed_loop
+from control_nodes.evaluation import push_test, tube_monte_carlo
+from control_nodes.lmpc import LinearMpc, load_lmpc_design
+from control_nodes.min_time_swing_up import solve_min_time_swing_up
+from control_nodes.reference import ArmOscillation
+from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
+from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from interfaces.config import ConfigError
+from interfaces.plant_model import rhs
+
+HANGING = [0.0, math.pi, 0.0, 0.0]
+CATCHABLE_RATE_RAD_S = 3.0     # pendulum speed at entry to the zone the stabiliser can catch
+
+
+@pytest.fixture(scope="module")
+def true_plant(plant_params):
+    """Model mismatch: +3 % pendulum mass (edge of the assumed box), +20 % friction."""
+    p = plant_params
+    return scaled_plant(p.with_friction(1.2 * p.arm.viscous_friction_nms,
+                                        1.2 * p.pendulum.viscous_friction_nms), 1.03)
+
+
+@pytest.fixture(scope="module")
+def tnmpc(plant_params):
+    return TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+
+
+@pytest.fixture(scope="module")
+def lmpc(plant_params):
+    return LinearMpc(plant_params, load_lmpc_design(plant_params))
+
+
+# ---- swing-up ------------------------------------------------------------------------------
+
+def swing_up(controller, plant):
+    """Until the bar is in the zone |θ1| ≤ π/6 slowly enough to be caught."""
+    return simulate_closed_loop(
+        lambda t, z: controller.torque(z), plant, HANGING, 15.0, 0.01,
+        stop=lambda t, z: in_zone(z) and abs(z[3]) < CATCHABLE_RATE_RAD_S)
+
+
+def test_fuzzy_table_keeps_table_2_and_rejects_edits(tmp_path, plant_params):
+    fuzzy, _ = load_swing_up(plant_params)
+    assert fuzzy.table.rules["P"][:3] == ["NS", "Z", "NB"]
+    assert fuzzy.table.rules["Z"][3] == "N"
+    assert fuzzy.table.rules["N"][4:] == ["PB", "Z", "PS"]
+    data = yaml.safe_load(DEFAULT_SWING_UP_FILE.read_text())
+    data["fuzzy"]["rules"]["P"][0] = "PB"          # change a Table 2 cell
+    path = tmp_path / "swing_up.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"must keep Table 2's rule \(P, NA\) -> NS"):
+        load_swing_up(plant_params, path)
+
+
+def test_fuzzy_output_stays_within_its_limit(plant_params):
+    fuzzy, _ = load_swing_up(plant_params)
+    rng = np.random.default_rng(0)
+    for z in rng.uniform([-5, -10, -20, -30], [5, 10, 20, 30], (2000, 4)):
+        assert abs(fuzzy.torque(z)) <= 3.0 + 1e-12
+
+
+@pytest.mark.parametrize("which", ["fuzzy", "energy"])
+def test_swing_up_reaches_the_zone_fast_and_catchable(plant_params, true_plant, which):
+    fuzzy, energy = load_swing_up(plant_params)
+    controller = fuzzy if which == "fuzzy" else energy
+    for plant, label, limit_s, max_swings in ((plant_params, "model", 1.5, 1),
+                                              (true_plant, "mismatched plant", 3.0, 2)):
+        traj = swing_up(controller, plant)
+        z = traj.z[-1]
+        assert in_zone(z) and abs(z[3]) < CATCHABLE_RATE_RAD_S, f"{which} failed on {label}"
+        assert np.abs(traj.applied).max() <= 3.0 + 1e-12
+        swings = count_swings(traj.z[:, 1])
+        print(f"\n{which} on the {label}: catchable in the zone after {traj.t[-1]:.2f} s, "
+              f"{swings} swing reversals, rate {z[3]:+.2f} rad/s, arm {z[2]:+.1f} rad/s "
+              f"(paper: 7.5 s, ~4 oscillations)")
+        assert traj.t[-1] < limit_s and swings <= max_swings
+
+
+def test_minimum_time_swing_up_bound(plant_params):
+    fuzzy, _ = load_swing_up(plant_params)
+    bound = solve_min_time_swing_up(plant_params, 3.0)
+    assert bound.time_s == pytest.approx(0.577, abs=0.002)
+    assert bound.swing_reversals == 0
+    ours = swing_up(fuzzy, plant_params).t[-1]
+    print(f"\nminimum-time swing-up {bound.time_s:.3f} s; fuzzy {ours:.2f} s = "
+          f"{ours / bound.time_s:.2f} x the bound")
+    assert ours > bound.time_s
+
+
+# ---- LMPC ----------------------------------------------------------------------------------
+
+def test_lmpc_closed_loop_eigenvalues_are_stable(lmpc):
+    eig = np.abs(lmpc.gains.closed_loop_eigenvalues())
+    print(f"\nLMPC K1 = {np.round(lmpc.gains.k1, 3)}, K2 = {np.round(lmpc.gains.k2, 3)}, "
+          f"|eig| = {np.round(np.sort(eig), 4)}")
+    assert eig.max() < 1.0
+
+
+def test_lmpc_at_the_paper_sample_rate_would_be_unstable(plant_params):
+    """Why the LMPC has its own sample time: N = 10 at 10 ms cannot stabilise."""
+    from dataclasses import replace
+
+    design = replace(load_lmpc_design(plant_params), sample_time_s=0.01)
+    assert np.abs(LinearMpc(plant_params, design).gains.closed_loop_eigenvalues()).max() > 1.0
+
+
+# ---- T-NMPC pieces -------------------------------------------------------------------------
+
+def test_tracking_reference_is_dynamically_feasible(plant_params):
+    ref = ArmOscillation(plant_params)
+    t = np.linspace(0.0, 4.0, 801)
+    z, u = ref.at(t)
+    dz = np.gradient(z, t, axis=0)
+    f = np.array([rhs(zi, ui, plant_params) for zi, ui in zip(z, u)])
+    assert np.abs(f - dz)[2:-2].max() < 1e-3
+    assert np.degrees(np.abs(z[:, 0]).max()) == pytest.approx(30.0)
+    assert 0.5 < np.degrees(np.abs(z[:, 1]).max()) < 2.5    # the bar must lean to follow
+    assert np.abs(u).max() > 0.01                           # and u_ff is not the trivial 0
+
+
+def test_lmi_lyapunov_decrease_at_every_vertex(tnmpc):
+    cfg = tnmpc.config
+    margins = tnmpc.ancillary.lyapunov_margins(cfg.q_lqr, cfg.r_lqr)
+    scale = np.abs(np.linalg.eigvalsh(tnmpc.ancillary.p)).max()
+    print(f"\nLMI: P - Acl'P Acl - Q - k'Rk min eigenvalue per vertex, relative to |P|: "
+          f"{margins / scale}")
+    assert np.all(margins >= -1e-7 * scale)
+    for gain, (a, b) in zip(tnmpc.ancillary.vertex_gains, tnmpc.ancillary.vertices):
+        assert np.abs(np.linalg.eigvals(a + b @ gain[None, :])).max() < 1.0
+
+
+def test_compiled_tube_matches_the_numpy_zonotopes(tnmpc):
+    from control_nodes.tube import casadi_tube
+
+    d = tnmpc.config.nmpc
+    fn = casadi_tube(tnmpc.ancillary, tnmpc.tube, d.constrained_states, d.horizon)
+    for theta1 in (0.0, 0.12, -0.25):
+        gain = tnmpc.ancillary.gain(theta1)
+        ref = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain), gain, d.horizon)
+        k, half, k_margin, u_upper, _ = fn(theta1)
+        np.testing.assert_allclose(np.array(k).ravel(), gain, rtol=1e-12)
+        np.testing.assert_allclose(np.array(half).T, ref.half_widths, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(np.array(u_upper).ravel(), ref.input_upper_nm[:-1], rtol=1e-9)
+
+
+def test_tube_grows_from_zero_and_stays_bounded(tnmpc):
+    gain = tnmpc.ancillary.gain(0.0)
+    bounds = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain), gain, 400)
+    half = bounds.half_widths
+    assert np.all(half[0] == 0.0) and np.all(np.diff(half, axis=0) >= -1e-15)
+    assert np.all(np.isfinite(half[-1])) and half[-1][2] < 10.0
+
+
+def test_terminal_weight_lqr_needed_at_n20(plant_params):
+    """With P = Q the nominal NMPC does not stabilise from 0.3 rad at N = 20; with LQR it does."""
+    from dataclasses import replace
+
+    cfg = load_tnmpc_config(plant_params)
+    results = {}
+    for terminal in ("stage", "lqr"):
+        c = TubeNmpc(plant_params, replace(cfg, nmpc=replace(cfg.nmpc, terminal=terminal)),
+                     compiled=False)
+        c.reset(0.0, np.array([0.0, 0.3, 0.0, 0.0]))
+        traj = simulate_closed_loop(lambda t, z: c.step(t, z).u, plant_params,
+                                    [0.0, 0.3, 0.0, 0.0], 4.0, 0.01)
+        results[terminal] = np.abs(traj.z[-1, 1])
+    assert results["lqr"] < 0.01
+    assert results["stage"] > 0.3
+
+
+# ---- closed loop with model mismatch -------------------------------------------------------
+
+def test_tnmpc_and_lmpc_stabilise_from_0_3_rad(tnmpc, lmpc, true_plant):
+    z0 = [0.0, 0.3, 0.0, 0.0]
+    tnmpc.reset(0.0, np.array(z0))
+    a = simulate_closed_loop(lambda t, z: tnmpc.step(t, z).u, true_plant, z0, 5.0, 0.01)
+    lmpc.reset()
+    b = simulate_closed_loop(lambda t, z: lmpc.torque(t, z), true_plant, z0, 8.0, 0.01)
+    assert np.abs(a.z[-1]).max() < 0.01 and np.abs(b.z[-1]).max() < 0.01
+
+
+def test_tnmpc_tracks_the_oscillating_arm_reference(plant_params, true_plant):
+    ref = ArmOscillation(plant_params)
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params), ref)
+    z0 = ref.at(0.0)[0][0]
+    c.reset(0.0, z0)
+    traj = simulate_closed_loop(lambda t, z: c.step(t, z).u, true_plant, z0, 12.0, 0.01)
+    e_theta1_deg = np.degrees(np.abs(traj.z[:, 1]).max())
+    rate_deg_s = np.degrees(np.abs(traj.z[:, 3]).max())
+    arm_err_deg = np.degrees(np.abs(traj.z[:, 0] - ref.at(traj.t)[0][:, 0]).max())
+    print(f"\ntracking: max |theta1| {e_theta1_deg:.2f} deg, max |dtheta1| {rate_deg_s:.2f} deg/s, "
+          f"max arm error {arm_err_deg:.2f} deg (paper: <= 2.5 deg, ~5 deg/s)")
+    assert e_theta1_deg <= 2.5 and rate_deg_s <= 5.0 and arm_err_deg < 2.0
+
+
+def test_push_tnmpc_beats_lmpc(tnmpc, lmpc, plant_params, true_plant):
+    """Paper 6.2: push on the pendulum top at t = 5 s."""
+    force = plant_params.push_force_n
+    tnmpc.reset(0.0, np.zeros(4))
+    _, ours = push_test(lambda t, z: tnmpc.step(t, z).u, true_plant, force)
+    lmpc.reset()
+    _, base = push_test(lambda t, z: lmpc.torque(t, z), true_plant, force)
+    print(f"\npush {force} N x 0.1 s: max|e_theta1| T-NMPC {ours.max_abs_e_theta1_rad:.3f} vs "
+          f"LMPC {base.max_abs_e_theta1_rad:.3f} rad (paper 1.1 vs 1.55); max|e_dtheta1| "
+          f"{ours.max_abs_e_dtheta1_rad_s:.3f} vs {base.max_abs_e_dtheta1_rad_s:.3f} rad/s "
+          f"(paper 1.26 vs 1.56)")
+    assert ours.recovered and base.recovered
+    assert ours.max_abs_e_theta1_rad < base.max_abs_e_theta1_rad
+    assert ours.max_abs_e_dtheta1_rad_s < base.max_abs_e_dtheta1_rad_s
+
+
+def test_tube_monte_carlo_keeps_the_constraints(tnmpc, plant_params):
+    runs = 200
+    result = tube_monte_carlo(tnmpc, plant_params, runs, seed=2026)
+    print(f"\ntube Monte Carlo: {result.runs} runs, {result.violations} with a constraint "
+          f"violated, {result.active} with the torque bound active, worst {result.worst}")
+    assert result.runs == runs and result.violations == 0
+    assert result.active >= runs // 4          # the bounds were really in play
+
+
+def test_without_tightening_the_same_runs_violate(plant_params):
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params), tightening=False)
+    result = tube_monte_carlo(c, plant_params, 40, seed=1)
+    assert result.violations > 0

@@ -4,7 +4,8 @@ Runs on the model (no graph): from θ1 = 0.3 rad, then a push at 1.5 s, 3 s at T
 For the T-NMPC it times the feedback phase (estimate in, torque out) and the whole step
 (feedback + preparation); the nominal RTI alone; the LMPC and the fuzzy swing-up; and, in the
 same run on the same states, the same OCP solved fully by IPOPT, warm-started from its previous
-solution. Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
+solution, over the very states the T-NMPC's nominal model visited (a second pass, so neither
+solver runs with the other's data in the caches). Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
 median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians).
 """
 from __future__ import annotations
@@ -95,10 +96,11 @@ def bench_tnmpc(plant, horizon: int, with_ipopt: bool, qp_solver: str = "daqp") 
     ctrl = TubeNmpc(plant, cfg)
     ipopt = Ipopt(ctrl.rti, plant, cfg.nmpc, cfg.torque_limit_nm,
                   cfg.state_limits[2]) if with_ipopt else None
-    feedback, whole, ipopt_times = [], [], []
+    feedback, whole, nominal_states = [], [], []
     ctrl.reset(0.0, np.array(Z0))
 
     def controller(t, z):
+        nominal_states.append(ctrl.z_nominal.copy())
         start = time.perf_counter()
         out = ctrl.feedback(t, z)
         mid = time.perf_counter()
@@ -106,15 +108,13 @@ def bench_tnmpc(plant, horizon: int, with_ipopt: bool, qp_solver: str = "daqp") 
         end = time.perf_counter()
         feedback.append(mid - start)
         whole.append(end - start)
-        if ipopt is not None:
-            ipopt_times.append(ipopt.solve(ctrl.z_nominal))
         return out.u
 
     traj = simulate_closed_loop(controller, plant, Z0, DURATION_S, ctrl.ts, pushes=PUSH)
     result = {"feedback": stats_us(feedback[5:]), "whole": stats_us(whole[5:]),
               "codegen": ctrl.codegen, "final_abs_theta1": float(abs(traj.z[-1, 1]))}
     if ipopt is not None:
-        result["ipopt"] = stats_us(ipopt_times[5:])
+        result["ipopt"] = stats_us([ipopt.solve(z) for z in nominal_states][5:])
     return result
 
 

@@ -20,7 +20,8 @@ def _plant(args: argparse.Namespace) -> int:
         ros_args += ["-p", f"plant_file:={args.plant_file}"]
     if args.wait_for_subscribers:
         ros_args += ["-p", f"wait_for_subscribers:={args.wait_for_subscribers}"]
-    return plant_node.main(["furuta_plant", *ros_args, *args.ros_args])
+    extra = args.extra[1:] if args.extra[:1] == ["--ros-args"] else args.extra
+    return plant_node.main(["furuta_plant", *ros_args, *extra])
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -32,7 +33,7 @@ def _check(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from benchmarks import bench_controllers
 
-    return bench_controllers.main(args.bench_args)
+    return bench_controllers.main(args.extra)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,8 +54,6 @@ def build_parser() -> argparse.ArgumentParser:
     plant.add_argument("--plant-file", default="", help="plant parameter file (plant.yaml)")
     plant.add_argument("--wait-for-subscribers", type=int, default=0,
                        help="start once this many joint-state subscribers are matched")
-    plant.add_argument("ros_args", nargs=argparse.REMAINDER,
-                       help="further ROS arguments, e.g. --ros-args -p name:=value")
     plant.set_defaults(func=_plant)
 
     check = sub.add_parser("check", help="print versions and check that a graph can start")
@@ -62,16 +61,20 @@ def build_parser() -> argparse.ArgumentParser:
                        help="seconds to wait for a message across the graph (default 10)")
     check.set_defaults(func=_check)
 
-    bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss)")
-    bench.add_argument("bench_args", nargs=argparse.REMAINDER,
-                       help="passed on, e.g. --horizons 20")
-    bench.set_defaults(func=_bench)
+    bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss); "
+                                         "further options go to the script, e.g. --horizons 20")
+    bench.set_defaults(func=_bench, takes_extra=True)
+    plant.set_defaults(takes_extra=True)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     configure_environment()
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and not getattr(args, "takes_extra", False):
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    args.extra = extra
     return int(args.func(args) or 0)
 
 

@@ -2,8 +2,9 @@
 
 Nodes and tests import from here; no topic string is written anywhere else. Names are relative
 (a launch may put the graph under a namespace) except /clock. Every data topic is reliable with
-a bounded keep-last history: in lockstep nothing may be dropped between writer and reader, and
-the plant waits for the command of each period, so queues never grow past a few samples.
+a deep keep-last history (1000 samples, seconds at the graph's rates): a reader that falls
+behind for a while (the recorder in a burst) loses nothing, while a reader that died never
+blocks a writer, as keep-all would until its lease expires. The recorder counts any gap.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

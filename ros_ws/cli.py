@@ -36,6 +36,38 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_controllers.main(args.extra)
 
 
+def _record(args: argparse.Namespace) -> int:
+    from ros_ws.bag import recorder
+
+    ros_args = ["--ros-args", "-p", f"output:={args.output}",
+                "-p", f"chunk_size_bytes:={args.chunk_size}",
+                "-p", f"use_sim_time:={'true' if args.sim_time else 'false'}"]
+    if args.topics:
+        ros_args += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]"]
+    return recorder.main(["furuta_recorder", *ros_args])
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from ros_ws.bag.player import replay
+
+    return replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
+                  clock=args.clock, wait_for_subscribers=args.wait_for_subscribers)
+
+
+def _bag(args: argparse.Namespace) -> int:
+    from ros_ws.bag.info import bag_info
+    from ros_ws.bag.reader import repair
+
+    if args.action == "info":
+        print(bag_info(args.bag))
+        return 0
+    target, contents = repair(args.bag, args.output)
+    total = sum(t.count for t in contents.topics.values())
+    note = f" ({contents.problem})" if contents.problem else ""
+    print(f"repaired {args.bag} -> {target}: {total} messages{note}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta",
@@ -61,6 +93,31 @@ def build_parser() -> argparse.ArgumentParser:
                        help="seconds to wait for a message across the graph (default 10)")
     check.set_defaults(func=_check)
 
+    record = sub.add_parser("record", help="record the graph's topics to a rosbag2/MCAP bag")
+    record.add_argument("--output", required=True, help="bag directory to create")
+    record.add_argument("--topics", nargs="+", default=None, help="topics (default: all)")
+    record.add_argument("--chunk-size", type=int, default=128 * 1024,
+                        help="MCAP chunk size in bytes: at most this much is lost on a crash")
+    record.add_argument("--sim-time", action="store_true", help="stamp with /clock time")
+    record.set_defaults(func=_record)
+
+    replay = sub.add_parser("replay", help="publish a bag's messages with their timing")
+    replay.add_argument("bag")
+    replay.add_argument("--rate", type=float, default=1.0, help="time scale (default 1)")
+    replay.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    replay.add_argument("--loop", action="store_true", help="start over at the end")
+    replay.add_argument("--clock", action="store_true",
+                        help="publish /clock from the bag (for use_sim_time nodes)")
+    replay.add_argument("--wait-for-subscribers", type=int, default=0,
+                        help="wait (10 s at most) until every topic has this many subscribers")
+    replay.set_defaults(func=_replay)
+
+    bag = sub.add_parser("bag", help="inspect or repair a bag")
+    bag.add_argument("action", choices=("info", "repair"))
+    bag.add_argument("bag")
+    bag.add_argument("--output", default=None, help="repair: where to write (default BAG-repaired)")
+    bag.set_defaults(func=_bag)
+
     bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss); "
                                          "further options go to the script, e.g. --horizons 20")
     bench.set_defaults(func=_bench, takes_extra=True)
@@ -75,7 +132,14 @@ def main(argv: list[str] | None = None) -> int:
     if extra and not getattr(args, "takes_extra", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     args.extra = extra
-    return int(args.func(args) or 0)
+    from interfaces.config import ConfigError
+    from ros_ws.bag.writer import BagError
+
+    try:
+        return int(args.func(args) or 0)
+    except (BagError, ConfigError) as exc:
+        print(f"furuta {args.command}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

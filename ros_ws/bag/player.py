@@ -1,0 +1,141 @@
+"""The player: publishes a bag's messages, as recorded (the same bytes), on the recorded timing.
+
+Message i is published at  wall_start + (t_i − t_0) / rate  (t = the bag's log time). With
+``clock`` it also publishes /clock from the bag's time before each new time stamp, so nodes
+with use_sim_time follow the replay (the bag's own /clock is then not replayed).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import rclpy
+import yaml
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from interfaces import contract as c
+from ros_ws.bag.reader import BagMessage, BagReader
+from ros_ws.bag.writer import BagError
+
+
+def _qos(text: str) -> QoSProfile:
+    """The first offered profile of a topic, as recorded; reliable keep-last 1000 by default."""
+    profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    try:
+        offered = yaml.safe_load(text) or []
+        first = offered[0]
+        profile = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL if first["history"] == 2 else HistoryPolicy.KEEP_LAST,
+            depth=max(int(first["depth"]), 1000),
+            reliability=(ReliabilityPolicy.BEST_EFFORT if first["reliability"] == 2
+                         else ReliabilityPolicy.RELIABLE),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if first["durability"] == 1
+                        else DurabilityPolicy.VOLATILE))
+    except (yaml.YAMLError, IndexError, KeyError, TypeError, ValueError):
+        pass
+    return profile
+
+
+@dataclass
+class PlaybackStats:
+    published: dict[str, int] = field(default_factory=dict)
+    lateness_s: list[float] = field(default_factory=list)   # actual − scheduled publish time
+
+
+class PlayerNode(Node):
+    def __init__(self, messages: list[BagMessage], topics: dict, *, rate: float = 1.0,
+                 publish_clock: bool = False, **kwargs) -> None:
+        super().__init__("player", **kwargs)
+        from rosidl_runtime_py.utilities import get_message
+
+        if rate <= 0.0:
+            raise BagError(f"replay rate must be positive, got {rate}")
+        self.rate = rate
+        self.publish_clock = publish_clock
+        skip = {c.CLOCK.name} if publish_clock else set()
+        self.messages = [m for m in messages if m.topic not in skip]
+        self.publishers_by_topic = {}
+        for name, info in topics.items():
+            if name in skip:
+                continue
+            self.publishers_by_topic[name] = self.create_publisher(
+                get_message(info.type_name), name, _qos(info.qos))
+        self.clock_pub = (self.create_publisher(Clock, c.CLOCK.name, c.CLOCK.qos)
+                          if publish_clock else None)
+        self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})
+
+    def wait_for_subscribers(self, count: int, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if all(p.get_subscription_count() >= count for p in self.publishers_by_topic.values()):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def play(self, should_stop=lambda: False) -> PlaybackStats:
+        if not self.messages:
+            return self.stats
+        t0 = self.messages[0].log_time_ns
+        start = time.monotonic()
+        last_clock = None
+        for msg in self.messages:
+            due = start + (msg.log_time_ns - t0) / 1e9 / self.rate
+            while True:
+                now = time.monotonic()
+                if now >= due or should_stop():
+                    break
+                time.sleep(min(due - now, 0.01) if due - now > 0.002 else 0.0)
+            if should_stop():
+                break
+            if self.clock_pub is not None and msg.log_time_ns != last_clock:
+                ns = msg.log_time_ns
+                self.clock_pub.publish(Clock(clock=_time(ns)))
+                last_clock = ns
+            self.publishers_by_topic[msg.topic].publish(msg.data)
+            self.stats.lateness_s.append(time.monotonic() - due)
+            self.stats.published[msg.topic] += 1
+        return self.stats
+
+
+def _time(ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def replay(bag: str, *, rate: float = 1.0, topics: list[str] | None = None, loop: bool = False,
+           clock: bool = False, wait_for_subscribers: int = 0, context=None) -> int:
+    """Play a bag once (or in a loop until interrupted); 0 when all went out."""
+    reader = BagReader(bag)
+    messages = reader.read_all(topics)
+    if reader.contents.problem:
+        print(f"warning: {reader.path}: {reader.contents.problem}; replaying "
+              f"{len(messages)} messages up to there", file=sys.stderr, flush=True)
+    chosen = {n: i for n, i in reader.contents.topics.items() if not topics or n in topics}
+    missing = [t for t in (topics or []) if t not in reader.contents.topics]
+    if missing:
+        raise BagError(f"{reader.path}: no topic {missing[0]} in the bag "
+                       f"(it has {sorted(reader.contents.topics)})")
+    own_context = context is None
+    if own_context:
+        rclpy.init()
+    node = PlayerNode(messages, chosen, rate=rate, publish_clock=clock, context=context)
+    try:
+        if wait_for_subscribers:
+            node.wait_for_subscribers(wait_for_subscribers, 10.0)
+        while True:
+            stats = node.play()
+            if not loop:
+                break
+        total = sum(stats.published.values())
+        print(f"replayed {total} messages from {reader.path} at rate {rate}", flush=True)
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        node.destroy_node()
+        if own_context and rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,171 @@
+"""The recorder node: raw (serialised) subscriptions to the graph's topics, written to a bag.
+
+Nothing is deserialised on the hot path (only /clock, for the log time in sim-time mode). The
+node is not spun by an executor: ``poll`` takes every waiting message from each subscription
+directly, which keeps up with ~6,000 messages/s here (an rclpy executor: ~1,500/s; the
+EventsExecutor cannot deliver the message info needed below). Each message's publication
+sequence number (per writer) is checked, so messages lost before they reached the recorder are
+counted; at close it prints per-topic counts and exits non-zero on loss.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from dataclasses import dataclass
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+
+from interfaces import contract as c
+from ros_ws.bag.writer import BagError, BagWriter, qos_yaml
+
+TYPE_NAMES = {t.name: t.type.__module__.split(".")[0] + "/msg/" + t.type.__name__
+              for t in c.ALL_TOPICS}
+
+
+def absolute(name: str) -> str:
+    return name if name.startswith("/") else "/" + name
+
+
+def qos_text(qos: QoSProfile) -> str:
+    return qos_yaml(qos.history.name.lower(), qos.depth, qos.reliability.name.lower(),
+                    qos.durability.name.lower())
+
+
+@dataclass
+class TopicCounts:
+    received: int = 0
+    lost: int = 0            # gaps in the publisher's sequence numbers
+    last_sequence: int | None = None
+
+
+def _never_called(_msg) -> None:
+    """Subscriptions are read by RecorderNode.poll, not by an executor."""
+
+
+class RecorderNode(Node):
+    """Records the given contract topics (default: all) into ``output``."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder", **kwargs)
+        output = self.declare_parameter("output", "").value
+        names = list(self.declare_parameter("topics", [t.name for t in c.ALL_TOPICS]).value)
+        chunk = int(self.declare_parameter("chunk_size_bytes", 128 * 1024).value)
+        compression = self.declare_parameter("compression", "lz4").value
+        if not output:
+            raise BagError("recorder: parameter 'output' (the bag directory) is required")
+        known = {t.name: t for t in c.ALL_TOPICS}
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise BagError(f"recorder: unknown topics {unknown}; the graph's topics are "
+                           f"{sorted(known)}")
+        if chunk < 1024:
+            raise BagError(f"recorder: 'chunk_size_bytes' = {chunk} is below 1024")
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.writer = BagWriter(output, chunk_size_bytes=chunk, compression=compression)
+        self.counts: dict[str, TopicCounts] = {}
+        self._subs = []
+        for name in names:
+            topic = known[name]
+            bag_name = absolute(topic.name)
+            self.writer.add_topic(bag_name, TYPE_NAMES[name], qos_text(topic.qos))
+            self.counts[bag_name] = TopicCounts()
+            sub = self.create_subscription(topic.type, topic.name, _never_called, topic.qos,
+                                           raw=True)
+            self._subs.append((sub, bag_name))
+        if self.sim_time and c.CLOCK.name not in names:
+            self._subs.append((self.create_subscription(c.CLOCK.type, c.CLOCK.name,
+                                                        _never_called, c.CLOCK.qos, raw=True),
+                               None))
+        self.now_ns = 0
+        self.get_logger().info(f"recording {len(names)} topics to {self.writer.directory}")
+
+    def poll(self) -> int:
+        """Take and write every message waiting on any subscription; returns how many."""
+        from rclpy.serialization import deserialize_message
+        from rosgraph_msgs.msg import Clock
+
+        taken = 0
+        for sub, bag_name in self._subs:
+            while True:
+                with sub.handle:
+                    item = sub.handle.take_message(sub.msg_type, True)
+                if item is None:
+                    break
+                data, info = item
+                if sub.topic_name == c.CLOCK.name and self.sim_time:
+                    stamp = deserialize_message(data, Clock).clock
+                    self.now_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+                if bag_name is None:
+                    continue
+                if not self.sim_time:
+                    self.now_ns = time.time_ns()
+                counts = self.counts[bag_name]
+                seq = info.get("publication_sequence_number")
+                if seq is not None:
+                    if counts.last_sequence is not None and seq > counts.last_sequence + 1:
+                        counts.lost += seq - counts.last_sequence - 1
+                    counts.last_sequence = seq
+                counts.received += 1
+                self.writer.write(bag_name, data, self.now_ns, counts.received)
+                taken += 1
+        return taken
+
+    def spin(self, should_stop, idle_sleep_s: float = 0.0005) -> None:
+        """Poll until should_stop(); then drain what is already queued."""
+        while not should_stop() and rclpy.ok(context=self.context):
+            if not self.poll():
+                time.sleep(idle_sleep_s)
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline:
+            if not self.poll():
+                time.sleep(0.01)
+
+    @property
+    def lost(self) -> int:
+        return sum(t.lost for t in self.counts.values())
+
+    def summary(self) -> str:
+        lines = [f"bag {self.writer.directory}: {self.writer.message_count} messages"]
+        for name, counts in self.counts.items():
+            written = self.writer.topics[name].count
+            flag = f"  LOST {counts.lost}" if counts.lost else ""
+            lines.append(f"  {name:<28} received {counts.received:7d} written {written:7d}{flag}")
+        return "\n".join(lines)
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM, then finish the bag; exit 1 if anything was lost."""
+    stop = {"flag": False}
+
+    def request_stop(_signum, _frame) -> None:
+        stop["flag"] = True
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node = None
+    try:
+        node = RecorderNode()
+        node.spin(lambda: stop["flag"])
+        node.close()
+        print(node.summary(), flush=True)
+        if node.lost:
+            print(f"recorder: {node.lost} messages were lost before reaching the recorder",
+                  flush=True)
+            return 1
+        return 0
+    except BagError as exc:
+        print(str(exc), file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -72,3 +72,21 @@ START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autosta
 ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
 
 ORIENTATION_UNOBSERVED_VAR = 1e6
+
+
+def type_name(msg_type: type) -> str:
+    """'pkg/msg/Name' of a message class (as rosbag2 and the MCAP schemas write it)."""
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
+def message_class(name: str) -> type:
+    """The message class of 'pkg/msg/Name' (raises ValueError for anything else)."""
+    import importlib
+
+    parts = name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ValueError(f"not a message type name: {name!r}")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise ValueError(f"message type {name!r} is not installed") from None

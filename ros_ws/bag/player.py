@@ -49,8 +49,6 @@ class PlayerNode(Node):
     def __init__(self, messages: list[BagMessage], topics: dict, *, rate: float = 1.0,
                  publish_clock: bool = False, **kwargs) -> None:
         super().__init__("player", **kwargs)
-        from rosidl_runtime_py.utilities import get_message
-
         if rate <= 0.0:
             raise BagError(f"replay rate must be positive, got {rate}")
         self.rate = rate
@@ -62,7 +60,7 @@ class PlayerNode(Node):
             if name in skip:
                 continue
             self.publishers_by_topic[name] = self.create_publisher(
-                get_message(info.type_name), name, _qos(info.qos))
+                c.message_class(info.type_name), name, _qos(info.qos))
         self.clock_pub = (self.create_publisher(Clock, c.CLOCK.name, c.CLOCK.qos)
                           if publish_clock else None)
         self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})

@@ -22,8 +22,7 @@ from rclpy.signals import SignalHandlerOptions
 from interfaces import contract as c
 from ros_ws.bag.writer import BagError, BagWriter, qos_yaml
 
-TYPE_NAMES = {t.name: t.type.__module__.split(".")[0] + "/msg/" + t.type.__name__
-              for t in c.ALL_TOPICS}
+TYPE_NAMES = {t.name: c.type_name(t.type) for t in c.ALL_TOPICS}
 
 
 def absolute(name: str) -> str:

@@ -1,0 +1,272 @@
+"""Recording and replay: rosbag2-compatible MCAP that loses nothing and survives a crash."""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+
+from graph_tools import make_plant, spin_until, start_plant
+from interfaces import contract as c
+from ros_ws.bag.reader import BagReader, repair
+from ros_ws.bag.recorder import RecorderNode, qos_text
+from ros_ws.bag.writer import BagWriter
+from sim_node.plant_node import joint_state_msg
+
+BIN = Path(sys.executable).parent
+FURUTA = str(BIN / "furuta")
+PLANT_TOPICS = ["/clock", "sensors/joint_states", "sensors/imu", "sensors/rtk", "sim/true_state",
+                "plant/diagnostics"]
+# The campaign graph in lockstep publishes ~1,050 messages per simulated second (plant 410,
+# estimator 100, three proposals 300, command 100, diagnostics and mode ~20, /clock 100) and
+# runs at a real-time factor of ~3: about 3,200 messages/s. The stress test doubles that.
+STRESS_RATE_HZ = 6400
+QOS = qos_text(c.RELIABLE)
+STRESS_DURATION_S = 60
+
+
+def synthetic_bag(path: Path, n: int = 200, chunk: int = 2048) -> Path:
+    writer = BagWriter(path, chunk_size_bytes=chunk)
+    writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
+    for i in range(n):
+        msg = joint_state_msg(i * 10_000_000, [0.01 * i, 1.0], [0.0, 0.0], [0.0, 0.0])
+        writer.write("/sensors/joint_states", serialize_message(msg), i * 10_000_000, i)
+    writer.close()
+    return path
+
+
+def run_cli(*args: str, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run([FURUTA, *args], capture_output=True, text=True, timeout=120,
+                          env=env)
+
+
+# ---- format ------------------------------------------------------------------------------
+
+def test_bag_opens_in_rosbags_and_the_mcap_reader(tmp_path):
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = synthetic_bag(tmp_path / "run")
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        msgs = [reader.deserialize(raw, con.msgtype) for con, _, raw in reader.messages()]
+    assert len(msgs) == 200 and msgs[10].position[0] == pytest.approx(0.1)
+    with open(bag / "run_0.mcap", "rb") as f:
+        mcap = make_reader(f)
+        summary = mcap.get_summary()
+        assert summary.statistics.message_count == 200
+        schema = next(iter(summary.schemas.values()))
+        assert schema.encoding == "ros2msg" and b"MSG: std_msgs/Header" in schema.data
+        decoded = [deserialize_message(m.data, c.message_class(s.name))
+                   for s, _, m in mcap.iter_messages()]
+    assert decoded[199].position[0] == pytest.approx(1.99)
+
+
+# ---- the recorder in a graph -------------------------------------------------------------
+
+def test_recorder_writes_every_message_the_plant_published(ros_context, tmp_path):
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")),
+        Parameter("topics", value=PLANT_TOPICS), Parameter("use_sim_time", value=True)])
+    plant = make_plant(ros_context, duration_s=3.0, initial_state=[0.0, 0.1, 0.0, 0.0])
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(plant)
+    matched = lambda: all(s.get_publisher_count() > 0 for s, _ in recorder._subs)  # noqa: E731
+    assert spin_until(executor, matched, 10.0)
+    start_plant(executor, plant)
+    while not plant.finished:
+        executor.spin_once(timeout_sec=0.001)
+        recorder.poll()
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        recorder.poll()
+        time.sleep(0.01)
+    recorder.close()
+    counts = {t.lstrip("/"): recorder.writer.topics["/" + t.lstrip("/")].count
+              for t in PLANT_TOPICS}
+    published = {k.lstrip("/"): v for k, v in plant.published.items() if v}
+    assert counts == published and recorder.lost == 0
+    reader = BagReader(tmp_path / "bag")
+    assert len(reader.read_all()) == sum(published.values()) and not reader.contents.problem
+    plant.destroy_node()
+    recorder.destroy_node()
+
+
+def test_abandoned_recorder_loses_at_most_one_chunk(ros_context, tmp_path):
+    """The file after a crash: what an unfinished writer left (it writes through to the OS)."""
+    chunk = 4096
+    writer = BagWriter(tmp_path / "bag", chunk_size_bytes=chunk)
+    writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
+    data = serialize_message(joint_state_msg(0, [0.1, 0.2], [0.3, 0.4], [0.5, 0.0]))
+    for i in range(1000):
+        writer.write("/sensors/joint_states", data, i, i)
+    # no close(): as after SIGKILL
+    reader = BagReader(tmp_path / "bag")
+    readable = len(reader.read_all())
+    assert reader.contents.problem
+    assert 1000 - readable <= math.ceil(chunk / len(data))
+    assert readable > 0
+
+
+def test_sigkilled_recorder_bag_is_recovered(ros_domain, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    bag = tmp_path / "bag"
+    rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--chunk-size", "8192",
+                            "--sim-time"], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+    plant = subprocess.Popen([FURUTA, "plant", "--duration", "20", "--wait-for-subscribers", "1",
+                              "--initial-state", "0", "0.1", "0", "0"], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            mcaps = list(bag.glob("*.mcap"))
+            if mcaps and mcaps[0].stat().st_size > 60_000:
+                break
+            time.sleep(0.1)
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(timeout=10)
+    finally:
+        plant.kill()
+        plant.wait()
+    assert not (bag / "metadata.yaml").exists()
+    info = run_cli("bag", "info", str(bag))
+    assert info.returncode == 0 and "WARNING" in info.stdout and "MISSING" in info.stdout
+    fixed = run_cli("bag", "repair", str(bag))
+    assert fixed.returncode == 0, fixed.stderr
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([tmp_path / "bag-repaired"],
+                   default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        n = sum(1 for _ in reader.messages())
+    assert n > 500
+
+
+def test_recorder_clean_stop_on_sigterm(ros_domain, tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    rec = subprocess.Popen([FURUTA, "record", "--output", str(tmp_path / "bag")], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(2.0)
+    rec.send_signal(signal.SIGTERM)
+    out = rec.communicate(timeout=20)[0]
+    assert rec.returncode == 0, out
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()
+
+
+# ---- bad bags ----------------------------------------------------------------------------
+
+def one_line_error(result: subprocess.CompletedProcess, needle: str) -> None:
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr + result.stdout
+    lines = [l for l in result.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and needle in lines[0], result.stderr
+
+
+def test_bad_bags_give_one_line_errors(tmp_path):
+    one_line_error(run_cli("bag", "info", str(tmp_path / "missing")), "no such bag")
+    (tmp_path / "empty_dir").mkdir()
+    one_line_error(run_cli("bag", "info", str(tmp_path / "empty_dir")), "no .mcap file")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    one_line_error(run_cli("bag", "info", str(tmp_path / "empty.mcap")), "empty file")
+    (tmp_path / "junk.mcap").write_bytes(os.urandom(5000))
+    one_line_error(run_cli("bag", "info", str(tmp_path / "junk.mcap")), "not readable")
+    one_line_error(run_cli("replay", str(tmp_path / "missing")), "no such bag")
+
+
+def test_unknown_message_type(tmp_path):
+    writer = BagWriter(tmp_path / "odd")
+    writer._writer.register_schema(name="acme_msgs/msg/Gizmo", encoding="ros2msg", data=b"int8 x")
+    writer._writer.register_channel(topic="/gizmo", message_encoding="cdr", schema_id=1)
+    writer.close()
+    one_line_error(run_cli("bag", "info", str(tmp_path / "odd")), "unknown message type")
+
+
+def test_truncated_and_corrupted_bags_read_up_to_the_damage(tmp_path):
+    bag = synthetic_bag(tmp_path / "run", n=2000, chunk=2048)
+    data = (bag / "run_0.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    result = run_cli("bag", "info", str(cut))
+    assert result.returncode == 0 and "WARNING" in result.stdout
+    count = len(BagReader(cut).read_all())
+    assert 0 < count < 2000
+    flipped = bytearray(data)
+    middle = len(data) // 2
+    flipped[middle:middle + 64] = bytes(64)
+    bad = tmp_path / "flipped.mcap"
+    bad.write_bytes(bytes(flipped))
+    reader = BagReader(bad)
+    assert 0 < len(reader.read_all()) < 2000 and reader.contents.problem
+
+
+# ---- replay --------------------------------------------------------------------------------
+
+def test_replay_is_byte_identical_and_ordered(ros_domain, ros_context, tmp_path):
+    source = tmp_path / "source"
+    writer = BagWriter(source)
+    writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
+    writer.add_topic("/sensors/imu", "sensor_msgs/msg/Imu", QOS)
+    from benchmarks.bag_stress import sample
+
+    for i in range(300):
+        js = joint_state_msg(i * 10_000_000, [0.001 * i, 2.0], [0.0, 1.0], [0.2, 0.0])
+        writer.write("/sensors/joint_states", serialize_message(js), i * 10_000_000, i)
+        writer.write("/sensors/imu", serialize_message(sample(c.IMU, i)), i * 10_000_000, i)
+    writer.close()
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "copy")),
+        Parameter("topics", value=["sensors/joint_states", "sensors/imu"])])
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    player = subprocess.Popen([FURUTA, "replay", str(source), "--rate", "4",
+                               "--wait-for-subscribers", "1"], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    while player.poll() is None:
+        if not recorder.poll():
+            time.sleep(0.001)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        recorder.poll()
+    recorder.close()
+    assert player.returncode == 0, player.stdout.read()
+    original = BagReader(source).read_all()
+    copy = BagReader(tmp_path / "copy").read_all()
+    for topic in ("/sensors/joint_states", "/sensors/imu"):
+        a = [m.data for m in original if m.topic == topic]
+        b = [m.data for m in copy if m.topic == topic]
+        assert a == b and len(a) == 300
+    recorder.destroy_node()
+
+
+def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
+    """2x the campaign graph's aggregate lockstep rate for 60 s: written == published."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    bag = tmp_path / "stress"
+    rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--topics",
+                            "sensors/joint_states", "sensors/imu", "sensors/rtk",
+                            "sim/true_state"], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+    pub = subprocess.run([sys.executable, "-m", "benchmarks.bag_stress", str(STRESS_RATE_HZ),
+                          str(STRESS_DURATION_S)], env=env, capture_output=True, text=True,
+                         timeout=STRESS_DURATION_S + 60, cwd=Path(__file__).resolve().parents[1])
+    time.sleep(2.0)
+    rec.send_signal(signal.SIGINT)
+    out = rec.communicate(timeout=60)[0]
+    assert pub.returncode == 0, pub.stderr
+    sent = {l.split()[1]: int(l.split()[2]) for l in pub.stdout.splitlines()
+            if l.startswith("sent ")}
+    written = {}
+    for msg in BagReader(bag).messages():
+        written[msg.topic.lstrip("/")] = written.get(msg.topic.lstrip("/"), 0) + 1
+    print(f"\nstress: {sum(sent.values())} messages at {STRESS_RATE_HZ}/s for "
+          f"{STRESS_DURATION_S} s; {pub.stdout.splitlines()[0]}; written {sum(written.values())}")
+    assert rec.returncode == 0, out
+    assert written == sent

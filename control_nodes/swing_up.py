@@ -38,12 +38,14 @@ class FuzzyTable:
     rate_sets: tuple[str, ...]
     rules: dict[str, list[str]]
     torque_limit_nm: float
+    arm_rate_gain_nms: float = 0.0
 
 
 class FuzzySwingUp:
     """Zero-order Takagi–Sugeno swing-up (paper section 3).
 
-    e = (0 − θ1) mod 2π, ė = −θ̇1;  τ0 = Σ_ij μ_i(ė) μ_j(e) τ_ij / Σ_ij μ_i(ė) μ_j(e).
+    e = (0 − θ1) mod 2π, ė = −θ̇1;  τ_TS = Σ_ij μ_i(ė) μ_j(e) τ_ij / Σ_ij μ_i(ė) μ_j(e),
+    τ0 = sat(τ_TS − k_a θ̇0)  (k_a: arm-rate damping, our addition; see swing_up.yaml).
     """
 
     def __init__(self, table: FuzzyTable) -> None:
@@ -56,7 +58,7 @@ class FuzzySwingUp:
         mu_angle = triangular_memberships(e_angle, t.angle_centres_rad)
         mu_rate = triangular_memberships(e_rate, t.rate_centres_rad_s)
         weights = np.outer(mu_rate, mu_angle)
-        tau = float((weights * t.consequents_nm).sum() / weights.sum())
+        tau = float((weights * t.consequents_nm).sum() / weights.sum()) - t.arm_rate_gain_nms * z[2]
         return min(max(tau, -t.torque_limit_nm), t.torque_limit_nm)
 
 
@@ -91,6 +93,7 @@ class EnergySwingUp:
 
 def _fuzzy_table(sec: Section) -> FuzzyTable:
     limit = sec.positive("torque_limit_nm", 10.0)
+    arm_gain = sec.number("arm_rate_gain_nms", 0.0, 10.0)
     a_lo, a_hi = sec.numbers("angle_error_domain_rad", 2, 0.0, TWO_PI)
     r_lo, r_hi = sec.numbers("rate_error_domain_rad_s", 2, -1e3, 1e3)
     angle_sets = tuple(sec.raw("angle_error_sets", list))
@@ -121,7 +124,7 @@ def _fuzzy_table(sec: Section) -> FuzzyTable:
             raise sec.error("rules", f"must keep Table 2's rule ({rate_set}, {angle_set}) -> {out}")
     return FuzzyTable(np.linspace(a_lo, a_hi, len(angle_sets)),
                       np.linspace(r_lo, r_hi, len(rate_sets)), consequents, angle_sets,
-                      rate_sets, {k: list(v) for k, v in rules.items()}, limit)
+                      rate_sets, {k: list(v) for k, v in rules.items()}, limit, arm_gain)
 
 
 def load_swing_up(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_FILE

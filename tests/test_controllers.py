@@ -73,8 +73,8 @@ def test_fuzzy_output_stays_within_its_limit(plant_params):
 def test_swing_up_reaches_the_zone_fast_and_catchable(plant_params, true_plant, which):
     fuzzy, energy = load_swing_up(plant_params)
     controller = fuzzy if which == "fuzzy" else energy
-    for plant, label, limit_s, max_swings in ((plant_params, "model", 1.5, 1),
-                                              (true_plant, "mismatched plant", 3.0, 2)):
+    for plant, label, limit_s, max_swings in ((plant_params, "model", 2.5, 2),
+                                              (true_plant, "mismatched plant", 3.0, 3)):
         traj = swing_up(controller, plant)
         z = traj.z[-1]
         assert in_zone(z) and abs(z[3]) < CATCHABLE_RATE_RAD_S, f"{which} failed on {label}"
@@ -84,6 +84,8 @@ def test_swing_up_reaches_the_zone_fast_and_catchable(plant_params, true_plant, 
               f"{swings} swing reversals, rate {z[3]:+.2f} rad/s, arm {z[2]:+.1f} rad/s "
               f"(paper: 7.5 s, ~4 oscillations)")
         assert traj.t[-1] < limit_s and swings <= max_swings
+        if which == "fuzzy":
+            assert abs(z[2]) < 5.0          # the arm slow enough for the stabiliser
 
 
 def test_minimum_time_swing_up_bound(plant_params):

@@ -21,10 +21,14 @@
 #     approaching the top there the torque is zero, so the bar enters the zone slowly;
 #   * Z row (at a turning point no power can be pumped): zero, except Table 2's kick at rest at
 #     the bottom (Z,Z)->N, which breaks the symmetry and starts the swing.
-# On the model from rest this reaches |theta1| <= pi/6 after 1.24 s and one swing reversal,
-# entering at 0.3 rad/s (tests/test_swing_up.py); see the README for the other completions tried.
+#
+# Not in the paper: arm_rate_gain_nms adds  -k * dtheta0  to the table's torque (then the limit).
+# Table 2 has no arm input, and without it the arm spins up to 10-19 rad/s while pumping, faster
+# than any stabiliser here can catch the bar from (tests/test_controllers.py). With k = 0.1 the
+# bar is caught at ~2 s with the arm under 5 rad/s.
 fuzzy:
   torque_limit_nm: 3.0
+  arm_rate_gain_nms: 0.1
   angle_error_domain_rad: [0.5235987755982988, 5.759586531581287]
   angle_error_sets: [NA, ND, NS, Z, PS, PD, PA]
   rate_error_domain_rad_s: [-15.0, 15.0]

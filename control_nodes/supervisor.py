@@ -1,0 +1,98 @@
+"""The intelligent bypass (paper section 5): a hysteresis switch between swing-up and stabiliser.
+
+Modes: SWING_UP, STABILIZE and SAFE (zero torque). Each control period, given the estimate and
+the proposals:
+
+* SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, slowed);
+* STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis), or the
+  stabiliser fails: its QP failed, or it saturated for longer than saturation_time_s;
+* any mode → SAFE when the estimate is stale or degraded, or the active proposal is missing;
+  SAFE → SWING_UP once the estimate and proposals are good again (the swing-up then decides).
+
+Every switch carries its reason. The torque is the active controller's proposal (zero in SAFE).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+
+class Mode(str, Enum):
+    SWING_UP = "swing_up"
+    STABILIZE = "stabilize"
+    SAFE = "safe"
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    catch_angle_rad: float = math.pi / 6
+    catch_rate_rad_s: float = 3.0
+    release_angle_rad: float = 0.7
+    saturation_limit_nm: float = 9.9
+    saturation_time_s: float = 0.3
+
+
+@dataclass
+class Proposal:
+    torque_nm: float
+    ok: bool = True          # the controller's own health (e.g. QP solved)
+
+
+@dataclass
+class Decision:
+    mode: Mode
+    torque_nm: float
+    switched: bool
+    reason: str
+
+
+class Supervisor:
+    def __init__(self, settings: SupervisorSettings, control_period_s: float) -> None:
+        self.settings = settings
+        self.ts = control_period_s
+        self.mode = Mode.SWING_UP
+        self._saturated_s = 0.0
+        self.switches = 0
+
+    def _switch(self, mode: Mode, reason: str, torque: float) -> Decision:
+        switched = mode != self.mode
+        if switched:
+            self.switches += 1
+        self.mode = mode
+        if mode != Mode.STABILIZE:
+            self._saturated_s = 0.0
+        return Decision(mode, torque, switched, reason)
+
+    def decide(self, z, estimate_ok: bool, swing_up: Proposal | None,
+               stabilizer: Proposal | None, why_not_ok: str = "") -> Decision:
+        """One period: z is the estimate [θ0, θ1, θ̇0, θ̇1] (θ1 any branch)."""
+        s = self.settings
+        theta1 = (z[1] + math.pi) % (2 * math.pi) - math.pi
+        if not estimate_ok:
+            return self._switch(Mode.SAFE, why_not_ok or "estimate not usable", 0.0)
+        if self.mode == Mode.STABILIZE:
+            if stabilizer is None:
+                return self._switch(Mode.SAFE, "stabiliser proposal missing", 0.0)
+            saturated = abs(stabilizer.torque_nm) >= s.saturation_limit_nm
+            self._saturated_s = self._saturated_s + self.ts if saturated else 0.0
+            if abs(theta1) > s.release_angle_rad:
+                reason = f"left the zone: |theta1| = {abs(theta1):.2f} rad"
+            elif not stabilizer.ok:
+                reason = "stabiliser failed (QP)"
+            elif self._saturated_s > s.saturation_time_s:
+                reason = f"stabiliser saturated for {self._saturated_s:.2f} s"
+            else:
+                return self._switch(Mode.STABILIZE, "", stabilizer.torque_nm)
+            if swing_up is None:
+                return self._switch(Mode.SAFE, reason + "; swing-up proposal missing", 0.0)
+            return self._switch(Mode.SWING_UP, reason, swing_up.torque_nm)
+        # SWING_UP or SAFE
+        caught = abs(theta1) <= s.catch_angle_rad and abs(z[3]) <= s.catch_rate_rad_s
+        if caught and stabilizer is not None and stabilizer.ok:
+            return self._switch(Mode.STABILIZE, f"caught: |theta1| = {abs(theta1):.2f} rad, "
+                                f"|dtheta1| = {abs(z[3]):.2f} rad/s", stabilizer.torque_nm)
+        if swing_up is None:
+            return self._switch(Mode.SAFE, "swing-up proposal missing", 0.0)
+        reason = "estimate and proposals back" if self.mode == Mode.SAFE else ""
+        return self._switch(Mode.SWING_UP, reason, swing_up.torque_nm)

@@ -15,6 +15,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -69,7 +70,34 @@ PLANT_DIAGNOSTICS = Topic("plant/diagnostics", DiagnosticArray, RELIABLE,
 
 START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autostart is false)
 
-ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
+ESTIMATE = Topic("estimator/state", JointState, RELIABLE,
+                 "the estimate z = [theta0, theta1] (position, rad), [dtheta0, dtheta1] (velocity, "
+                 "rad/s); effort[0] = the arm torque it propagated with; stamp = the encoders'")
+ESTIMATOR_DIAGNOSTICS = Topic("estimator/diagnostics", DiagnosticArray, RELIABLE,
+                              "standard deviations, degraded flag, rejected/late counters")
+SWING_UP_TORQUE = Topic("controllers/swing_up/torque", JointState, RELIABLE,
+                        "swing-up proposal: effort[0] (N*m), stamp = the estimate's")
+TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, RELIABLE,
+                     "T-NMPC proposal: effort = [u, u_ff, u_nm, u_co] (N*m)")
+LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, RELIABLE, "LMPC proposal: effort[0]")
+SWING_UP_DIAGNOSTICS = Topic("controllers/swing_up/diagnostics", DiagnosticArray, RELIABLE,
+                             "solve times (us) of the last samples")
+TNMPC_DIAGNOSTICS = Topic("controllers/tnmpc/diagnostics", DiagnosticArray, RELIABLE,
+                          "solve times (us), QP status, tube half-widths, tightened bounds")
+LMPC_DIAGNOSTICS = Topic("controllers/lmpc/diagnostics", DiagnosticArray, RELIABLE,
+                         "solve times (us), saturation")
+MODE = Topic("supervisor/mode", String, LATCHED, "swing_up | stabilize | safe (latched)")
+SUPERVISOR_EVENTS = Topic("supervisor/events", DiagnosticArray, RELIABLE,
+                          "every switch and safe action, with its reason and stamp")
+
+PROPOSALS = {"swing_up": SWING_UP_TORQUE, "tnmpc": TNMPC_TORQUE, "lmpc": LMPC_TORQUE}
+CONTROLLER_DIAGNOSTICS = {"swing_up": SWING_UP_DIAGNOSTICS, "tnmpc": TNMPC_DIAGNOSTICS,
+                          "lmpc": LMPC_DIAGNOSTICS}
+
+PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
+ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, ESTIMATOR_DIAGNOSTICS, SWING_UP_TORQUE, TNMPC_TORQUE,
+                             LMPC_TORQUE, SWING_UP_DIAGNOSTICS, TNMPC_DIAGNOSTICS,
+                             LMPC_DIAGNOSTICS, MODE, SUPERVISOR_EVENTS)
 
 ORIENTATION_UNOBSERVED_VAR = 1e6
 

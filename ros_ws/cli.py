@@ -68,6 +68,33 @@ def _bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def _node(args: argparse.Namespace) -> int:
+    from ros_ws.nodes import NODES
+
+    return NODES[args.name]([f"furuta_{args.name}", *args.extra])
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ros_ws.launcher import LaunchError, run
+    from ros_ws.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    print(f"{scenario.name}: {scenario.description}", flush=True)
+    try:
+        result = run(scenario, args.out, realtime=args.realtime)
+    except LaunchError as exc:
+        print(f"furuta run: {exc}", file=sys.stderr)
+        return 1
+    print(f"run finished in {result.wall_s:.1f} s wall; bag: {result.bag_dir}")
+    if not args.no_report:
+        from ros_ws.report import write_report
+
+        metrics = write_report(result.out_dir)
+        for key, value in metrics.items():
+            print(f"  {key:<36} {value}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta",
@@ -117,6 +144,20 @@ def build_parser() -> argparse.ArgumentParser:
     bag.add_argument("bag")
     bag.add_argument("--output", default=None, help="repair: where to write (default BAG-repaired)")
     bag.set_defaults(func=_bag)
+
+    from ros_ws.nodes import NODES
+
+    run = sub.add_parser("run", help="run a scenario: every node its own process, recorded")
+    run.add_argument("scenario", help="a name from ros_ws/scenarios/ or a path to a YAML file")
+    run.add_argument("--out", default=None, help="run folder (default bags/<scenario>-<UTC>)")
+    run.add_argument("--realtime", action="store_true", help="wall-clock instead of lockstep")
+    run.add_argument("--seed", type=int, default=None, help="noise seed (default: scenario's)")
+    run.add_argument("--no-report", action="store_true", help="skip metrics and figures")
+    run.set_defaults(func=_run)
+
+    node = sub.add_parser("node", help="start one node of the graph (the launcher uses this)")
+    node.add_argument("name", choices=sorted(NODES))
+    node.set_defaults(func=_node, takes_extra=True)
 
     bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss); "
                                          "further options go to the script, e.g. --horizons 20")

@@ -1,6 +1,7 @@
 """The PyBullet plant: the generated URDF, torque-controlled, with the model's viscous friction."""
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,11 +16,23 @@ from interfaces.urdf import ARM_JOINT, PENDULUM_JOINT, write_urdf
 
 @dataclass
 class Push:
-    """A force (N, world frame) on the pendulum tip from start_s for duration_s."""
+    """A force (N) on the pendulum tip from start_s for duration_s.
+
+    frame "world" (ENU) or "arm_link" (x along the arm, y tangential, z up: the same push
+    whatever the arm's angle).
+    """
 
     start_s: float
     duration_s: float
     force_n: tuple[float, float, float]
+    frame: str = "world"
+
+    def world_force(self, theta0: float) -> tuple[float, float, float]:
+        if self.frame == "world":
+            return self.force_n
+        c0, s0 = math.cos(theta0), math.sin(theta0)
+        fx, fy, fz = self.force_n
+        return (c0 * fx - s0 * fy, s0 * fx + c0 * fy, fz)
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.start_s + self.duration_s - 1e-12

@@ -43,15 +43,17 @@ def stamp_ns(stamp: Time) -> int:
 
 
 def _pushes(times: list[float], forces: list[float], durations: list[float],
-            default_duration_s: float) -> list[Push]:
+            default_duration_s: float, frame: str) -> list[Push]:
     if len(forces) != 3 * len(times):
         raise ConfigError(f"parameter 'push_forces_n' needs 3 values (x, y, z in N) per entry of "
                           f"'push_times_s': got {len(forces)} for {len(times)} pushes")
     if durations and len(durations) != len(times):
         raise ConfigError("parameter 'push_durations_s' must be empty or as long as "
                           "'push_times_s'")
+    if frame not in ("world", c.ARM_FRAME):
+        raise ConfigError(f"parameter 'push_frame' = {frame!r} is not one of world, {c.ARM_FRAME}")
     return [Push(t, durations[i] if durations else default_duration_s,
-                 (forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]))
+                 (forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]), frame)
             for i, t in enumerate(times)]
 
 
@@ -71,6 +73,7 @@ class PlantNode(Node):
         forces = list(self.declare_parameter("push_forces_n", Parameter.Type.DOUBLE_ARRAY).value or [])
         durations = list(self.declare_parameter("push_durations_s",
                                                 Parameter.Type.DOUBLE_ARRAY).value or [])
+        push_frame = self.declare_parameter("push_frame", "world").value
         self.params = load_plant_params(plant_file)
         self.lockstep_timeout_s = float(self.declare_parameter(
             "lockstep_timeout_s", self.params.lockstep_timeout_s).value)
@@ -78,9 +81,10 @@ class PlantNode(Node):
             raise ConfigError(f"parameter 'initial_state' must be 4 finite numbers "
                               f"[theta0, theta1, dtheta0, dtheta1], got {z0}")
         self.sim = PlantSimulation(self.params, z0, seed,
-                                   _pushes(times, forces, durations, self.params.push_duration_s))
+                                   _pushes(times, forces, durations, self.params.push_duration_s,
+                                           push_frame))
         self._on_finished = on_finished
-        self.published: dict[str, int] = {t.name: 0 for t in c.ALL_TOPICS}
+        self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
                                c.PLANT_DIAGNOSTICS)}
@@ -168,12 +172,13 @@ class PlantNode(Node):
             self._advance()
 
     def _on_push(self, msg: WrenchStamped) -> None:
-        if msg.header.frame_id not in ("", c.WORLD_FRAME):
-            self.get_logger().warning(f"push in frame '{msg.header.frame_id}' ignored: "
-                                      f"give the force in '{c.WORLD_FRAME}'")
+        frame = msg.header.frame_id or c.WORLD_FRAME
+        if frame not in (c.WORLD_FRAME, c.ARM_FRAME):
+            self.get_logger().warning(f"push in frame '{frame}' ignored: give the force in "
+                                      f"'{c.WORLD_FRAME}' or '{c.ARM_FRAME}'")
             return
         f = msg.wrench.force
-        push = self.sim.push((f.x, f.y, f.z))
+        push = self.sim.push((f.x, f.y, f.z), frame=frame)
         self.get_logger().info(f"push {push.force_n} N at t = {push.start_s:.3f} s "
                                f"for {push.duration_s} s")
 
@@ -282,7 +287,9 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = PlantNode()
-        executor = SingleThreadedExecutor()
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)

@@ -74,10 +74,11 @@ class PlantSimulation:
     def period_ns(self) -> int:
         return self.steps_per_period * self.step_ns
 
-    def push(self, force_n: Sequence[float], duration_s: float | None = None) -> Push:
+    def push(self, force_n: Sequence[float], duration_s: float | None = None,
+             frame: str = "world") -> Push:
         """Schedule a push on the tip starting now."""
         push = Push(self.now_s, duration_s or self.params.push_duration_s,
-                    tuple(float(f) for f in force_n))
+                    tuple(float(f) for f in force_n), frame)
         self.pushes.append(push)
         return push
 
@@ -103,7 +104,8 @@ class PlantSimulation:
         self.applied_torque_nm = self.actuator.torque(self.now_s)
         samples: list[Sample] = []
         for _ in range(self.steps_per_period):
-            forces = [p.force_n for p in self.pushes if p.active(self.now_s)]
+            theta0 = float(self.physics.state.q[0])
+            forces = [p.world_force(theta0) for p in self.pushes if p.active(self.now_s)]
             state = self.physics.step(self.applied_torque_nm, forces)
             self.step_index += 1
             samples.extend(self._samples(state))

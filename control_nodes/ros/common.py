@@ -1,0 +1,104 @@
+"""What every graph node shares: checked parameters, stamps, message helpers, a main loop."""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+from typing import Any, Callable, Sequence
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+
+from interfaces import contract as c
+from interfaces.config import ConfigError
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_ns(stamp: Time) -> int:
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def stamp_msg(ns: int) -> Time:
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def declare(node: Node, name: str, default: Any, *, lo: float | None = None,
+            hi: float | None = None, choices: Sequence[str] | None = None,
+            length: int | None = None) -> Any:
+    """Declare a parameter and check it; ConfigError names it and the allowed values."""
+    value = node.declare_parameter(name, default).value
+    where = f"node '{node.get_name()}': parameter '{name}'"
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{where} = {value!r} is not one of {', '.join(choices)}")
+    values = list(value) if isinstance(value, (list, tuple)) else [value]
+    if length is not None and len(values) != length:
+        raise ConfigError(f"{where} needs {length} values, got {len(values)}")
+    if lo is not None or hi is not None:
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or (lo is not None and v < lo) or (hi is not None and v > hi):
+                raise ConfigError(f"{where} = {value!r} is outside the allowed range "
+                                  f"[{lo if lo is not None else '-inf'}, "
+                                  f"{hi if hi is not None else 'inf'}]")
+    return value
+
+
+def joint_state(ns: int, position: Sequence[float], velocity: Sequence[float] = (),
+                effort: Sequence[float] = (), names: Sequence[str] = c.JOINT_NAMES) -> JointState:
+    msg = JointState(name=list(names), position=[float(v) for v in position],
+                     velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
+    msg.header.stamp = stamp_msg(ns)
+    msg.header.frame_id = c.BASE_FRAME
+    return msg
+
+
+def torque_msg(ns: int, torque_nm: float, extra: Sequence[float] = ()) -> JointState:
+    """A torque (proposal or command) for the arm joint, stamped with its estimate's stamp."""
+    msg = JointState(name=[c.ARM_JOINT_NAME], effort=[float(torque_nm), *map(float, extra)])
+    msg.header.stamp = stamp_msg(ns)
+    return msg
+
+
+def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.OK,
+                message: str = "ok") -> DiagnosticArray:
+    msg = DiagnosticArray(status=[DiagnosticStatus(
+        level=bytes([level]) if isinstance(level, int) else level, name=name, message=message,
+        hardware_id="furuta", values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])])
+    msg.header.stamp = stamp_msg(ns)
+    return msg
+
+
+def make_executor():
+    """rclpy's EventsExecutor: ~4x less overhead per callback than SingleThreadedExecutor."""
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2."""
+    stop = {"flag": False}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
+    signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
+    node = None
+    try:
+        node = factory()
+        executor = make_executor()
+        executor.add_node(node)
+        while not stop["flag"] and rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    except ConfigError as exc:
+        print(f"furuta: {exc}", file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

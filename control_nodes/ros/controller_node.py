@@ -1,0 +1,154 @@
+"""Controller nodes: swing-up, T-NMPC and LMPC, each answering every estimate with a proposal.
+
+A stabiliser that is not the supervisor's active controller restarts itself from each estimate
+(the T-NMPC: z̄ = ẑ; the LMPC: from the applied torque), so the proposal it publishes at the
+moment of hand-over is the one it would give from there.
+"""
+from __future__ import annotations
+
+import math
+import time
+from abc import ABC, abstractmethod
+from collections import deque
+
+import numpy as np
+from rclpy.node import Node
+
+from control_nodes.lmpc import DEFAULT_LMPC_FILE, LinearMpc, load_lmpc_design
+from control_nodes.reference import ArmOscillation, Upright
+from control_nodes.ros.common import declare, diagnostics, run_node, stamp_ns, torque_msg
+from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
+from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, TubeNmpc, load_tnmpc_config
+from interfaces import contract as c
+from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+
+DIAGNOSTICS_EVERY = 10
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class ControllerNode(Node, ABC):
+    """Shared wiring; subclasses implement ``compute(t, z, applied_torque) -> (u, extra, ok)``."""
+
+    kind = ""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.kind, **kwargs)
+        self.plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
+        self.active = False
+        self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
+        self.count = 0
+        self.pub = self.create_publisher(c.PROPOSALS[self.kind].type, c.PROPOSALS[self.kind].name,
+                                         c.PROPOSALS[self.kind].qos)
+        diag = c.CONTROLLER_DIAGNOSTICS[self.kind]
+        self.diag = self.create_publisher(diag.type, diag.name, diag.qos)
+        self.create_subscription(c.ESTIMATE.type, c.ESTIMATE.name, self._on_estimate,
+                                 c.ESTIMATE.qos)
+        self.create_subscription(c.MODE.type, c.MODE.name, self._on_mode, c.MODE.qos)
+
+    def _on_mode(self, msg) -> None:
+        self.active = msg.data == "stabilize"
+
+    def _on_estimate(self, msg) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        z = np.array([*msg.position[:2], *msg.velocity[:2]], dtype=float)
+        applied = msg.effort[0] if msg.effort else 0.0
+        start = time.perf_counter()
+        u, extra, health = self.compute(ns / 1e9, z, applied)
+        self.solve_times_us.append((time.perf_counter() - start) * 1e6)
+        self.pub.publish(torque_msg(ns, u, extra))
+        self.count += 1
+        if self.count % DIAGNOSTICS_EVERY == 0:
+            values = {"solve_times_us": " ".join(f"{v:.1f}" for v in self.solve_times_us),
+                      "active": self.active, **health}
+            self.diag.publish(diagnostics(ns, self.kind, values))
+
+    @abstractmethod
+    def compute(self, t: float, z: np.ndarray, applied: float):
+        """(torque N*m, extra values for the proposal's effort, health dict) for estimate z."""
+
+
+class SwingUpNode(ControllerNode):
+    kind = "swing_up"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy"))
+        fuzzy, energy = load_swing_up(self.plant, declare(self, "swing_up_file",
+                                                          str(DEFAULT_SWING_UP_FILE)))
+        self.law = fuzzy if which == "fuzzy" else energy
+
+    def compute(self, t, z, applied):
+        return self.law.torque(z), (), {}
+
+
+def _reference(node: Node, plant):
+    kind = declare(node, "reference", "upright", choices=("upright", "arm_oscillation"))
+    amplitude = declare(node, "reference_amplitude_deg", 30.0, lo=0.0, hi=90.0)
+    period = declare(node, "reference_period_s", 4.0, lo=0.1, hi=600.0)
+    if kind == "upright":
+        return Upright()
+    return ArmOscillation(plant, math.radians(amplitude), period)
+
+
+class TnmpcNode(ControllerNode):
+    kind = "tnmpc"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.reference = _reference(self, self.plant)
+        config = load_tnmpc_config(self.plant, declare(self, "tnmpc_file", str(DEFAULT_TNMPC_FILE)))
+        self.ctrl = TubeNmpc(self.plant, config, self.reference)
+        self.get_logger().info(f"T-NMPC ready (code: {self.ctrl.codegen}), tube W_e "
+                               f"{np.round(self.ctrl.sets.w_half, 6).tolist()}")
+        self.arm_rate_upper = self.ctrl.config.state_limits[2] - self.ctrl.sets.d_half[2]
+
+    def _arm_branch(self, t: float, z: np.ndarray) -> np.ndarray:
+        """θ1 to (−π, π]; θ0 to the turn nearest its reference (the arm is a continuous joint)."""
+        ref0 = float(self.reference.at(np.array([t]))[0][0, 0])
+        return np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]])
+
+    def compute(self, t, z, applied):
+        z = self._arm_branch(t, z)
+        if not self.active:
+            self.ctrl.reset(t, z)
+        out = self.ctrl.feedback(t, z)
+        self.ctrl.prepare(t + self.ctrl.ts)
+        health = {"qp_status": out.qp_status, "recentres": self.ctrl.recentre_count,
+                  "tube_half_widths": " ".join(f"{v:.4g}" for v in out.tube_half_widths),
+                  "input_upper_nm": f"{out.input_upper_nm:.4f}",
+                  "arm_rate_upper_rad_s": f"{self.arm_rate_upper:.3f}",
+                  "ok": out.success}
+        return out.u, (out.u_ff, out.u_nm, out.u_co, 1.0 if out.success else 0.0), health
+
+
+class LmpcNode(ControllerNode):
+    kind = "lmpc"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.reference = _reference(self, self.plant)
+        design = load_lmpc_design(self.plant, declare(self, "lmpc_file", str(DEFAULT_LMPC_FILE)))
+        self.ctrl = LinearMpc(self.plant, design)
+
+    def compute(self, t, z, applied):
+        ref0 = float(self.reference.at(np.array([t]))[0][0, 0])
+        z = np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]])
+        if not self.active:
+            self.ctrl.reset(applied)
+        u = self.ctrl.torque(t, z, ref0)
+        return u, (), {"saturated": self.ctrl.saturated}
+
+
+def main_swing_up(args=None) -> int:
+    return run_node(SwingUpNode, args)
+
+
+def main_tnmpc(args=None) -> int:
+    return run_node(TnmpcNode, args)
+
+
+def main_lmpc(args=None) -> int:
+    return run_node(LmpcNode, args)

@@ -1,0 +1,138 @@
+"""Supervisor node: the only writer of the plant's torque command.
+
+For each estimate (stamp t_k) it waits for the swing-up's and the active stabiliser's proposals
+stamped t_k, decides with control_nodes.supervisor and publishes the command stamped t_k. Its
+watchdog (a wall-clock timer): a proposal that has not come within proposal_timeout_s, or an
+estimate that has not come within estimate_timeout_s after the plant's clock moved to t_k,
+leads to the safe action (zero torque for t_k), logged on supervisor/events and the mode.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from control_nodes.ros.common import declare, diagnostics, run_node, stamp_ns, torque_msg
+from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
+from interfaces import contract as c
+from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+
+
+class SupervisorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("supervisor", **kwargs)
+        plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
+        self.stabilizer = declare(self, "stabilizer", "tnmpc", choices=("tnmpc", "lmpc"))
+        settings = SupervisorSettings(
+            catch_angle_rad=declare(self, "catch_angle_rad", 0.5235987755982988, lo=0.0, hi=1.5),
+            catch_rate_rad_s=declare(self, "catch_rate_rad_s", 3.0, lo=0.0, hi=50.0),
+            release_angle_rad=declare(self, "release_angle_rad", 0.7, lo=0.0, hi=3.2),
+            saturation_limit_nm=declare(self, "saturation_limit_nm", 9.9, lo=0.0, hi=10.0),
+            saturation_time_s=declare(self, "saturation_time_s", 0.3, lo=0.0, hi=60.0))
+        if settings.release_angle_rad < settings.catch_angle_rad:
+            from interfaces.config import ConfigError
+
+            raise ConfigError("node 'supervisor': parameter 'release_angle_rad' must be at least "
+                              "'catch_angle_rad' (the hysteresis)")
+        self.proposal_timeout_s = declare(self, "proposal_timeout_s", 0.5, lo=1e-4, hi=60.0)
+        self.estimate_timeout_s = declare(self, "estimate_timeout_s", 0.5, lo=1e-4, hi=60.0)
+        self.logic = Supervisor(settings, plant.control_period_s)
+        self.period_ns = round(plant.control_period_s * 1e9)
+        self.cmd = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
+        self.mode_pub = self.create_publisher(c.MODE.type, c.MODE.name, c.MODE.qos)
+        self.events = self.create_publisher(c.SUPERVISOR_EVENTS.type, c.SUPERVISOR_EVENTS.name,
+                                            c.SUPERVISOR_EVENTS.qos)
+        self.estimates: dict[int, np.ndarray] = {}
+        self.estimate_wall: dict[int, float] = {}
+        self.proposals: dict[str, dict[int, Proposal]] = {"swing_up": {}, self.stabilizer: {}}
+        self.degraded = False
+        self.last_commanded_ns = -1
+        self.clock_ns = None
+        self.clock_wall = 0.0
+        self.create_subscription(c.ESTIMATE.type, c.ESTIMATE.name, self._on_estimate,
+                                 c.ESTIMATE.qos)
+        self.create_subscription(c.ESTIMATOR_DIAGNOSTICS.type, c.ESTIMATOR_DIAGNOSTICS.name,
+                                 self._on_estimator_health, c.ESTIMATOR_DIAGNOSTICS.qos)
+        for name in self.proposals:
+            topic = c.PROPOSALS[name]
+            self.create_subscription(topic.type, topic.name,
+                                     lambda m, n=name: self._on_proposal(n, m), topic.qos)
+        self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
+        self.create_timer(0.002, self._watchdog, clock=self._wall_clock())
+        self.mode_pub.publish(String(data=self.logic.mode.value))
+
+    def _wall_clock(self):
+        from rclpy.clock import Clock, ClockType
+
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
+    # ---- inputs ----------------------------------------------------------------------------
+    def _on_clock(self, msg) -> None:
+        ns = stamp_ns(msg.clock)
+        if self.clock_ns is None or ns > self.clock_ns:
+            self.clock_ns, self.clock_wall = ns, time.monotonic()
+
+    def _on_estimator_health(self, msg) -> None:
+        values = {kv.key: kv.value for kv in msg.status[0].values}
+        self.degraded = values.get("degraded") == "True"
+
+    def _on_estimate(self, msg) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        if ns <= self.last_commanded_ns:
+            return
+        self.estimates[ns] = np.array([*msg.position[:2], *msg.velocity[:2]])
+        self.estimate_wall[ns] = time.monotonic()
+        self._try_decide(ns)
+
+    def _on_proposal(self, name: str, msg) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        ok = len(msg.effort) < 5 or msg.effort[4] > 0.5
+        torque = msg.effort[0] if msg.effort else float("nan")
+        self.proposals[name][ns] = Proposal(torque, ok and np.isfinite(torque))
+        self._try_decide(ns)
+
+    # ---- deciding --------------------------------------------------------------------------
+    def _try_decide(self, ns: int, force: bool = False) -> None:
+        if ns not in self.estimates or ns <= self.last_commanded_ns:
+            return
+        swing = self.proposals["swing_up"].get(ns)
+        stab = self.proposals[self.stabilizer].get(ns)
+        if not force and (swing is None or stab is None):
+            return
+        decision = self.logic.decide(self.estimates[ns], not self.degraded, swing, stab,
+                                     "estimate degraded")
+        self._command(ns, decision)
+
+    def _command(self, ns: int, decision: Decision) -> None:
+        self.cmd.publish(torque_msg(ns, decision.torque_nm))
+        self.last_commanded_ns = ns
+        if decision.switched:
+            self.mode_pub.publish(String(data=decision.mode.value))
+            level = DiagnosticStatus.WARN if decision.mode == Mode.SAFE else DiagnosticStatus.OK
+            self.events.publish(diagnostics(ns, "supervisor", {"mode": decision.mode.value,
+                                                                "reason": decision.reason},
+                                            level=level, message=decision.reason))
+            self.get_logger().info(f"t = {ns / 1e9:.2f} s: {decision.mode.value} "
+                                   f"({decision.reason})")
+        for store in (self.estimates, self.estimate_wall, *self.proposals.values()):
+            for old in [k for k in store if k <= ns]:
+                del store[old]
+
+    def _watchdog(self) -> None:
+        now = time.monotonic()
+        for ns, wall in list(self.estimate_wall.items()):
+            if now - wall > self.proposal_timeout_s:
+                self._try_decide(ns, force=True)
+        if self.clock_ns is not None and self.clock_ns > self.last_commanded_ns \
+                and self.clock_ns not in self.estimates \
+                and now - self.clock_wall > self.estimate_timeout_s:
+            decision = self.logic.decide(np.zeros(4), False, None, None,
+                                         f"no estimate for t = {self.clock_ns / 1e9:.2f} s")
+            self._command(self.clock_ns, decision)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SupervisorNode, args)

@@ -1,0 +1,208 @@
+"""The launcher behind ``furuta run``: every node its own process, on a private domain.
+
+Starts the nodes with ``--ros-args --params-file <run>/params.yaml`` and a log file each,
+waits until the graph is connected, starts the plant, shows progress (simulated time / total),
+stops everything on completion, Ctrl-C or SIGTERM, names any node that died, and writes the
+run's report.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from interfaces import contract as c
+from interfaces.config import REPO_ROOT, ConfigError
+from interfaces.ros_env import configure_environment, private_domain_id
+from ros_ws.scenario import Scenario, run_parameters, write_parameters
+
+CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
+STOP_TIMEOUT_S = 15.0
+
+
+class LaunchError(RuntimeError):
+    """The graph could not run; the message says which node and why."""
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    bag_dir: Path
+    wall_s: float
+    exit_codes: dict[str, int] = field(default_factory=dict)
+    failed: list[str] = field(default_factory=list)
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return REPO_ROOT / "bags" / f"{scenario.name}-{stamp}"
+
+
+def _expected(scenario: Scenario) -> list[tuple[str, str, int]]:
+    """(kind, topic, count) the graph must show before the plant starts."""
+    stab = c.PROPOSALS[scenario.stabilizer].name
+    return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2),
+            ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
+            ("pub", c.SWING_UP_TORQUE.name, 1), ("pub", stab, 1), ("sub", stab, 2),
+            ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2),
+            ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1)]
+
+
+class Graph:
+    """The processes of one run."""
+
+    def __init__(self, scenario: Scenario, out_dir: Path, realtime: bool,
+                 env: dict | None = None) -> None:
+        self.scenario = scenario
+        self.out_dir = out_dir
+        self.bag_dir = out_dir / "bag"
+        self.realtime = realtime
+        self.env = configure_environment(dict(env or os.environ))
+        self.env.setdefault("ROS_DOMAIN_ID", str(private_domain_id()))
+        self.env["PYTHONUNBUFFERED"] = "1"
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, object] = {}
+
+    @property
+    def node_names(self) -> list[str]:
+        return ["recorder", "estimator", "swing_up", self.scenario.stabilizer, "supervisor",
+                "plant"]
+
+    def start(self) -> None:
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        params = write_parameters(run_parameters(self.scenario, self.bag_dir,
+                                                 lockstep=not self.realtime),
+                                  self.out_dir / "params.yaml")
+        furuta = str(Path(sys.executable).parent / "furuta")
+        (self.out_dir / "logs").mkdir(exist_ok=True)
+        for name in self.node_names:
+            log = open(self.out_dir / "logs" / f"{name}.log", "w")
+            self.logs[name] = log
+            self.procs[name] = subprocess.Popen(
+                [furuta, "node", name, "--ros-args", "--params-file", str(params)],
+                env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def dead(self) -> list[str]:
+        return [n for n, p in self.procs.items() if p.poll() is not None and n != "plant"]
+
+    def stop(self) -> dict[str, int]:
+        for name, proc in self.procs.items():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for log in self.logs.values():
+            log.close()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+    def last_log_line(self, name: str) -> str:
+        path = self.out_dir / "logs" / f"{name}.log"
+        lines = [l for l in path.read_text(errors="replace").splitlines() if l.strip()]
+        return lines[-1] if lines else "(no output)"
+
+
+def _progress(sim_s: float, total_s: float, wall_s: float) -> None:
+    width = 30
+    frac = min(max(sim_s / total_s, 0.0), 1.0)
+    bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+    rtf = sim_s / wall_s if wall_s > 0 else 0.0
+    sys.stderr.write(f"\r  [{bar}] {sim_s:6.2f} / {total_s:.2f} s sim  (x{rtf:.1f})")
+    sys.stderr.flush()
+
+
+def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
+        progress: bool = True, env: dict | None = None) -> RunResult:
+    """Run one scenario end to end; raises LaunchError naming a node that failed."""
+    import rclpy
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from control_nodes.ros.common import stamp_ns
+
+    out_dir = Path(out_dir) if out_dir else default_out_dir(scenario)
+    if (out_dir / "bag").exists():
+        raise ConfigError(f"{out_dir}: already holds a run (choose another --out)")
+    graph = Graph(scenario, out_dir, realtime, env)
+    stop = {"flag": False}
+    previous = {s: signal.signal(s, lambda *_: stop.update(flag=True))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(graph.env["ROS_DOMAIN_ID"]))
+    probe = Node("launcher", context=context)
+    sim = {"ns": 0}
+    probe.create_subscription(c.CLOCK.type, c.CLOCK.name,
+                              lambda m: sim.update(ns=stamp_ns(m.clock)), c.CLOCK.qos)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    wall_start = time.monotonic()
+    try:
+        graph.start()
+        missing = _wait_connected(graph, probe, executor, stop)
+        if missing:
+            raise LaunchError(missing)
+        client = probe.create_client(Trigger, c.START_SERVICE)
+        if not client.wait_for_service(timeout_sec=30.0):
+            raise LaunchError("node 'plant' never offered plant/start")
+        future = client.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=30.0)
+        wall_start = time.monotonic()
+        next_draw = 0.0
+        while graph.procs["plant"].poll() is None and not stop["flag"]:
+            executor.spin_once(timeout_sec=0.05)
+            dead = graph.dead()
+            if dead:
+                raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "
+                                  f"{graph.last_log_line(dead[0])}")
+            if progress and time.monotonic() >= next_draw:
+                next_draw = time.monotonic() + 0.25
+                _progress(sim["ns"] / 1e9, scenario.duration_s, time.monotonic() - wall_start)
+        if progress:
+            _progress(scenario.duration_s if not stop["flag"] else sim["ns"] / 1e9,
+                      scenario.duration_s, time.monotonic() - wall_start)
+            sys.stderr.write("\n")
+        if stop["flag"]:
+            raise LaunchError("interrupted")
+        if graph.procs["plant"].returncode != 0:
+            raise LaunchError(f"node 'plant' failed (exit {graph.procs['plant'].returncode}): "
+                              f"{graph.last_log_line('plant')}")
+    finally:
+        wall = time.monotonic() - wall_start
+        codes = graph.stop()
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    failed = [n for n, code in codes.items() if code not in (0, None)]
+    result = RunResult(out_dir, graph.bag_dir, wall, codes, failed)
+    if failed:
+        raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
+                          f"{graph.last_log_line(failed[0])}")
+    return result
+
+
+def _wait_connected(graph: Graph, probe, executor, stop) -> str:
+    """'' when the graph is connected, else what is missing (after CONNECT_TIMEOUT_S)."""
+    deadline = time.monotonic() + CONNECT_TIMEOUT_S
+    expected = _expected(graph.scenario)
+    while time.monotonic() < deadline and not stop["flag"]:
+        executor.spin_once(timeout_sec=0.1)
+        dead = [n for n, p in graph.procs.items() if p.poll() is not None]
+        if dead:
+            return (f"node '{dead[0]}' exited at start-up (exit {graph.procs[dead[0]].returncode}):"
+                    f" {graph.last_log_line(dead[0])}")
+        short = [(k, t, n) for k, t, n in expected
+                 if (probe.count_subscribers(t) if k == "sub" else probe.count_publishers(t)) < n]
+        if not short:
+            return ""
+    return "interrupted" if stop["flag"] else f"graph not connected: {short}"

@@ -1,0 +1,119 @@
+"""Scenarios (ros_ws/scenarios/*.yaml): initial state, duration, stabiliser, reference, pushes,
+seed; and the per-run parameter file the launcher hands every node (--params-file)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from interfaces.config import CONFIG_DIR, REPO_ROOT, ConfigError, Section, load_yaml
+
+SCENARIO_DIR = REPO_ROOT / "ros_ws" / "scenarios"
+GRAPH_FILE = CONFIG_DIR / "graph.yaml"
+
+
+@dataclass(frozen=True)
+class TipPushSpec:
+    time_s: float
+    force_n: float          # tangential to the arm, at the tip
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    duration_s: float
+    initial_state: tuple[float, float, float, float]
+    stabilizer: str
+    reference: dict
+    pushes: tuple[TipPushSpec, ...] = field(default_factory=tuple)
+    seed: int = 0
+    source: str = ""
+
+    @property
+    def tracking(self) -> bool:
+        return self.reference.get("type") == "arm_oscillation"
+
+
+def scenario_names() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def resolve(name_or_path: str) -> Path:
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError(f"{path}: scenario file not found")
+        return path
+    path = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"unknown scenario '{name_or_path}' (known: {', '.join(scenario_names())})")
+    return path
+
+
+def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
+    path = resolve(name_or_path)
+    root = Section(load_yaml(path), str(path))
+    description = root.raw("description", str)
+    duration = root.number("duration_s", 0.01, 3600.0)
+    z0 = root.numbers("initial_state", 4, -100.0, 100.0)
+    if abs(z0[1]) > 2 * math.pi or abs(z0[2]) > 50 or abs(z0[3]) > 50:
+        raise root.error("initial_state", f"= {z0} is outside |theta1| <= 2 pi, "
+                         "|dtheta0|, |dtheta1| <= 50 rad/s")
+    stabilizer = root.choice("stabilizer", ("tnmpc", "lmpc"))
+    ref = root.section("reference")
+    kind = ref.choice("type", ("upright", "arm_oscillation"))
+    reference = {"type": kind}
+    if kind == "arm_oscillation":
+        reference["amplitude_deg"] = ref.number("amplitude_deg", 0.0, 90.0)
+        reference["period_s"] = ref.number("period_s", 0.1, 600.0)
+    pushes = []
+    for i, item in enumerate(root.raw("pushes", list)):
+        p = Section(item, str(path), f"pushes[{i}].")
+        pushes.append(TipPushSpec(p.number("time_s", 0.0, duration),
+                                  p.number("force_n", -100.0, 100.0),
+                                  p.number("duration_s", 0.001, 10.0)))
+        p.finish()
+    value = root.integer("seed", 0, 2**31 - 1)
+    root.finish()
+    return Scenario(path.stem, description, duration, tuple(z0), stabilizer, reference,
+                    tuple(pushes), value if seed is None else seed, str(path))
+
+
+def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
+                   graph_file: Path = GRAPH_FILE) -> dict:
+    """Every node's parameters for this run: graph.yaml, then the scenario's values."""
+    params = load_yaml(graph_file)
+    for name, section in params.items():
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            raise ConfigError(f"{graph_file}: '{name}' must hold 'ros__parameters'")
+
+    def node(name: str) -> dict:
+        return params.setdefault(name, {"ros__parameters": {}})["ros__parameters"]
+
+    plant = node("plant")
+    plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,
+                 seed=scenario.seed, lockstep=lockstep, autostart=False, push_frame="arm_link")
+    if scenario.pushes:
+        plant["push_times_s"] = [p.time_s for p in scenario.pushes]
+        plant["push_forces_n"] = [v for p in scenario.pushes for v in (0.0, p.force_n, 0.0)]
+        plant["push_durations_s"] = [p.duration_s for p in scenario.pushes]
+    ref = scenario.reference
+    for name in ("tnmpc", "lmpc"):
+        node(name).update(reference=ref["type"],
+                          reference_amplitude_deg=ref.get("amplitude_deg", 30.0),
+                          reference_period_s=ref.get("period_s", 4.0))
+    node("supervisor")["stabilizer"] = scenario.stabilizer
+    node("recorder").update(output=str(bag_dir))
+    for name, section in params.items():
+        if name != "plant":
+            section["ros__parameters"]["use_sim_time"] = lockstep
+    return params
+
+
+def write_parameters(params: dict, path: Path) -> Path:
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    return path

@@ -1,0 +1,8 @@
+description: "6.2 robustness: balance for 10 s, push on the pendulum top at t = 5 s (lmpc)"
+duration_s: 10.0
+initial_state: [0.0, 0.0, 0.0, 0.0]
+stabilizer: lmpc
+reference: {type: upright}
+pushes:
+  - {time_s: 5.0, force_n: 0.7, duration_s: 0.1}
+seed: 4

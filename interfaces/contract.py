@@ -118,3 +118,8 @@ def message_class(name: str) -> type:
         return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
     except (ImportError, AttributeError):
         raise ValueError(f"message type {name!r} is not installed") from None
+
+
+def absolute_name(topic: Topic) -> str:
+    """The topic's name as recorded in a bag (absolute)."""
+    return topic.name if topic.name.startswith("/") else "/" + topic.name

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from interfaces.ros_env import configure_environment
@@ -95,6 +96,28 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from ros_ws.report import write_report
+
+    metrics = write_report(args.run_dir)
+    print(json.dumps(metrics, indent=2))
+    return 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from ros_ws.campaign import run_campaign
+    from ros_ws.launcher import LaunchError
+
+    try:
+        report = run_campaign(args.out)
+    except LaunchError as exc:
+        print(f"furuta campaign: {exc}", file=sys.stderr)
+        return 1
+    print(report.read_text())
+    print(f"report: {report}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta",
@@ -154,6 +177,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, help="noise seed (default: scenario's)")
     run.add_argument("--no-report", action="store_true", help="skip metrics and figures")
     run.set_defaults(func=_run)
+
+    campaign = sub.add_parser("campaign", help="run every paper scenario and write report.md")
+    campaign.add_argument("--out", default=None, help="folder (default bags/campaign-<UTC>)")
+    campaign.set_defaults(func=_campaign)
+
+    report = sub.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
+    report.add_argument("run_dir")
+    report.set_defaults(func=_report)
 
     node = sub.add_parser("node", help="start one node of the graph (the launcher uses this)")
     node.add_argument("name", choices=sorted(NODES))

@@ -75,6 +75,12 @@ class Graph:
 
     def start(self) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        import dataclasses
+
+        import yaml
+
+        (self.out_dir / "scenario.yaml").write_text(
+            yaml.safe_dump(dataclasses.asdict(self.scenario), sort_keys=False))
         params = write_parameters(run_parameters(self.scenario, self.bag_dir,
                                                  lockstep=not self.realtime),
                                   self.out_dir / "params.yaml")

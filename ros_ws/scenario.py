@@ -26,10 +26,10 @@ class Scenario:
     name: str
     description: str
     duration_s: float
-    initial_state: tuple[float, float, float, float]
+    initial_state: list[float]
     stabilizer: str
     reference: dict
-    pushes: tuple[TipPushSpec, ...] = field(default_factory=tuple)
+    pushes: list[TipPushSpec] = field(default_factory=list)
     seed: int = 0
     source: str = ""
 
@@ -79,8 +79,8 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         p.finish()
     value = root.integer("seed", 0, 2**31 - 1)
     root.finish()
-    return Scenario(path.stem, description, duration, tuple(z0), stabilizer, reference,
-                    tuple(pushes), value if seed is None else seed, str(path))
+    return Scenario(path.stem, description, duration, list(z0), stabilizer, reference,
+                    pushes, value if seed is None else seed, str(path))
 
 
 def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,

@@ -27,6 +27,7 @@ class BagMessage:
     log_time_ns: int
     data: bytes
     sequence: int
+    publish_time_ns: int = 0
 
 
 @dataclass
@@ -95,7 +96,8 @@ class BagReader:
                         contents.last_ns = max(contents.last_ns, record.log_time)
                         if wanted is None or info.name in wanted:
                             yield BagMessage(info.name, info.type_name, record.log_time,
-                                             bytes(record.data), record.sequence)
+                                             bytes(record.data), record.sequence,
+                                             record.publish_time)
             except (McapError, EOFError, ValueError, zlib.error, KeyError, OSError) as exc:
                 contents.problem = _describe(exc)
             except Exception as exc:  # corrupted bytes can raise anything while decoding
@@ -139,7 +141,7 @@ def repair(path: str | Path, output: str | Path | None = None) -> tuple[Path, Ba
         if msg.topic not in writer.topics:
             info = reader.contents.topics[msg.topic]
             writer.add_topic(info.name, info.type_name, info.qos)
-        writer.write(msg.topic, msg.data, msg.log_time_ns, msg.sequence)
+        writer.write(msg.topic, msg.data, msg.log_time_ns, msg.sequence, msg.publish_time_ns)
     for info in reader.contents.topics.values():      # keep declared topics without messages
         if info.name not in writer.topics:
             writer.add_topic(info.name, info.type_name, info.qos)

@@ -100,8 +100,9 @@ class RecorderNode(Node):
                     self.now_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
                 if bag_name is None:
                     continue
+                wall_ns = time.time_ns()
                 if not self.sim_time:
-                    self.now_ns = time.time_ns()
+                    self.now_ns = wall_ns
                 counts = self.counts[bag_name]
                 seq = info.get("publication_sequence_number")
                 if seq is not None:
@@ -109,7 +110,7 @@ class RecorderNode(Node):
                         counts.lost += seq - counts.last_sequence - 1
                     counts.last_sequence = seq
                 counts.received += 1
-                self.writer.write(bag_name, data, self.now_ns, counts.received)
+                self.writer.write(bag_name, data, self.now_ns, counts.received, wall_ns)
                 taken += 1
         return taken
 

@@ -116,10 +116,14 @@ class BagWriter:
         self.topics[name] = info
         return info
 
-    def write(self, topic: str, data: bytes, log_time_ns: int, sequence: int = 0) -> None:
+    def write(self, topic: str, data: bytes, log_time_ns: int, sequence: int = 0,
+              publish_time_ns: int | None = None) -> None:
+        """log_time: the graph's clock (sim time in lockstep); publish_time: when it arrived
+        (the recorder's wall clock), used for latency."""
         info = self.topics[topic]
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns, sequence=sequence)
+                                 publish_time=log_time_ns if publish_time_ns is None
+                                 else publish_time_ns, sequence=sequence)
         info.count += 1
         if self.first_ns is None or log_time_ns < self.first_ns:
             self.first_ns = log_time_ns

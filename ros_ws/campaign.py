@@ -1,0 +1,125 @@
+"""``furuta campaign``: every paper scenario, one folder each, and report.md beside the paper."""
+from __future__ import annotations
+
+import json
+import math
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from interfaces.config import REPO_ROOT
+from ros_ws.launcher import run
+from ros_ws.report import write_report
+from ros_ws.scenario import load_scenario
+
+PAPER_SCENARIOS = ("swing_up", "swing_up_push_inside", "swing_up_push_outside",
+                   "stabilize_tnmpc", "stabilize_lmpc", "tracking_tnmpc", "tracking_lmpc")
+
+
+def _fmt(value, digits: int = 2) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def _rows(m: dict[str, dict]) -> list[tuple[str, str, str, str]]:
+    """(claim, paper, ours, verdict) per paper claim."""
+    su, pin, pout = m["swing_up"], m["swing_up_push_inside"], m["swing_up_push_outside"]
+    tn, lm = m["stabilize_tnmpc"], m["stabilize_lmpc"]
+    ttn, tlm = m["tracking_tnmpc"], m["tracking_lmpc"]
+    bound = 0.577
+    rows = [
+        ("6.1 swing-up time from rest", "7.5 s",
+         f"{_fmt(su['swing_up_time_s'])} s ({_fmt((su['swing_up_time_s'] or math.nan) / bound)}x "
+         f"the 0.577 s minimum-time bound)",
+         su["swing_up_time_s"] is not None and su["swing_up_time_s"] < 7.5),
+        ("6.1 oscillations before capture", "≈ 4", f"{_fmt(su['swings'])} swing reversals",
+         su["swings"] is not None and su["swings"] <= 4),
+        ("6.1 push inside the zone (t = 30 s)", "no swing-up re-activation",
+         f"{pin['swing_up_reactivations']} re-activations, max |θ1| "
+         f"{_fmt(pin['max_abs_e_theta1_rad'])} rad",
+         pin["swing_up_reactivations"] == 0 and pin["recovered"]),
+        ("6.1 push out of the zone", "swing-up re-activates and recovers",
+         f"{pout['swing_up_reactivations']} re-activation(s), recovered: "
+         f"{_fmt(pout['recovered'])}",
+         pout["swing_up_reactivations"] >= 1 and pout["recovered"]),
+        ("6.2 max |e_θ1| after the push, T-NMPC vs LMPC", "1.10 vs 1.55 rad",
+         f"{_fmt(tn['max_abs_e_theta1_rad'], 3)} vs {_fmt(lm['max_abs_e_theta1_rad'], 3)} rad",
+         (tn["max_abs_e_theta1_rad"] or 9) < (lm["max_abs_e_theta1_rad"] or 0)),
+        ("6.2 max |e_θ̇1| after the push, T-NMPC vs LMPC", "1.26 vs 1.56 rad/s",
+         f"{_fmt(tn['max_abs_e_dtheta1_rad_s'], 3)} vs {_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s",
+         (tn["max_abs_e_dtheta1_rad_s"] or 9) < (lm["max_abs_e_dtheta1_rad_s"] or 0)),
+        ("6.2 constraints met", "yes",
+         f"violations: T-NMPC {tn['constraint_violations']}, LMPC {lm['constraint_violations']}",
+         tn["constraint_violations"] == 0),
+        ("6.3 T-NMPC tracking: max |θ1|", "≤ 2.5°", f"{_fmt(ttn['max_abs_theta1_deg'])}°",
+         (ttn["max_abs_theta1_deg"] or 99) <= 2.5),
+        ("6.3 T-NMPC tracking: max |θ̇1|", "≈ ≤ 5°/s", f"{_fmt(ttn['max_abs_dtheta1_deg_s'])}°/s",
+         (ttn["max_abs_dtheta1_deg_s"] or 99) <= 5.0),
+        ("6.3 arm tracking error, T-NMPC vs LMPC", "LMPC with visible error",
+         f"{_fmt(ttn['max_abs_tracking_error_deg'])}° vs {_fmt(tlm['max_abs_tracking_error_deg'])}°",
+         (ttn["max_abs_tracking_error_deg"] or 99) < (tlm["max_abs_tracking_error_deg"] or 0)),
+    ]
+    return [(a, b, c_, "reproduced" if ok else "NOT reproduced") for a, b, c_, ok in rows]
+
+
+def _parameters() -> str:
+    from control_nodes.lmpc import load_lmpc_design
+    from control_nodes.tnmpc import load_tnmpc_config
+    from interfaces.plant_params import load_plant_params
+
+    p = load_plant_params()
+    t = load_tnmpc_config(p)
+    lm = load_lmpc_design(p)
+    return (f"Plant: Table 1, physics {p.physics_rate_hz:g} Hz, control {p.control_rate_hz:g} Hz, "
+            f"push {p.push_force_n} N × {p.push_duration_s} s on the tip (6.2). "
+            f"T-NMPC: Ts = {t.nmpc.sample_time_s} s, N = {t.nmpc.horizon}, "
+            f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal "
+            f"{t.nmpc.terminal}, |τ0| ≤ {t.torque_limit_nm} N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, "
+            f"mass box {list(t.box.pendulum_mass_scale)}. LMPC: Ts = {lm.sample_time_s} s, "
+            f"N = {lm.horizon}, Γ = {lm.gamma}. Swing-up: fuzzy (Table 2 completed), |τ0| ≤ 3 N·m.")
+
+
+def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
+    lines = ["# Campaign report", "",
+             f"Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} from the bags in this "
+             "folder (`furuta report` recomputes any row).", "",
+             "| claim | paper | this run | |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c_} | {d} |" for a, b, c_, d in _rows(metrics)]
+    rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]
+    lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
+           if m.get("sensor_to_command_latency_ms_p99")]
+    lines += ["", f"Lockstep real-time factor: {min(rtf):.2f}–{max(rtf):.2f}. "
+              f"Sensor-to-command latency p99 (lockstep, at the recorder): up to {max(lat):.1f} ms.",
+              "", "Parameters: " + _parameters(), "",
+              "| scenario | swing-up s | max e_θ1 rad | max e_θ̇1 rad/s | switches | violations | "
+              "solve µs p50/p99 | RTF |", "|---|---|---|---|---|---|---|---|"]
+    for name, m in metrics.items():
+        lines.append(f"| [{name}]({name}/figure.png) | {_fmt(m['swing_up_time_s'])} | "
+                     f"{_fmt(m['max_abs_e_theta1_rad'], 3)} | {_fmt(m['max_abs_e_dtheta1_rad_s'], 3)}"
+                     f" | {m['mode_switches']} | {m['constraint_violations']} | "
+                     f"{_fmt(m['solve_time_us_p50'], 0)}/{_fmt(m['solve_time_us_p99'], 0)} | "
+                     f"{_fmt(m['real_time_factor'])} |")
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def run_campaign(out: Path | None = None, scenarios=PAPER_SCENARIOS) -> Path:
+    out = Path(out) if out else REPO_ROOT / "bags" / (
+        "campaign-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = {}
+    for i, name in enumerate(scenarios, 1):
+        scenario = load_scenario(name)
+        print(f"[{i}/{len(scenarios)}] {name}: {scenario.description}", flush=True)
+        start = time.monotonic()
+        result = run(scenario, out / name)
+        metrics[name] = write_report(result.out_dir)
+        print(f"      done in {time.monotonic() - start:.0f} s", flush=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    return write_campaign_report(out, metrics)

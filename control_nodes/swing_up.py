@@ -91,6 +91,24 @@ class EnergySwingUp:
         return min(max(tau, -self.torque_limit_nm), self.torque_limit_nm)
 
 
+@dataclass(frozen=True)
+class GuardedSwingUp:
+    """The fuzzy law, with an energy guard: above E > energy_guard_j it brakes by the energy law.
+
+    Table 2 says nothing about a bar that spins over the top (after a hard push): the fuzzy law
+    keeps pumping there. The energy law with E_ref = 0 removes the excess instead.
+    """
+
+    fuzzy: FuzzySwingUp
+    energy: EnergySwingUp
+    energy_guard_j: float
+
+    def torque(self, z: np.ndarray) -> float:
+        if self.energy.energy(z) > self.energy_guard_j:
+            return self.energy.torque(z)
+        return self.fuzzy.torque(z)
+
+
 def _fuzzy_table(sec: Section) -> FuzzyTable:
     limit = sec.positive("torque_limit_nm", 10.0)
     arm_gain = sec.number("arm_rate_gain_nms", 0.0, 10.0)
@@ -130,8 +148,17 @@ def _fuzzy_table(sec: Section) -> FuzzyTable:
 def load_swing_up(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_FILE
                   ) -> tuple[FuzzySwingUp, EnergySwingUp]:
     """Both swing-up controllers from swing_up.yaml (ConfigError names file and key)."""
+    fuzzy, energy, _ = load_swing_up_laws(plant, path)
+    return fuzzy, energy
+
+
+def load_swing_up_laws(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_FILE
+                       ) -> tuple[FuzzySwingUp, EnergySwingUp, GuardedSwingUp]:
+    """The fuzzy law, the energy law and the guarded fuzzy law the graph uses."""
     root = Section(load_yaml(path), str(path))
-    fuzzy = FuzzySwingUp(_fuzzy_table(root.section("fuzzy")))
+    fuzzy_section = root.section("fuzzy")
+    guard = fuzzy_section.number("energy_guard_j", 0.0, 10.0)
+    fuzzy = FuzzySwingUp(_fuzzy_table(fuzzy_section))
     e = root.section("energy")
     energy = EnergySwingUp(
         plant=plant,
@@ -145,4 +172,4 @@ def load_swing_up(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_FILE
     if fuzzy.table.torque_limit_nm > plant.torque_limit_nm:
         raise ConfigError(f"{path}: 'fuzzy.torque_limit_nm' exceeds the actuator's "
                           f"{plant.torque_limit_nm} N*m")
-    return fuzzy, energy
+    return fuzzy, energy, GuardedSwingUp(fuzzy, energy, guard)

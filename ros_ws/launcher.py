@@ -23,6 +23,7 @@ from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
+DISCOVERY_SETTLE_S = 1.0      # the graph view is complete before every writer knows its readers
 
 
 class LaunchError(RuntimeError):
@@ -156,6 +157,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         missing = _wait_connected(graph, probe, executor, stop)
         if missing:
             raise LaunchError(missing)
+        settle = time.monotonic() + DISCOVERY_SETTLE_S   # every writer matches its readers
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.05)
         client = probe.create_client(Trigger, c.START_SERVICE)
         if not client.wait_for_service(timeout_sec=30.0):
             raise LaunchError("node 'plant' never offered plant/start")

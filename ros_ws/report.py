@@ -20,6 +20,7 @@ from ros_ws.bag.reader import BagReader
 ARM_RATE_LIMIT_RAD_S = 15.0
 TORQUE_LIMIT_NM = 10.0
 ZONE_RAD = math.pi / 6
+TRACKING_SETTLE_S = 0.5   # tracking bounds are taken after the start-up transient
 
 
 def _ns(stamp) -> int:
@@ -37,6 +38,7 @@ class RunData:
     applied: np.ndarray              # torque applied over the period ending at t
     cmd_t: np.ndarray
     cmd: np.ndarray
+    proposals: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     events: list[tuple[float, str, str]] = field(default_factory=list)   # (t, mode, reason)
     solve_us: dict[str, list[float]] = field(default_factory=dict)
     tube_t: list[float] = field(default_factory=list)
@@ -55,6 +57,7 @@ def load_run(bag_dir: Path) -> RunData:
     sensor_wall: dict[int, int] = {}
     latency = []
     clock_wall = []
+    proposals: dict[str, list[tuple[float, float]]] = {}
     types = {c.absolute_name(t): t.type for t in c.ALL_TOPICS}
     for m in reader.messages():
         kind = types.get(m.topic)
@@ -77,6 +80,9 @@ def load_run(bag_dir: Path) -> RunData:
             values = {kv.key: kv.value for kv in msg.status[0].values}
             events.append((_ns(msg.header.stamp) / 1e9, values.get("mode", ""),
                            values.get("reason", "")))
+        elif m.topic.startswith("/controllers/") and m.topic.endswith("/torque"):
+            proposals.setdefault(m.topic.split("/")[2], []).append(
+                (_ns(msg.header.stamp) / 1e9, msg.effort[0]))
         elif m.topic.startswith("/controllers/") and m.topic.endswith("/diagnostics"):
             name = m.topic.split("/")[2]
             values = {kv.key: kv.value for kv in msg.status[0].values}
@@ -96,8 +102,8 @@ def load_run(bag_dir: Path) -> RunData:
     if len(clock_wall) > 1:
         sim = (clock_wall[-1][0] - clock_wall[0][0]) / 1e9
         wall = (clock_wall[-1][1] - clock_wall[0][1]) / 1e9
-    return RunData(a[:, 0], a[:, 1:5], a[:, 5], cmd[:, 0], cmd[:, 1], events, solve, tube_t,
-                   tube_u, latency, wall, sim, reader.contents.problem)
+    return RunData(a[:, 0], a[:, 1:5], a[:, 5], cmd[:, 0], cmd[:, 1], proposals, events, solve,
+                   tube_t, tube_u, latency, wall, sim, reader.contents.problem)
 
 
 def _percentile(values, q):
@@ -128,9 +134,11 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
         ref = ArmOscillation(load_plant_params(), math.radians(scenario["reference"]["amplitude_deg"]),
                              scenario["reference"]["period_s"])
         zr, _ = ref.at(run.t)
-        metrics["max_abs_tracking_error_deg"] = float(np.degrees(np.abs(run.z[:, 0] - zr[:, 0]).max()))
-        metrics["max_abs_theta1_deg"] = float(np.degrees(np.abs(theta1).max()))
-        metrics["max_abs_dtheta1_deg_s"] = float(np.degrees(np.abs(run.z[:, 3]).max()))
+        settled = run.t >= TRACKING_SETTLE_S
+        metrics["max_abs_tracking_error_deg"] = float(
+            np.degrees(np.abs(run.z[settled, 0] - zr[settled, 0]).max()))
+        metrics["max_abs_theta1_deg"] = float(np.degrees(np.abs(theta1[settled]).max()))
+        metrics["max_abs_dtheta1_deg_s"] = float(np.degrees(np.abs(run.z[settled, 3]).max()))
         e_theta1 = theta1 - zr[:, 1]
     else:
         metrics["max_abs_tracking_error_deg"] = None
@@ -146,8 +154,13 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
             k += 1
         in_stab[i] = mode == "stabilize"
     violations = int(np.count_nonzero(in_stab & (np.abs(run.z[:, 2]) > ARM_RATE_LIMIT_RAD_S)))
-    violations += int(np.count_nonzero(np.abs(run.cmd) > TORQUE_LIMIT_NM + 1e-9))
+    asked = run.proposals.get(scenario["stabilizer"], [])
+    stab_times = run.t[in_stab]
+    over = [t for t, u in asked if abs(u) > TORQUE_LIMIT_NM + 1e-9
+            and len(stab_times) and np.min(np.abs(stab_times - t - 0.01)) < 1e-6]
+    violations += len(over)
     metrics["constraint_violations"] = violations
+    metrics["torque_requests_over_limit"] = len(over)
     metrics["mode_switches"] = len(run.events)
     metrics["swing_up_reactivations"] = sum(1 for e in run.events
                                             if e[1] == "swing_up" and captured is not None

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from control_nodes.lmpc import DEFAULT_LMPC_FILE, LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation, Upright
 from control_nodes.ros.common import declare, diagnostics, run_node, stamp_ns, torque_msg
-from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
+from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
 from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, TubeNmpc, load_tnmpc_config
 from interfaces import contract as c
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
@@ -75,10 +75,10 @@ class SwingUpNode(ControllerNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy"))
-        fuzzy, energy = load_swing_up(self.plant, declare(self, "swing_up_file",
-                                                          str(DEFAULT_SWING_UP_FILE)))
-        self.law = fuzzy if which == "fuzzy" else energy
+        which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy", "table_only"))
+        fuzzy, energy, guarded = load_swing_up_laws(
+            self.plant, declare(self, "swing_up_file", str(DEFAULT_SWING_UP_FILE)))
+        self.law = {"fuzzy": guarded, "energy": energy, "table_only": fuzzy}[which]
 
     def compute(self, t, z, applied):
         return self.law.torque(z), (), {}

@@ -40,6 +40,7 @@ class SupervisorNode(Node):
         self.proposal_timeout_s = declare(self, "proposal_timeout_s", 0.5, lo=1e-4, hi=60.0)
         self.estimate_timeout_s = declare(self, "estimate_timeout_s", 0.5, lo=1e-4, hi=60.0)
         self.logic = Supervisor(settings, plant.control_period_s)
+        self.torque_limit_nm = plant.torque_limit_nm
         self.period_ns = round(plant.control_period_s * 1e9)
         self.cmd = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
         self.mode_pub = self.create_publisher(c.MODE.type, c.MODE.name, c.MODE.qos)
@@ -107,7 +108,8 @@ class SupervisorNode(Node):
         self._command(ns, decision)
 
     def _command(self, ns: int, decision: Decision) -> None:
-        self.cmd.publish(torque_msg(ns, decision.torque_nm))
+        limit = self.torque_limit_nm
+        self.cmd.publish(torque_msg(ns, min(max(decision.torque_nm, -limit), limit)))
         self.last_commanded_ns = ns
         if decision.switched:
             self.mode_pub.publish(String(data=decision.mode.value))

@@ -9,7 +9,7 @@ estimator:
     degraded_rate_std_rad_s: 0.5
 swing_up:
   ros__parameters:
-    controller: fuzzy                # fuzzy (the paper's) or energy (Astrom-Furuta)
+    controller: fuzzy                # fuzzy (the paper's, energy-guarded), table_only, energy
 tnmpc:
   ros__parameters: {}
 lmpc:

@@ -26,9 +26,13 @@
 # Table 2 has no arm input, and without it the arm spins up to 10-19 rad/s while pumping, faster
 # than any stabiliser here can catch the bar from (tests/test_controllers.py). With k = 0.1 the
 # bar is caught at ~2 s with the arm under 5 rad/s.
+# Also not in the paper: energy_guard_j. Table 2 has nothing for a bar spinning over the top
+# after a hard push, and the table keeps pumping there; when the bar's energy exceeds the upright
+# energy by this much, the graph's swing-up brakes with the energy law below instead.
 fuzzy:
   torque_limit_nm: 3.0
   arm_rate_gain_nms: 0.1
+  energy_guard_j: 0.03
   angle_error_domain_rad: [0.5235987755982988, 5.759586531581287]
   angle_error_sets: [NA, ND, NS, Z, PS, PD, PA]
   rate_error_domain_rad_s: [-15.0, 15.0]

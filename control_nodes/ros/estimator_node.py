@@ -1,4 +1,11 @@
-"""Estimator node: IMU and RTK samples are kept by stamp; the encoders' sample closes a period."""
+"""Estimator node: sensor samples are kept by stamp; a period is processed once all its are in.
+
+A period t_k is processed when the encoders' sample and every IMU/RTK sample due at t_k (from
+their rates) have arrived, or when a later period's encoders arrive, or after
+wait_for_sensors_s of wall time: so the estimate does not depend on the order in which the
+topics happen to be delivered (a replay reproduces it exactly), and a lost sample only delays
+its period by the timeout. IMU before RTK before encoders, in every period.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -22,16 +29,47 @@ class EstimatorNode(Node):
         self.estimator = StateEstimator(plant, EstimatorSettings(
             degraded_theta1_std_rad=theta1_std, degraded_rate_std_rad_s=rate_std))
         self.initialized = False
+        self.wait_for_sensors_s = declare(self, "wait_for_sensors_s", 0.05, lo=0.0, hi=10.0)
+        self.imu_period_ns = round(1e9 / plant.imu.rate_hz)
+        self.rtk_period_ns = round(1e9 / plant.rtk.rate_hz)
         self.pending: list = []      # IMU / RTK samples not yet used
+        self.encoders: dict[int, tuple] = {}   # stamp -> (msg, wall time of arrival)
         self.periods = 0
         self._was_degraded = False
         self.pub = self.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
         self.diag = self.create_publisher(c.ESTIMATOR_DIAGNOSTICS.type,
                                           c.ESTIMATOR_DIAGNOSTICS.name, c.ESTIMATOR_DIAGNOSTICS.qos)
-        self.create_subscription(c.IMU.type, c.IMU.name, self.pending.append, c.IMU.qos)
-        self.create_subscription(c.RTK.type, c.RTK.name, self.pending.append, c.RTK.qos)
+        self.create_subscription(c.IMU.type, c.IMU.name, self._on_sample, c.IMU.qos)
+        self.create_subscription(c.RTK.type, c.RTK.name, self._on_sample, c.RTK.qos)
         self.create_subscription(c.JOINT_STATES.type, c.JOINT_STATES.name, self._on_encoders,
                                  c.JOINT_STATES.qos)
+        from rclpy.clock import Clock, ClockType
+
+        self.create_timer(0.005, self._process_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_sample(self, msg) -> None:
+        self.pending.append(msg)
+        self._process_ready()
+
+    def _complete(self, ns: int) -> bool:
+        stamps_imu = {stamp_ns(m.header.stamp) for m in self.pending if isinstance(m, c.IMU.type)}
+        stamps_rtk = {stamp_ns(m.header.stamp) for m in self.pending if isinstance(m, c.RTK.type)}
+        imu_ok = ns % self.imu_period_ns != 0 or ns in stamps_imu
+        rtk_ok = ns % self.rtk_period_ns != 0 or ns in stamps_rtk
+        return imu_ok and rtk_ok
+
+    def _process_ready(self) -> None:
+        import time
+
+        while self.encoders:
+            ns = min(self.encoders)
+            msg, arrived = self.encoders[ns]
+            newer = len(self.encoders) > 1
+            waited = time.monotonic() - arrived > self.wait_for_sensors_s
+            if not (newer or waited or self._complete(ns)):
+                return
+            del self.encoders[ns]
+            self._process(msg, ns)
 
     def _use(self, msg, ns: int) -> None:
         est = self.estimator
@@ -48,8 +86,13 @@ class EstimatorNode(Node):
                 est.update_rtk((p.x, p.y, p.z), cov)
 
     def _on_encoders(self, msg) -> None:
+        import time
+
+        self.encoders[stamp_ns(msg.header.stamp)] = (msg, time.monotonic())
+        self._process_ready()
+
+    def _process(self, msg, ns: int) -> None:
         est = self.estimator
-        ns = stamp_ns(msg.header.stamp)
         values = (*msg.position[:2], *msg.velocity[:2], *msg.effort[:1])
         if len(values) < 5 or not est.accept(ns, values):
             return
@@ -58,6 +101,7 @@ class EstimatorNode(Node):
             self.initialized = True
         est.predict_to(ns, msg.effort[0])
         later = []
+        self.pending.sort(key=lambda m: (stamp_ns(m.header.stamp), not isinstance(m, c.IMU.type)))
         for sample in self.pending:
             sample_ns = stamp_ns(sample.header.stamp)
             if sample_ns > ns:

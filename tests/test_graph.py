@@ -1,0 +1,187 @@
+"""The whole graph: separate processes over Fast DDS, started by the launcher, in lockstep."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+
+from graph_tools import spin_until
+from interfaces import contract as c
+from ros_ws.bag.reader import BagReader
+from ros_ws.launcher import run
+from ros_ws.report import write_report
+from ros_ws.scenario import load_scenario
+
+FURUTA = str(Path(sys.executable).parent / "furuta")
+HANGING = [0.0, -math.pi, 0.0, 0.0]
+
+
+def scenario_file(tmp_path: Path, name: str, **fields) -> str:
+    data = {"description": name, "duration_s": 6.0, "initial_state": HANGING,
+            "stabilizer": "tnmpc", "reference": {"type": "upright"}, "pushes": [], "seed": 7}
+    data.update(fields)
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
+    scenario = load_scenario(scenario_file(tmp_path, name, **fields))
+    result = run(scenario, tmp_path / f"run_{name}", progress=False)
+    return write_report(result.out_dir)
+
+
+def test_swing_up_from_rest_and_balance(tmp_path):
+    m = run_scenario(tmp_path, "swing_up", duration_s=6.0)
+    print(f"\ngraph swing-up: {m['swing_up_time_s']} s, {m['swings']} reversals, "
+          f"RTF {m['real_time_factor']:.2f}, latency p99 {m['sensor_to_command_latency_ms_p99']:.1f} ms")
+    assert m["swing_up_time_s"] is not None and m["swing_up_time_s"] < 3.0
+    assert m["recovered"] and m["constraint_violations"] == 0
+    assert m["swing_up_reactivations"] == 0 and m["safe_actions"] == 0
+
+
+def test_push_inside_the_zone_does_not_reactivate_swing_up(tmp_path):
+    m = run_scenario(tmp_path, "inside", duration_s=8.0,
+                     pushes=[{"time_s": 5.0, "force_n": 0.4, "duration_s": 0.1}])
+    assert m["swing_up_reactivations"] == 0 and m["recovered"]
+    assert 0.05 < m["max_abs_e_theta1_rad"] < math.pi / 6
+
+
+def test_push_out_of_the_zone_reactivates_swing_up_and_recovers(tmp_path):
+    m = run_scenario(tmp_path, "outside", duration_s=14.0,
+                     pushes=[{"time_s": 5.0, "force_n": 3.0, "duration_s": 0.1}])
+    assert m["swing_up_reactivations"] >= 1 and m["recovered"]
+
+
+def test_tnmpc_beats_lmpc_on_the_push(tmp_path):
+    push = [{"time_s": 3.0, "force_n": 0.7, "duration_s": 0.1}]
+    ours = run_scenario(tmp_path, "tn", duration_s=6.0, initial_state=[0.0] * 4, pushes=push)
+    base = run_scenario(tmp_path, "lm", duration_s=6.0, initial_state=[0.0] * 4, pushes=push,
+                        stabilizer="lmpc")
+    print(f"\ngraph 6.2: T-NMPC {ours['max_abs_e_theta1_rad']:.3f} rad / "
+          f"{ours['max_abs_e_dtheta1_rad_s']:.3f} rad/s, LMPC {base['max_abs_e_theta1_rad']:.3f}"
+          f" / {base['max_abs_e_dtheta1_rad_s']:.3f}")
+    assert ours["recovered"] and base["recovered"]
+    assert ours["max_abs_e_theta1_rad"] < base["max_abs_e_theta1_rad"]
+    assert ours["max_abs_e_dtheta1_rad_s"] < base["max_abs_e_dtheta1_rad_s"]
+
+
+def test_tracking_bounds_hold(tmp_path):
+    m = run_scenario(tmp_path, "track", duration_s=8.0,
+                     initial_state=[-math.radians(30.0), 0.0, 0.0, 0.0],
+                     reference={"type": "arm_oscillation", "amplitude_deg": 30.0, "period_s": 4.0})
+    assert m["max_abs_theta1_deg"] <= 2.5 and m["max_abs_dtheta1_deg_s"] <= 5.0
+    assert m["max_abs_tracking_error_deg"] < 10.0
+
+
+def test_stale_estimate_triggers_the_safe_action(ros_context):
+    """The supervisor alone on a graph: the clock moves, no estimate comes."""
+    from control_nodes.ros.supervisor_node import SupervisorNode
+
+    sup = SupervisorNode(context=ros_context, parameter_overrides=[
+        Parameter("estimate_timeout_s", value=0.05)])
+    probe = Node("probe", context=ros_context)
+    clock = probe.create_publisher(c.CLOCK.type, c.CLOCK.name, c.CLOCK.qos)
+    commands, modes = [], []
+    probe.create_subscription(c.COMMAND.type, c.COMMAND.name, commands.append, c.COMMAND.qos)
+    probe.create_subscription(c.MODE.type, c.MODE.name, lambda m: modes.append(m.data), c.MODE.qos)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sup)
+    executor.add_node(probe)
+    assert spin_until(executor, lambda: clock.get_subscription_count() > 0, 10.0)
+    start = time.monotonic()
+    clock.publish(Clock(clock=c.COMMAND.type().header.stamp.__class__(sec=2, nanosec=0)))
+    assert spin_until(executor, lambda: bool(commands), 5.0)
+    elapsed = time.monotonic() - start
+    assert commands[0].effort[0] == 0.0
+    assert commands[0].header.stamp.sec == 2           # the command for the period the plant waits on
+    assert spin_until(executor, lambda: "safe" in modes, 2.0)
+    assert elapsed < 1.0
+    sup.destroy_node()
+    probe.destroy_node()
+
+
+def test_invalid_parameter_file_stops_the_node(tmp_path, ros_domain):
+    params = tmp_path / "bad.yaml"
+    params.write_text(yaml.safe_dump({"tnmpc": {"ros__parameters": {"reference_period_s": -1.0}}}))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    result = subprocess.run([FURUTA, "node", "tnmpc", "--ros-args", "--params-file", str(params)],
+                            capture_output=True, text=True, timeout=120, env=env)
+    assert result.returncode == 2
+    assert "parameter 'reference_period_s' = -1.0 is outside the allowed range" in result.stderr
+    assert "Traceback" not in result.stderr
+    bad = scenario_file(tmp_path, "bad", stabilizer="pid")
+    result = subprocess.run([FURUTA, "run", bad], capture_output=True, text=True, timeout=60,
+                            env=env)
+    assert result.returncode == 1 and "'stabilizer' = 'pid' is not one of" in result.stderr
+    result = subprocess.run([FURUTA, "run", "no_such_scenario"], capture_output=True, text=True,
+                            timeout=60, env=env)
+    assert result.returncode == 1 and "unknown scenario 'no_such_scenario'" in result.stderr
+
+
+def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_context, ros_domain):
+    """A run's sensor topics replayed (with /clock) into a fresh estimator and swing-up."""
+    from control_nodes.ros.controller_node import SwingUpNode
+    from control_nodes.ros.estimator_node import EstimatorNode
+
+    scenario = load_scenario(scenario_file(tmp_path, "replay_src", duration_s=3.0))
+    result = run(scenario, tmp_path / "src", progress=False)
+    recorded = BagReader(result.bag_dir).read_all()
+
+    def by_stamp(topic, kind):
+        out = {}
+        for m in recorded:
+            if m.topic == c.absolute_name(topic):
+                msg = deserialize_message(m.data, kind)
+                out[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = msg
+        return out
+
+    sim_time = [Parameter("use_sim_time", value=True)]
+    est = EstimatorNode(context=ros_context, parameter_overrides=sim_time)
+    swing = SwingUpNode(context=ros_context, parameter_overrides=sim_time)
+    got_est, got_prop = {}, {}
+    probe = Node("replay_probe", context=ros_context)
+    probe.create_subscription(c.ESTIMATE.type, c.ESTIMATE.name, lambda m: got_est.__setitem__(
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m), c.ESTIMATE.qos)
+    probe.create_subscription(c.SWING_UP_TORQUE.type, c.SWING_UP_TORQUE.name,
+                              lambda m: got_prop.__setitem__(
+                                  m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m),
+                              c.SWING_UP_TORQUE.qos)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for n in (est, swing, probe):
+        executor.add_node(n)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    player = subprocess.Popen([FURUTA, "replay", str(result.bag_dir), "--rate", "0.5", "--topics",
+                               "/sensors/joint_states", "/sensors/imu", "/sensors/rtk", "/clock",
+                               "--wait-for-subscribers", "1"], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    while player.poll() is None:
+        executor.spin_once(timeout_sec=0.005)
+    spin_until(executor, lambda: False, 1.0)
+    assert player.returncode == 0, player.stdout.read()
+    want_est = by_stamp(c.ESTIMATE, c.ESTIMATE.type)
+    want_prop = by_stamp(c.SWING_UP_TORQUE, c.SWING_UP_TORQUE.type)
+    common = sorted(set(want_est) & set(got_est))
+    assert len(common) > 0.95 * len(want_est)
+    worst = max(np.abs(np.subtract([*got_est[k].position, *got_est[k].velocity],
+                                   [*want_est[k].position, *want_est[k].velocity])).max()
+                for k in common)
+    worst_u = max(abs(got_prop[k].effort[0] - want_prop[k].effort[0])
+                  for k in sorted(set(want_prop) & set(got_prop)))
+    print(f"\nreplay: {len(common)} estimates compared, largest difference {worst:.2e}; "
+          f"proposals {worst_u:.2e} N*m")
+    assert worst == 0.0 and worst_u == 0.0
+    for n in (est, swing, probe):
+        n.destroy_node()

@@ -32,9 +32,10 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from benchmarks import bench_controllers
+    from benchmarks import bench_bag, bench_controllers, bench_graph
 
-    return bench_controllers.main(args.extra)
+    which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag}
+    return which[args.which].main(args.extra)
 
 
 def _record(args: argparse.Namespace) -> int:
@@ -192,6 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss); "
                                          "further options go to the script, e.g. --horizons 20")
+    bench.add_argument("which", nargs="?", default="controllers",
+                       choices=("controllers", "graph", "bag"))
     bench.set_defaults(func=_bench, takes_extra=True)
     plant.set_defaults(takes_extra=True)
     return parser

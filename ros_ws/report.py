@@ -44,6 +44,7 @@ class RunData:
     tube_t: list[float] = field(default_factory=list)
     tube_u_upper: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
+    plant: dict = field(default_factory=dict)        # the plant's last diagnostics
     wall_s: float = 0.0
     sim_s: float = 0.0
     problem: str = ""
@@ -58,6 +59,7 @@ def load_run(bag_dir: Path) -> RunData:
     latency = []
     clock_wall = []
     proposals: dict[str, list[tuple[float, float]]] = {}
+    plant_diag: dict = {}
     types = {c.absolute_name(t): t.type for t in c.ALL_TOPICS}
     for m in reader.messages():
         kind = types.get(m.topic)
@@ -76,6 +78,8 @@ def load_run(bag_dir: Path) -> RunData:
             cmds.append((ns / 1e9, msg.effort[0] if msg.effort else float("nan")))
             if ns in sensor_wall and m.publish_time_ns:
                 latency.append((m.publish_time_ns - sensor_wall[ns]) / 1e6)
+        elif m.topic == c.absolute_name(c.PLANT_DIAGNOSTICS):
+            plant_diag = {kv.key: kv.value for kv in msg.status[0].values}
         elif m.topic == c.absolute_name(c.SUPERVISOR_EVENTS):
             values = {kv.key: kv.value for kv in msg.status[0].values}
             events.append((_ns(msg.header.stamp) / 1e9, values.get("mode", ""),
@@ -102,8 +106,10 @@ def load_run(bag_dir: Path) -> RunData:
     if len(clock_wall) > 1:
         sim = (clock_wall[-1][0] - clock_wall[0][0]) / 1e9
         wall = (clock_wall[-1][1] - clock_wall[0][1]) / 1e9
-    return RunData(a[:, 0], a[:, 1:5], a[:, 5], cmd[:, 0], cmd[:, 1], proposals, events, solve,
-                   tube_t, tube_u, latency, wall, sim, reader.contents.problem)
+    return RunData(t=a[:, 0], z=a[:, 1:5], applied=a[:, 5], cmd_t=cmd[:, 0], cmd=cmd[:, 1],
+                   proposals=proposals, events=events, solve_us=solve, tube_t=tube_t,
+                   tube_u_upper=tube_u, latency_ms=latency, plant=plant_diag, wall_s=wall,
+                   sim_s=sim, problem=reader.contents.problem)
 
 
 def _percentile(values, q):
@@ -170,8 +176,13 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
     solve = run.solve_us.get(scenario["stabilizer"], [])
     metrics["solve_time_us_p50"] = _percentile(solve, 50)
     metrics["solve_time_us_p99"] = _percentile(solve, 99)
-    metrics["sensor_to_command_latency_ms_p50"] = _percentile(run.latency_ms, 50)
-    metrics["sensor_to_command_latency_ms_p99"] = _percentile(run.latency_ms, 99)
+    # measured by the plant: its samples published -> the command for them arrived (wall)
+    for q in ("50", "99"):
+        value = run.plant.get(f"latency_ms_p{q}")
+        metrics[f"sensor_to_command_latency_ms_p{q}"] = (float(value) if value not in (None, "nan")
+                                                         else None)
+    metrics["missed_periods"] = int(run.plant.get("missed_periods", 0))
+    metrics["periods"] = int(run.plant.get("periods", 0))
     metrics["real_time_factor"] = run.sim_s / run.wall_s if run.wall_s > 0 else None
     return metrics
 

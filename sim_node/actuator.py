@@ -50,6 +50,11 @@ class Actuator:
         self._torque_nm, self._stamp_s = torque_nm, stamp_s
         return ""
 
+    @property
+    def last_stamp_s(self) -> float:
+        """Stamp of the last accepted command (−inf before the first)."""
+        return self._stamp_s
+
     def fresh(self, now_s: float) -> bool:
         return now_s - self._stamp_s <= self.timeout_s + 1e-9
 

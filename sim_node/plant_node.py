@@ -94,6 +94,10 @@ class PlantNode(Node):
         self.started = False
         self.finished = False
         self.lockstep_timeouts = 0
+        self._commander, self._commander_checked = False, -1.0
+        self._published_wall: dict[int, float] = {}   # period stamp -> wall time of its samples
+        self.latencies_ms: list[float] = []           # samples published -> command for them
+        self.missed_periods = 0                       # periods stepped without their command
         self._waiting_since = 0.0
         self._wall_start = 0.0
         self._next_diag_ns = 0
@@ -115,7 +119,7 @@ class PlantNode(Node):
             return
         if not self.lockstep:
             self._advance()
-        elif self.count_publishers(c.COMMAND.name) == 0:
+        elif not self._has_commander():
             self._advance()
         elif time.monotonic() - self._waiting_since > self.lockstep_timeout_s:
             self.lockstep_timeouts += 1
@@ -123,6 +127,14 @@ class PlantNode(Node):
                 f"no command for t = {self.sim.now_s:.3f} s within {self.lockstep_timeout_s} s "
                 "(wall): stepping on the actuator's watchdog", throttle_duration_sec=1.0)
             self._advance()
+
+    def _has_commander(self) -> bool:
+        """Is anyone publishing commands? A graph query, so asked at most every 0.2 s."""
+        now = time.monotonic()
+        if now >= self._commander_checked + 0.2:
+            self._commander = self.count_publishers(c.COMMAND.name) > 0
+            self._commander_checked = now
+        return self._commander
 
     def _on_start_request(self, _request: Trigger.Request,
                           response: Trigger.Response) -> Trigger.Response:
@@ -140,6 +152,8 @@ class PlantNode(Node):
         self._waiting_since = time.monotonic()
 
     def _advance(self) -> None:
+        if self._commander and self.sim.actuator.last_stamp_s < self.sim.now_s - 1e-9:
+            self.missed_periods += 1
         samples = self.sim.advance_period()
         self._publish_clock()
         self._publish_samples(samples)
@@ -165,6 +179,9 @@ class PlantNode(Node):
             self.get_logger().warning("torque command without effort[0]: ignored")
             return
         stamp = stamp_ns(msg.header.stamp)
+        sent = self._published_wall.pop(stamp, None)
+        if sent is not None:
+            self.latencies_ms.append((time.monotonic() - sent) * 1e3)
         reason = self.sim.actuator.command(float(msg.effort[0]), stamp / NS_PER_S, self.sim.now_s)
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}")
@@ -191,6 +208,10 @@ class PlantNode(Node):
         self._send(c.CLOCK, Clock(clock=stamp_msg(self.sim.now_ns)))
 
     def _publish_samples(self, samples: list[Sample]) -> None:
+        self._published_wall[self.sim.now_ns] = time.monotonic()
+        if len(self._published_wall) > 100:
+            for old in sorted(self._published_wall)[:-50]:
+                del self._published_wall[old]
         for sample in samples:
             reading = sample.reading
             if isinstance(reading, EncoderReading):
@@ -212,7 +233,12 @@ class PlantNode(Node):
                   "lockstep_timeouts": self.lockstep_timeouts,
                   "real_time_factor": f"{self.real_time_factor:.2f}",
                   "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",
-                  "pushes": len(self.sim.pushes)}
+                  "pushes": len(self.sim.pushes), "missed_periods": self.missed_periods,
+                  "latency_ms_p50": f"{np.percentile(self.latencies_ms, 50):.3f}"
+                  if self.latencies_ms else "nan",
+                  "latency_ms_p99": f"{np.percentile(self.latencies_ms, 99):.3f}"
+                  if self.latencies_ms else "nan", "periods": self.sim.step_index
+                  // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)
         status = DiagnosticStatus(

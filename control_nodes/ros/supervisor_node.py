@@ -62,7 +62,7 @@ class SupervisorNode(Node):
             self.create_subscription(topic.type, topic.name,
                                      lambda m, n=name: self._on_proposal(n, m), topic.qos)
         self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
-        self.create_timer(0.002, self._watchdog, clock=self._wall_clock())
+        self.create_timer(0.005, self._watchdog, clock=self._wall_clock())
         self.mode_pub.publish(String(data=self.logic.mode.value))
 
     def _wall_clock(self):

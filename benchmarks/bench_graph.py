@@ -1,0 +1,49 @@
+"""The whole graph's speed: lockstep real-time factor, and real-time latency and missed periods.
+
+Runs stabilize_tnmpc (10 s, a push at 5 s) through the launcher, every node its own process:
+once in lockstep, once in real time. Latency is measured by the plant itself: from publishing
+a period's sensor samples to the arrival of the command stamped for them (wall clock).
+Targets: lockstep real-time factor ≥ 3; real time: latency p99 ≤ 5 ms, < 1 % periods missed.
+Exits 1 when a target is missed.
+"""
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+from ros_ws.launcher import run
+from ros_ws.report import write_report
+from ros_ws.scenario import load_scenario
+
+
+def main(argv: list[str] | None = None) -> int:
+    scenario = load_scenario("stabilize_tnmpc")
+    rows, failures = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for mode in ("lockstep", "realtime"):
+            result = run(scenario, Path(tmp) / mode, realtime=mode == "realtime", progress=False)
+            m = write_report(result.out_dir)
+            rows.append((mode, m))
+    lock, real = rows[0][1], rows[1][1]
+    print("| mode | real-time factor | latency p50 ms | latency p99 ms | missed periods |")
+    print("|---|---|---|---|---|")
+    for mode, m in rows:
+        print(f"| {mode} | {m['real_time_factor']:.2f} | {m['sensor_to_command_latency_ms_p50']:.2f}"
+              f" | {m['sensor_to_command_latency_ms_p99']:.2f} | {m['missed_periods']} of "
+              f"{m['periods']} |")
+    if lock["real_time_factor"] < 3.0:
+        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
+    if real["sensor_to_command_latency_ms_p99"] > 5.0:
+        failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f} > 5 ms")
+    if real["missed_periods"] > 0.01 * real["periods"]:
+        failures.append(f"{real['missed_periods']} missed periods >= 1 %")
+    if failures:
+        print("MISSED: " + "; ".join(failures))
+        return 1
+    print("all targets met")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

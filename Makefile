@@ -18,7 +18,7 @@ setup: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/furuta check
-	$(BIN)/furuta plant --duration 10 --initial-state 0 0.05 0 0
+	$(BIN)/furuta campaign
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

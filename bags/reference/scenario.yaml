@@ -1,0 +1,15 @@
+name: reference_run
+description: 'the committed reference run (bags/reference): swing-up from rest and
+  balance, 6 s'
+duration_s: 6.0
+initial_state:
+- 0.0
+- -3.141592653589793
+- 0.0
+- 0.0
+stabilizer: tnmpc
+reference:
+  type: upright
+pushes: []
+seed: 1
+source: /work/main/ros_ws/scenarios/reference_run.yaml

@@ -1,0 +1,7 @@
+description: "the committed reference run (bags/reference): swing-up from rest and balance, 6 s"
+duration_s: 6.0
+initial_state: [0.0, -3.141592653589793, 0.0, 0.0]
+stabilizer: tnmpc
+reference: {type: upright}
+pushes: []
+seed: 1

@@ -8,6 +8,7 @@ Exits 1 when a target is missed.
 """
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -24,6 +25,8 @@ def main(argv: list[str] | None = None) -> int:
         for mode in ("lockstep", "realtime"):
             result = run(scenario, Path(tmp) / mode, realtime=mode == "realtime", progress=False)
             m = write_report(result.out_dir)
+            cpu = json.loads((result.out_dir / "cpu.json").read_text())
+            m["cpu_share"] = {n: v / cpu["wall_s"] for n, v in cpu["cpu_s"].items()}
             rows.append((mode, m))
     lock, real = rows[0][1], rows[1][1]
     print("| mode | real-time factor | latency p50 ms | latency p99 ms | missed periods |")
@@ -32,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {mode} | {m['real_time_factor']:.2f} | {m['sensor_to_command_latency_ms_p50']:.2f}"
               f" | {m['sensor_to_command_latency_ms_p99']:.2f} | {m['missed_periods']} of "
               f"{m['periods']} |")
+    shares = ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(lock["cpu_share"].items()))
+    print(f"CPU per node, lockstep (of one core, includes start-up): {shares}")
     if lock["real_time_factor"] < 3.0:
         failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
     if real["sensor_to_command_latency_ms_p99"] > 5.0:

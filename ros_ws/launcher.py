@@ -7,6 +7,7 @@ run's report.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -96,6 +97,18 @@ class Graph:
 
     def dead(self) -> list[str]:
         return [n for n, p in self.procs.items() if p.poll() is not None and n != "plant"]
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """User + system CPU time of each live node process so far (from /proc)."""
+        tick = os.sysconf("SC_CLK_TCK")
+        out = {}
+        for name, proc in self.procs.items():
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                continue
+        return out
 
     def stop(self) -> dict[str, int]:
         for name, proc in self.procs.items():
@@ -187,6 +200,10 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
                               f"{graph.last_log_line('plant')}")
     finally:
         wall = time.monotonic() - wall_start
+        cpu = graph.cpu_seconds()
+        if graph.out_dir.is_dir():
+            (graph.out_dir / "cpu.json").write_text(json.dumps(
+                {"wall_s": wall, "cpu_s": cpu}, indent=2))
         codes = graph.stop()
         executor.shutdown()
         probe.destroy_node()

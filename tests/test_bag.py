@@ -270,3 +270,38 @@ def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
           f"{STRESS_DURATION_S} s; {pub.stdout.splitlines()[0]}; written {sum(written.values())}")
     assert rec.returncode == 0, out
     assert written == sent
+
+
+class _FakeHandle:
+    def __init__(self, items):
+        self.items = list(items)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_):
+        return False
+
+    def take_message(self, *_):
+        return self.items.pop(0) if self.items else None
+
+
+class _FakeSub:
+    def __init__(self, topic, items):
+        self.topic_name, self.msg_type, self.handle = topic, None, _FakeHandle(items)
+
+
+def test_recorder_counts_messages_lost_upstream_and_exits_nonzero(ros_context, tmp_path):
+    """Gaps in the publisher's sequence numbers are loss the recorder reports."""
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")),
+        Parameter("topics", value=["sensors/joint_states"])])
+    data = serialize_message(joint_state_msg(0, [0.0, 0.0], [0, 0], [0, 0]))
+    seqs = [1, 2, 3, 7, 8, 10]
+    recorder._subs = [(_FakeSub("sensors/joint_states",
+                                [(data, {"publication_sequence_number": s}) for s in seqs]),
+                       "/sensors/joint_states")]
+    assert recorder.poll() == len(seqs)
+    assert recorder.lost == 4 and "LOST 4" in recorder.summary()
+    recorder.close()
+    recorder.destroy_node()

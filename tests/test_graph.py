@@ -185,3 +185,27 @@ def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_contex
     assert worst == 0.0 and worst_u == 0.0
     for n in (est, swing, probe):
         n.destroy_node()
+
+
+def test_run_bag_opens_in_rosbags_and_mcap_with_every_topic(tmp_path):
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    scenario = load_scenario(scenario_file(tmp_path, "formats", duration_s=2.0))
+    bag = run(scenario, tmp_path / "formats_run", progress=False).bag_dir
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        seen = {}
+        for con, _, raw in reader.messages():
+            reader.deserialize(raw, con.msgtype)
+            seen[con.topic] = seen.get(con.topic, 0) + 1
+    expected = {"/clock", "/sensors/joint_states", "/sensors/imu", "/sensors/rtk",
+                "/sim/true_state", "/plant/torque_command", "/estimator/state",
+                "/controllers/swing_up/torque", "/controllers/tnmpc/torque", "/supervisor/mode"}
+    assert expected <= set(seen)
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        count = 0
+        for schema, _, message in make_reader(f).iter_messages():
+            deserialize_message(message.data, c.message_class(schema.name))
+            count += 1
+    assert count == sum(seen.values())

@@ -65,10 +65,14 @@ class PlayerNode(Node):
                           if publish_clock else None)
         self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})
 
-    def wait_for_subscribers(self, count: int, timeout_s: float) -> bool:
+    def wait_for_subscribers(self, count: int, timeout_s: float, settle_s: float = 1.0) -> bool:
+        """Until every topic has ``count`` subscribers, then ``settle_s`` more: a writer sees
+        its reader before the reader has finished matching it, and the first message would
+        be lost."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if all(p.get_subscription_count() >= count for p in self.publishers_by_topic.values()):
+                time.sleep(settle_s)
                 return True
             time.sleep(0.02)
         return False

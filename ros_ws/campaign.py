@@ -94,7 +94,7 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
     lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
            if m.get("sensor_to_command_latency_ms_p99")]
     lines += ["", f"Lockstep real-time factor: {min(rtf):.2f}–{max(rtf):.2f}. "
-              f"Sensor-to-command latency p99 (lockstep, at the recorder): up to {max(lat):.1f} ms.",
+              f"Sensor-to-command latency p99 (measured by the plant): up to {max(lat):.1f} ms.",
               "", "Parameters: " + _parameters(), "",
               "| scenario | swing-up s | max e_θ1 rad | max e_θ̇1 rad/s | switches | violations | "
               "solve µs p50/p99 | RTF |", "|---|---|---|---|---|---|---|---|"]

@@ -114,7 +114,7 @@ class RecorderNode(Node):
                 taken += 1
         return taken
 
-    def spin(self, should_stop, idle_sleep_s: float = 0.002) -> None:
+    def spin(self, should_stop, idle_sleep_s: float = 0.005) -> None:
         """Poll until should_stop(); then drain what is already queued."""
         while not should_stop() and rclpy.ok(context=self.context):
             if not self.poll():

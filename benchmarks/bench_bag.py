@@ -20,6 +20,7 @@ import numpy as np
 
 from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.bag.reader import BagReader
+from benchmarks.verdict import verdict
 
 RATES = (2000, 4000, 6400, 8000, 10000, 12000)
 TARGET_RATE = 6400
@@ -90,11 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         failures.append(f"recorder lossless only to {best} msg/s < {TARGET_RATE}")
     if p99 > 2.0:
         failures.append(f"replay p99 deviation {p99:.2f} ms > 2 ms")
-    if failures:
-        print("MISSED: " + "; ".join(failures))
-        return 1
-    print("all targets met")
-    return 0
+    return verdict(failures)
 
 
 if __name__ == "__main__":

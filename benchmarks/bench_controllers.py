@@ -25,6 +25,7 @@ from control_nodes.rti import NominalRti, build_rti_functions
 from control_nodes.swing_up import load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.plant_params import load_plant_params
+from benchmarks.verdict import verdict
 
 DURATION_S = 3.0
 Z0 = [0.0, 0.3, 0.0, 0.0]
@@ -202,11 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     print(row("LMPC step", simple["lmpc"]))
     print(row("fuzzy swing-up step", simple["fuzzy"]))
     print()
-    if failures:
-        print("MISSED: " + "; ".join(failures))
-        return 1
-    print("all targets met")
-    return 0
+    return verdict(failures)
 
 
 if __name__ == "__main__":

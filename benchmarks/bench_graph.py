@@ -16,6 +16,7 @@ from pathlib import Path
 from ros_ws.launcher import run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
+from benchmarks.verdict import verdict
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,11 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f} > 5 ms")
     if real["missed_periods"] > 0.01 * real["periods"]:
         failures.append(f"{real['missed_periods']} missed periods >= 1 %")
-    if failures:
-        print("MISSED: " + "; ".join(failures))
-        return 1
-    print("all targets met")
-    return 0
+    return verdict(failures)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
-DISCOVERY_SETTLE_S = 1.0      # the graph view is complete before every writer knows its readers
+DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
 
 
 class LaunchError(RuntimeError):
@@ -48,11 +48,13 @@ def default_out_dir(scenario: Scenario) -> Path:
 def _expected(scenario: Scenario) -> list[tuple[str, str, int]]:
     """(kind, topic, count) the graph must show before the plant starts."""
     stab = c.PROPOSALS[scenario.stabilizer].name
-    return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2),
+    return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
             ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
-            ("pub", c.SWING_UP_TORQUE.name, 1), ("pub", stab, 1), ("sub", stab, 2),
-            ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2),
-            ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1)]
+            ("pub", c.SWING_UP_TORQUE.name, 1), ("sub", c.SWING_UP_TORQUE.name, 2),
+            ("pub", stab, 1), ("sub", stab, 2),
+            ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2), ("pub", c.MODE.name, 1),
+            ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1),
+            ("sub", c.CLOCK.name, 6)]
 
 
 class Graph:

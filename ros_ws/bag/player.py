@@ -99,7 +99,18 @@ class PlayerNode(Node):
             self.publishers_by_topic[msg.topic].publish(msg.data)
             self.stats.lateness_s.append(time.monotonic() - due)
             self.stats.published[msg.topic] += 1
+        self.flush()
         return self.stats
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until every reliable reader acknowledged what was sent: destroying a writer
+        drops samples still in flight."""
+        from rclpy.duration import Duration
+
+        ok = True
+        for pub in self.publishers_by_topic.values():
+            ok = pub.wait_for_all_acked(Duration(seconds=timeout_s)) and ok
+        return ok
 
 
 def _time(ns: int):

@@ -1,9 +1,9 @@
-# The same two-command set-up as the README, on a Python 3.11 base image.
+# The README's commands on a Python 3.11 base image: `make demo` (default) or `make test`.
+#   docker build -f docker/Dockerfile -t furuta . && docker run --rm furuta [make test]
 FROM python:3.11-slim-bookworm
-RUN apt-get update && apt-get install -y --no-install-recommends make gcc g++ git \
+RUN apt-get update && apt-get install -y --no-install-recommends make gcc g++ \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /furuta
 COPY . .
 ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-RUN make setup
 CMD ["make", "demo"]

@@ -191,8 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("name", choices=sorted(NODES))
     node.set_defaults(func=_node, takes_extra=True)
 
-    bench = sub.add_parser("bench", help="controller step-time benchmark (exits 1 on a miss); "
-                                         "further options go to the script, e.g. --horizons 20")
+    bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, bag; exit 1 "
+                                         "on a missed target (e.g. bench controllers --horizons 20)")
     bench.add_argument("which", nargs="?", default="controllers",
                        choices=("controllers", "graph", "bag"))
     bench.set_defaults(func=_bench, takes_extra=True)

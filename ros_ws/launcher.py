@@ -45,8 +45,9 @@ def default_out_dir(scenario: Scenario) -> Path:
     return REPO_ROOT / "bags" / f"{scenario.name}-{stamp}"
 
 
-def _expected(scenario: Scenario) -> list[tuple[str, str, int]]:
-    """(kind, topic, count) the graph must show before the plant starts."""
+def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
+    """(kind, topic, count) the graph must show before the plant starts (the /clock readers:
+    every use_sim_time node's, the supervisor's, the recorder's and this launcher's)."""
     stab = c.PROPOSALS[scenario.stabilizer].name
     return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
             ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
@@ -54,7 +55,7 @@ def _expected(scenario: Scenario) -> list[tuple[str, str, int]]:
             ("pub", stab, 1), ("sub", stab, 2),
             ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2), ("pub", c.MODE.name, 1),
             ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1),
-            ("sub", c.CLOCK.name, 6)]
+            ("sub", c.CLOCK.name, 3 if realtime else 7)]
 
 
 class Graph:
@@ -223,7 +224,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
 def _wait_connected(graph: Graph, probe, executor, stop) -> str:
     """'' when the graph is connected, else what is missing (after CONNECT_TIMEOUT_S)."""
     deadline = time.monotonic() + CONNECT_TIMEOUT_S
-    expected = _expected(graph.scenario)
+    expected = _expected(graph.scenario, graph.realtime)
     while time.monotonic() < deadline and not stop["flag"]:
         executor.spin_once(timeout_sec=0.1)
         dead = [n for n, p in graph.procs.items() if p.poll() is not None]

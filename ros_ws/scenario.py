@@ -107,6 +107,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
                           reference_amplitude_deg=ref.get("amplitude_deg", 30.0),
                           reference_period_s=ref.get("period_s", 4.0))
     node("supervisor")["stabilizer"] = scenario.stabilizer
+    if not lockstep:   # wall-clock timeouts of the order of one control period
+        node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
+                                  watchdog_period_s=0.002)
     node("recorder").update(output=str(bag_dir))
     for name, section in params.items():
         if name != "plant":

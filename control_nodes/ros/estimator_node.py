@@ -45,7 +45,7 @@ class EstimatorNode(Node):
                                  c.JOINT_STATES.qos)
         from rclpy.clock import Clock, ClockType
 
-        self.create_timer(0.005, self._process_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.02, self._process_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_sample(self, msg) -> None:
         self.pending.append(msg)

@@ -62,7 +62,8 @@ class SupervisorNode(Node):
             self.create_subscription(topic.type, topic.name,
                                      lambda m, n=name: self._on_proposal(n, m), topic.qos)
         self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
-        self.create_timer(0.005, self._watchdog, clock=self._wall_clock())
+        watchdog_s = declare(self, "watchdog_period_s", 0.02, lo=1e-4, hi=1.0)
+        self.create_timer(watchdog_s, self._watchdog, clock=self._wall_clock())
         self.mode_pub.publish(String(data=self.logic.mode.value))
 
     def _wall_clock(self):

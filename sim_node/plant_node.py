@@ -315,7 +315,7 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
     rclpy.init(args=args)
-    node = None
+    node = executor = None
     try:
         node = PlantNode()
         from rclpy.experimental import EventsExecutor
@@ -334,7 +334,6 @@ def main(args: list[str] | None = None) -> int:
             print(node.summary(), flush=True)
         return 130
     finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        from control_nodes.ros.common import close_node
+
+        close_node(node, executor)

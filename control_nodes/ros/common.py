@@ -86,7 +86,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
-    node = None
+    node = executor = None
     try:
         node = factory()
         executor = make_executor()
@@ -98,7 +98,18 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         print(f"furuta: {exc}", file=sys.stderr, flush=True)
         return 2
     finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        close_node(node, executor)
+
+
+def close_node(node, executor) -> None:
+    """Executor first, then node, then rclpy: destroying a node an executor still holds can
+    hang the process at exit."""
+    if executor is not None:
+        try:
+            executor.shutdown(timeout_sec=2.0)
+        except Exception:  # an executor that is already gone needs no shutdown
+            pass
+    if node is not None:
+        node.destroy_node()
+    if rclpy.ok():
+        rclpy.shutdown()

@@ -110,6 +110,7 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     if not lockstep:   # wall-clock timeouts of the order of one control period
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
                                   watchdog_period_s=0.002)
+        node("estimator")["wait_for_sensors_s"] = 0.004
     node("recorder").update(output=str(bag_dir))
     for name, section in params.items():
         if name != "plant":

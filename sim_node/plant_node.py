@@ -32,7 +32,6 @@ from sim_node.sensors import EncoderReading, ImuReading, RtkReading
 from sim_node.simulation import NS_PER_S, PlantSimulation, Sample, TrueState
 
 HANGING_AT_REST = [0.0, math.pi, 0.0, 0.0]
-FREE_RUN_BATCH = 5     # lockstep periods per 5 ms tick when nobody commands (the plant alone)
 
 
 def stamp_msg(stamp_ns: int) -> Time:
@@ -103,9 +102,9 @@ class PlantNode(Node):
         self._wall_start = 0.0
         self._next_diag_ns = 0
         period = self.params.control_period_s
-        # Lockstep: a 5 ms poll for start, free-run and the command timeout (commands themselves
-        # advance the plant from their callback); free-run advances FREE_RUN_BATCH periods a tick.
-        self._timer = self.create_timer(0.005 if self.lockstep else period, self._tick)
+        # Lockstep: a 1 ms poll for start, free-run and the command timeout (commands themselves
+        # advance the plant from their callback).
+        self._timer = self.create_timer(0.001 if self.lockstep else period, self._tick)
         self.get_logger().info(
             f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
             f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
@@ -123,9 +122,7 @@ class PlantNode(Node):
         if not self.lockstep:
             self._advance()
         elif not self._has_commander():
-            for _ in range(FREE_RUN_BATCH):
-                if not self.finished:
-                    self._advance()
+            self._advance()
         elif time.monotonic() - self._waiting_since > self.lockstep_timeout_s:
             self.lockstep_timeouts += 1
             self.get_logger().warning(

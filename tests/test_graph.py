@@ -174,6 +174,12 @@ def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_contex
     want_est = by_stamp(c.ESTIMATE, c.ESTIMATE.type)
     want_prop = by_stamp(c.SWING_UP_TORQUE, c.SWING_UP_TORQUE.type)
     common = sorted(set(want_est) & set(got_est))
+    diffs = [np.abs(np.subtract([*got_est[k].position, *got_est[k].velocity],
+                                [*want_est[k].position, *want_est[k].velocity])).max()
+             for k in common]
+    first_bad = next((k for k, d in zip(common, diffs) if d > 0), None)
+    print(f"\nreplay: {len(got_est)} of {len(want_est)} estimates, first stamps "
+          f"{sorted(want_est)[:2]} / {sorted(got_est)[:2]}, first difference at {first_bad}")
     assert len(common) > 0.95 * len(want_est)
     worst = max(np.abs(np.subtract([*got_est[k].position, *got_est[k].velocity],
                                    [*want_est[k].position, *want_est[k].velocity])).max()

@@ -1,8 +1,7 @@
 """Estimator node: sensor samples are kept by stamp; a period is processed once all its are in.
 
 A period t_k is processed when the encoders' sample and every IMU/RTK sample due at t_k (from
-their rates) have arrived, or when a later period's encoders arrive, or after
-wait_for_sensors_s of wall time: so the estimate does not depend on the order in which the
+their rates) have arrived, or after wait_for_sensors_s of wall time (a lost sample): so the estimate does not depend on the order in which the
 topics happen to be delivered (a replay reproduces it exactly), and a lost sample only delays
 its period by the timeout. IMU before RTK before encoders, in every period.
 """
@@ -29,7 +28,7 @@ class EstimatorNode(Node):
         self.estimator = StateEstimator(plant, EstimatorSettings(
             degraded_theta1_std_rad=theta1_std, degraded_rate_std_rad_s=rate_std))
         self.initialized = False
-        self.wait_for_sensors_s = declare(self, "wait_for_sensors_s", 0.05, lo=0.0, hi=10.0)
+        self.wait_for_sensors_s = declare(self, "wait_for_sensors_s", 0.5, lo=0.0, hi=10.0)
         self.imu_period_ns = round(1e9 / plant.imu.rate_hz)
         self.rtk_period_ns = round(1e9 / plant.rtk.rate_hz)
         self.pending: list = []      # IMU / RTK samples not yet used
@@ -45,7 +44,8 @@ class EstimatorNode(Node):
                                  c.JOINT_STATES.qos)
         from rclpy.clock import Clock, ClockType
 
-        self.create_timer(0.02, self._process_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(min(0.02, max(self.wait_for_sensors_s / 2, 0.001)), self._process_ready,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_sample(self, msg) -> None:
         self.pending.append(msg)
@@ -64,9 +64,8 @@ class EstimatorNode(Node):
         while self.encoders:
             ns = min(self.encoders)
             msg, arrived = self.encoders[ns]
-            newer = len(self.encoders) > 1
             waited = time.monotonic() - arrived > self.wait_for_sensors_s
-            if not (newer or waited or self._complete(ns)):
+            if not (waited or self._complete(ns)):
                 return
             del self.encoders[ns]
             self._process(msg, ns)

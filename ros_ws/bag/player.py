@@ -65,7 +65,7 @@ class PlayerNode(Node):
                           if publish_clock else None)
         self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})
 
-    def wait_for_subscribers(self, count: int, timeout_s: float, settle_s: float = 1.0) -> bool:
+    def wait_for_subscribers(self, count: int, timeout_s: float, settle_s: float = 2.0) -> bool:
         """Until every topic has ``count`` subscribers, then ``settle_s`` more: a writer sees
         its reader before the reader has finished matching it, and the first message would
         be lost."""

@@ -7,6 +7,7 @@ estimator:
   ros__parameters:
     degraded_theta1_std_rad: 0.05
     degraded_rate_std_rad_s: 0.5
+    wait_for_sensors_s: 0.5          # wall: longest wait for a period's IMU/RTK (real time: 4 ms)
 swing_up:
   ros__parameters:
     controller: fuzzy                # fuzzy (the paper's, energy-guarded), table_only, energy

@@ -71,9 +71,9 @@ def _bag(args: argparse.Namespace) -> int:
 
 
 def _node(args: argparse.Namespace) -> int:
-    from ros_ws.nodes import NODES
+    from ros_ws.nodes import start_node
 
-    return NODES[args.name]([f"furuta_{args.name}", *args.extra])
+    return start_node(args.name, [f"furuta_{args.name}", *args.extra])
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -1,44 +1,20 @@
 """The graph's node processes by name: ``furuta node NAME --ros-args ...`` starts one."""
 from __future__ import annotations
 
-from typing import Callable
+import importlib
+
+# name -> (module, entry function taking the ROS arguments); imported only when started
+NODES: dict[str, tuple[str, str]] = {
+    "plant": ("sim_node.plant_node", "main"),
+    "estimator": ("control_nodes.ros.estimator_node", "main"),
+    "swing_up": ("control_nodes.ros.controller_node", "main_swing_up"),
+    "tnmpc": ("control_nodes.ros.controller_node", "main_tnmpc"),
+    "lmpc": ("control_nodes.ros.controller_node", "main_lmpc"),
+    "supervisor": ("control_nodes.ros.supervisor_node", "main"),
+    "recorder": ("ros_ws.bag.recorder", "main"),
+}
 
 
-def _plant(args):
-    from sim_node.plant_node import main
-    return main(args)
-
-
-def _estimator(args):
-    from control_nodes.ros.estimator_node import main
-    return main(args)
-
-
-def _swing_up(args):
-    from control_nodes.ros.controller_node import main_swing_up
-    return main_swing_up(args)
-
-
-def _tnmpc(args):
-    from control_nodes.ros.controller_node import main_tnmpc
-    return main_tnmpc(args)
-
-
-def _lmpc(args):
-    from control_nodes.ros.controller_node import main_lmpc
-    return main_lmpc(args)
-
-
-def _supervisor(args):
-    from control_nodes.ros.supervisor_node import main
-    return main(args)
-
-
-def _recorder(args):
-    from ros_ws.bag.recorder import main
-    return main(args)
-
-
-NODES: dict[str, Callable[[list[str]], int]] = {
-    "plant": _plant, "estimator": _estimator, "swing_up": _swing_up, "tnmpc": _tnmpc,
-    "lmpc": _lmpc, "supervisor": _supervisor, "recorder": _recorder}
+def start_node(name: str, args: list[str]) -> int:
+    module, function = NODES[name]
+    return getattr(importlib.import_module(module), function)(args)

@@ -93,6 +93,15 @@ def _reference(node: Node, plant):
     return ArmOscillation(plant, math.radians(amplitude), period)
 
 
+def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
+    """(z with θ1 in (−π, π] and θ0 on the turn nearest its reference, θ0_ref(t)).
+
+    The arm is a continuous joint: after a swing-up it may be a turn or two away from 0.
+    """
+    ref0 = float(reference.at(np.array([t]))[0][0, 0])
+    return np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]]), ref0
+
+
 class TnmpcNode(ControllerNode):
     kind = "tnmpc"
 
@@ -105,13 +114,8 @@ class TnmpcNode(ControllerNode):
                                f"{np.round(self.ctrl.sets.w_half, 6).tolist()}")
         self.arm_rate_upper = self.ctrl.config.state_limits[2] - self.ctrl.sets.d_half[2]
 
-    def _arm_branch(self, t: float, z: np.ndarray) -> np.ndarray:
-        """θ1 to (−π, π]; θ0 to the turn nearest its reference (the arm is a continuous joint)."""
-        ref0 = float(self.reference.at(np.array([t]))[0][0, 0])
-        return np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]])
-
     def compute(self, t, z, applied):
-        z = self._arm_branch(t, z)
+        z, _ = arm_branch(self.reference, t, z)
         if not self.active:
             self.ctrl.reset(t, z)
         out = self.ctrl.feedback(t, z)
@@ -134,8 +138,7 @@ class LmpcNode(ControllerNode):
         self.ctrl = LinearMpc(self.plant, design)
 
     def compute(self, t, z, applied):
-        ref0 = float(self.reference.at(np.array([t]))[0][0, 0])
-        z = np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]])
+        z, ref0 = arm_branch(self.reference, t, z)
         if not self.active:
             self.ctrl.reset(applied)
         u = self.ctrl.torque(t, z, ref0)

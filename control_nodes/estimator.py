@@ -3,9 +3,10 @@
 State z = [θ0, θ1, θ̇0, θ̇1] (θ1 continuous, not wrapped). Every control period:
 
 * predict with the model, z⁻ = F(z, τ) (RK4 over Ts with the measured arm torque),
-  P⁻ = A P Aᵀ + Q with A = ∂F/∂z by central differences;
-* update with whatever arrived for that stamp, each an EKF update
-  (K = P Hᵀ (H P Hᵀ + R)⁻¹, z += K ν, P = (I − K H) P (I − K H)ᵀ + K R Kᵀ):
+  P⁻ = A P Aᵀ + Q with A = ∂F/∂z (one CasADi function, exact derivative);
+* update with whatever arrived for that stamp, each an EKF update with H = ∂h/∂z
+  (K = P Hᵀ (H P Hᵀ + R)⁻¹, z += K ν, P = (I − K H) P (I − K H)ᵀ + K R Kᵀ), one compiled
+  CasADi function per sensor model h:
   encoders: θ0, θ1 (R = Δ²/12 + their differenced rates), IMU orientation: θ0, θ1 (angles
   wrapped in the innovation), gyro: ω_b = (−θ̇1, −θ̇0 sinθ1, θ̇0 cosθ1), RTK: tip position.
 
@@ -21,7 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from interfaces.plant_model import bar_point_world, rk4_step
+from control_nodes.fast_call import BufferedFunction
+from interfaces.plant_model import casadi_bar_point, casadi_rk4
 from interfaces.plant_params import PlantParams
 
 
@@ -56,6 +58,20 @@ def angles_from_quaternion(q_xyzw) -> tuple[float, float]:
     return math.atan2(r10, r00), math.atan2(-r21, r22)
 
 
+def ekf_prediction(plant: PlantParams, ts: float):
+    """CasADi Function (z, τ, P, Q) -> (F(z, τ), A P Aᵀ + Q) with A = ∂F/∂z, F = RK4 over ts."""
+    import casadi as ca
+
+    rk4 = casadi_rk4(plant, ts)
+    z, tau = ca.SX.sym("z", 4), ca.SX.sym("tau")
+    p, q = ca.SX.sym("p", 4, 4), ca.SX.sym("q", 4, 4)
+    z_next = rk4(z, tau)
+    a = ca.jacobian(z_next, z)
+    return ca.Function("ekf_prediction", [z, tau, p, q],
+                       [z_next, ca.densify(a @ p @ a.T + q)],
+                       ["z", "tau", "p", "q"], ["z_next", "p_next"])
+
+
 @dataclass
 class StateEstimator:
     plant: PlantParams
@@ -72,6 +88,12 @@ class StateEstimator:
         self.encoder_var = res * res / 12.0 + 1e-10
         rate_std = res / self.ts / math.sqrt(6.0) * self.settings.encoder_rate_std_scale
         self.encoder_rate_var = rate_std * rate_std + 1e-6
+        self._predict = BufferedFunction(ekf_prediction(self.plant, self.ts))
+        self._predict.inputs["q"][:] = self.q.ravel(order="F")
+        self._updates = {name: BufferedFunction(ekf_update(name, *model))
+                         for name, model in measurement_models(self.plant).items()}
+        self._encoder_r = np.diag([self.encoder_var, self.encoder_var, self.encoder_rate_var,
+                                   self.encoder_rate_var])
 
     # ---- bookkeeping -----------------------------------------------------------------------
     def initialize(self, z0: np.ndarray, stamp_ns: int) -> None:
@@ -106,61 +128,67 @@ class StateEstimator:
             self.stamp_ns = stamp_ns
             return
         period_ns = round(self.ts * 1e9)
+        f = self._predict
         while self.stamp_ns + period_ns // 2 < stamp_ns:
-            a = self._jacobian(self.z, torque_nm)
-            self.z = rk4_step(self.z, torque_nm, self.ts, self.plant)
-            self.p = a @ self.p @ a.T + self.q
+            f.inputs["z"][:] = self.z
+            f.inputs["tau"][0] = torque_nm
+            f.inputs["p"][:] = self.p.ravel(order="F")
+            f()
+            self.z = f.outputs["z_next"].copy()
+            self.p = f.view("p_next").copy()
             self.stamp_ns += period_ns
         self.stamp_ns = max(self.stamp_ns, stamp_ns)
 
-    def _jacobian(self, z: np.ndarray, tau: float) -> np.ndarray:
-        a = np.empty((4, 4))
-        for i, h in enumerate((1e-6, 1e-6, 1e-5, 1e-5)):
-            dz = np.zeros(4)
-            dz[i] = h
-            a[:, i] = (rk4_step(z + dz, tau, self.ts, self.plant)
-                       - rk4_step(z - dz, tau, self.ts, self.plant)) / (2 * h)
-        return a
-
-    def _update(self, residual: np.ndarray, h: np.ndarray, r: np.ndarray) -> None:
-        s = h @ self.p @ h.T + r
-        k = np.linalg.solve(s, h @ self.p).T
-        self.z = self.z + k @ residual
-        i_kh = np.eye(4) - k @ h
-        self.p = i_kh @ self.p @ i_kh.T + k @ r @ k.T
+    def _update(self, name: str, measured, r: np.ndarray) -> None:
+        f = self._updates[name]
+        f.inputs["z"][:] = self.z
+        f.inputs["p"][:] = self.p.ravel(order="F")
+        f.inputs["y"][:] = measured
+        f.inputs["r"][:] = r.ravel(order="F")
+        f()
+        self.z = f.outputs["z_next"].copy()
+        self.p = f.view("p_next").copy()
         self.counters.updates += 1
 
     def update_encoders(self, position, velocity) -> None:
-        h = np.eye(4)
-        residual = np.array([position[0], position[1], velocity[0], velocity[1]]) - self.z
-        r = np.diag([self.encoder_var, self.encoder_var, self.encoder_rate_var,
-                     self.encoder_rate_var])
-        self._update(residual, h, r)
+        self._update("encoders", (position[0], position[1], velocity[0], velocity[1]),
+                     self._encoder_r)
 
     def update_orientation(self, q_xyzw, var: float) -> None:
-        theta0, theta1 = angles_from_quaternion(q_xyzw)
-        residual = np.array([_wrap(theta0 - self.z[0]), _wrap(theta1 - self.z[1])])
-        h = np.zeros((2, 4))
-        h[0, 0] = h[1, 1] = 1.0
-        self._update(residual, h, np.eye(2) * max(var, 1e-10))
+        self._update("orientation", angles_from_quaternion(q_xyzw), np.eye(2) * max(var, 1e-10))
 
     def update_gyro(self, omega, var: float) -> None:
-        _, th1, w0, w1 = self.z
-        s1, c1 = math.sin(th1), math.cos(th1)
-        predicted = np.array([-w1, -w0 * s1, w0 * c1])
-        h = np.array([[0.0, 0.0, 0.0, -1.0],
-                      [0.0, -w0 * c1, -s1, 0.0],
-                      [0.0, -w0 * s1, c1, 0.0]])
-        self._update(np.asarray(omega, dtype=float) - predicted, h, np.eye(3) * max(var, 1e-10))
+        self._update("gyro", omega, np.eye(3) * max(var, 1e-10))
 
     def update_rtk(self, position, covariance) -> None:
-        length = self.plant.pendulum.length_m
-        predicted = bar_point_world(self.z, self.plant, length)
-        h = np.zeros((3, 4))
-        for i, d in ((0, 1e-6), (1, 1e-6)):
-            dz = np.zeros(4)
-            dz[i] = d
-            h[:, i] = (bar_point_world(self.z + dz, self.plant, length)
-                       - bar_point_world(self.z - dz, self.plant, length)) / (2 * d)
-        self._update(np.asarray(position, dtype=float) - predicted, h,
-                     np.asarray(covariance, dtype=float) + np.eye(3) * 1e-10)
+        self._update("rtk", position, np.asarray(covariance, dtype=float) + np.eye(3) * 1e-10)
+
+
+def measurement_models(plant: PlantParams) -> dict:
+    """name -> (h(z), indices of angle outputs whose innovation is wrapped)."""
+    import casadi as ca
+
+    z = ca.SX.sym("z", 4)
+    th1, w0, w1 = z[1], z[2], z[3]
+    return {"encoders": (z, z, ()),
+            "orientation": (z, z[:2], (0, 1)),
+            "gyro": (z, ca.vertcat(-w1, -w0 * ca.sin(th1), w0 * ca.cos(th1)), ()),
+            "rtk": (z, casadi_bar_point(z, plant, plant.pendulum.length_m), ())}
+
+
+def ekf_update(name: str, z, h, wrapped: tuple[int, ...]):
+    """CasADi Function (z, P, y, R) -> (z⁺, P⁺) for the measurement y = h(z) + v, v ~ N(0, R)."""
+    import casadi as ca
+
+    ny = h.shape[0]
+    p, y, r = ca.SX.sym("p", 4, 4), ca.SX.sym("y", ny), ca.SX.sym("r", ny, ny)
+    nu = y - h
+    if wrapped:      # angles: the innovation wrapped to (−π, π]
+        nu = ca.vertcat(*[ca.atan2(ca.sin(nu[i]), ca.cos(nu[i])) if i in wrapped else nu[i]
+                          for i in range(ny)])
+    hj = ca.jacobian(h, z)
+    k = ca.solve(hj @ p @ hj.T + r, hj @ p).T
+    i_kh = ca.SX.eye(4) - k @ hj
+    return ca.Function(f"ekf_update_{name}", [z, p, y, r],
+                       [z + k @ nu, ca.densify(i_kh @ p @ i_kh.T + k @ r @ k.T)],
+                       ["z", "p", "y", "r"], ["z_next", "p_next"])

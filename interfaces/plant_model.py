@@ -87,18 +87,18 @@ def energy(z: Sequence[float], p: PlantParams) -> float:
     return kinetic + p.pendulum.mass_kg * p.gravity_m_s2 * p.pendulum.com_m * c1
 
 
+def _bar_point(th0, th1, p: PlantParams, distance_m: float, sin, cos) -> tuple:
+    radial, tangential = p.arm.length_m, distance_m * sin(th1)
+    return (radial * cos(th0) - tangential * sin(th0), radial * sin(th0) + tangential * cos(th0),
+            p.pivot_height_m + distance_m * cos(th1))
+
+
 def bar_point_world(z: Sequence[float], p: PlantParams, distance_m: float) -> np.ndarray:
     """World position (m) of the point at distance_m along the bar from its joint.
 
     p = h ẑ + l0 r̂ + d (sinθ1 t̂ + cosθ1 ẑ), r̂ = (cosθ0, sinθ0, 0), t̂ = (−sinθ0, cosθ0, 0).
     """
-    th0, th1 = z[0], z[1]
-    c0, s0 = math.cos(th0), math.sin(th0)
-    radial = p.arm.length_m
-    tangential = distance_m * math.sin(th1)
-    return np.array([radial * c0 - tangential * s0,
-                     radial * s0 + tangential * c0,
-                     p.pivot_height_m + distance_m * math.cos(th1)])
+    return np.array(_bar_point(z[0], z[1], p, distance_m, math.sin, math.cos))
 
 
 def generalized_force(z: Sequence[float], force_world: Sequence[float], p: PlantParams,
@@ -133,6 +133,13 @@ def casadi_rhs(p: PlantParams):
     ddth0, ddth1 = _accelerations([z[i] for i in range(4)], u[0], p, ca.sin, ca.cos)
     return ca.Function("furuta_rhs", [z, u], [ca.vertcat(z[2], z[3], ddth0, ddth1)],
                        ["z", "u"], ["zdot"])
+
+
+def casadi_bar_point(z, p: PlantParams, distance_m: float):
+    """bar_point_world for a CasADi expression z."""
+    import casadi as ca
+
+    return ca.vertcat(*_bar_point(z[0], z[1], p, distance_m, ca.sin, ca.cos))
 
 
 def casadi_rk4(p: PlantParams, dt: float, substeps: int = 1):

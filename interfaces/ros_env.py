@@ -19,6 +19,8 @@ def configure_environment(env: dict | None = None) -> dict:
     env = os.environ if env is None else env
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
+    # the nodes' matrices are 4x4: a BLAS thread pool per process only adds threads
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     return env
 
 

@@ -43,7 +43,7 @@ def _record(args: argparse.Namespace) -> int:
 
     ros_args = ["--ros-args", "-p", f"output:={args.output}",
                 "-p", f"chunk_size_bytes:={args.chunk_size}",
-                "-p", f"use_sim_time:={'true' if args.sim_time else 'false'}"]
+                "-p", f"sim_time:={'true' if args.sim_time else 'false'}"]
     if args.topics:
         ros_args += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]"]
     return recorder.main(["furuta_recorder", *ros_args])

@@ -47,7 +47,7 @@ def default_out_dir(scenario: Scenario) -> Path:
 
 def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
     """(kind, topic, count) the graph must show before the plant starts (the /clock readers:
-    every use_sim_time node's, the supervisor's, the recorder's and this launcher's)."""
+    the supervisor's and the recorder's)."""
     stab = c.PROPOSALS[scenario.stabilizer].name
     return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
             ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
@@ -55,7 +55,7 @@ def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
             ("pub", stab, 1), ("sub", stab, 2),
             ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2), ("pub", c.MODE.name, 1),
             ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1),
-            ("sub", c.CLOCK.name, 3 if realtime else 7)]
+            ("sub", c.CLOCK.name, 2)]
 
 
 class Graph:
@@ -162,9 +162,10 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(graph.env["ROS_DOMAIN_ID"]))
     probe = Node("launcher", context=context)
-    sim = {"ns": 0}
-    probe.create_subscription(c.CLOCK.type, c.CLOCK.name,
-                              lambda m: sim.update(ns=stamp_ns(m.clock)), c.CLOCK.qos)
+    sim = {"ns": 0}     # progress from the plant's diagnostics (once a simulated second)
+    probe.create_subscription(c.PLANT_DIAGNOSTICS.type, c.PLANT_DIAGNOSTICS.name,
+                              lambda m: sim.update(ns=stamp_ns(m.header.stamp)),
+                              c.PLANT_DIAGNOSTICS.qos)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     wall_start = time.monotonic()
@@ -184,7 +185,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         wall_start = time.monotonic()
         next_draw = 0.0
         while graph.procs["plant"].poll() is None and not stop["flag"]:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.25)
             dead = graph.dead()
             if dead:
                 raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "

@@ -111,10 +111,10 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
                                   watchdog_period_s=0.002)
         node("estimator")["wait_for_sensors_s"] = 0.004
-    node("recorder").update(output=str(bag_dir))
-    for name, section in params.items():
-        if name != "plant":
-            section["ros__parameters"]["use_sim_time"] = lockstep
+    # The estimator, controllers and supervisor act on message stamps only: no node clock
+    # (use_sim_time would give each a /clock reader woken every period). The recorder takes
+    # the bag's log time from /clock in lockstep.
+    node("recorder").update(output=str(bag_dir), sim_time=lockstep)
     return params
 
 

@@ -102,9 +102,12 @@ class PlantNode(Node):
         self._wall_start = 0.0
         self._next_diag_ns = 0
         period = self.params.control_period_s
-        # Lockstep: a 1 ms poll for start, free-run and the command timeout (commands themselves
-        # advance the plant from their callback).
+        # Lockstep: commands advance the plant from their callback. A 1 ms poll starts the run
+        # and free-runs it while nobody commands; with a commander it rests, and a 20 ms watch
+        # handles the command timeout (and wakes the poll if the commander goes away).
         self._timer = self.create_timer(0.001 if self.lockstep else period, self._tick)
+        if self.lockstep:
+            self.create_timer(0.02, self._watch)
         self.get_logger().info(
             f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
             f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
@@ -119,10 +122,17 @@ class PlantNode(Node):
             if self.autostart and subscribers >= self.wait_for_subscribers:
                 self._start()
             return
-        if not self.lockstep:
+        if not self.lockstep or not self._has_commander():
             self._advance()
-        elif not self._has_commander():
-            self._advance()
+        else:
+            self._timer.cancel()
+
+    def _watch(self) -> None:
+        if not self.started or self.finished:
+            return
+        if not self._has_commander():
+            if self._timer.is_canceled():
+                self._timer.reset()
         elif time.monotonic() - self._waiting_since > self.lockstep_timeout_s:
             self.lockstep_timeouts += 1
             self.get_logger().warning(
@@ -149,16 +159,13 @@ class PlantNode(Node):
     def _start(self) -> None:
         self.started = True
         self._wall_start = time.monotonic()
-        self._publish_clock()
         self._publish_samples(self.sim.initial_samples())
         self._waiting_since = time.monotonic()
 
     def _advance(self) -> None:
         if self._commander and self.sim.actuator.last_stamp_s < self.sim.now_s - 1e-9:
             self.missed_periods += 1
-        samples = self.sim.advance_period()
-        self._publish_clock()
-        self._publish_samples(samples)
+        self._publish_samples(self.sim.advance_period())
         if self.sim.now_ns >= self._next_diag_ns:
             self._publish_diagnostics()
             self._next_diag_ns += NS_PER_S
@@ -210,24 +217,27 @@ class PlantNode(Node):
         self._send(c.CLOCK, Clock(clock=stamp_msg(self.sim.now_ns)))
 
     def _publish_samples(self, samples: list[Sample]) -> None:
+        """The estimator's inputs first, then /clock and the true state (off the loop's path)."""
         self._published_wall[self.sim.now_ns] = time.monotonic()
         if len(self._published_wall) > 100:
             for old in sorted(self._published_wall)[:-50]:
                 del self._published_wall[old]
-        for sample in samples:
+        truths = [s for s in samples if isinstance(s.reading, TrueState)]
+        for sample in [s for s in samples if not isinstance(s.reading, TrueState)]:
             reading = sample.reading
             if isinstance(reading, EncoderReading):
                 self._send(c.JOINT_STATES, joint_state_msg(
-                    sample.stamp_ns, reading.position_rad, reading.velocity_rad_s,
-                    reading.effort_nm))
-            elif isinstance(reading, TrueState):
-                self._send(c.TRUE_STATE, joint_state_msg(
                     sample.stamp_ns, reading.position_rad, reading.velocity_rad_s,
                     reading.effort_nm))
             elif isinstance(reading, ImuReading):
                 self._send(c.IMU, imu_msg(sample.stamp_ns, reading))
             elif isinstance(reading, RtkReading):
                 self._send(c.RTK, rtk_msg(sample.stamp_ns, reading))
+        self._publish_clock()
+        for sample in truths:
+            truth = sample.reading
+            self._send(c.TRUE_STATE, joint_state_msg(
+                sample.stamp_ns, truth.position_rad, truth.velocity_rad_s, truth.effort_nm))
 
     def _publish_diagnostics(self) -> None:
         counters = self.sim.actuator.counters
@@ -311,6 +321,8 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
+    from control_nodes.ros.common import close_node, freeze_start_up_objects
+
     rclpy.init(args=args)
     node = executor = None
     try:
@@ -319,6 +331,7 @@ def main(args: list[str] | None = None) -> int:
 
         executor = EventsExecutor()
         executor.add_node(node)
+        freeze_start_up_objects()
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)
         print(node.summary(), flush=True)
@@ -331,6 +344,4 @@ def main(args: list[str] | None = None) -> int:
             print(node.summary(), flush=True)
         return 130
     finally:
-        from control_nodes.ros.common import close_node
-
         close_node(node, executor)

@@ -75,7 +75,7 @@ def test_bag_opens_in_rosbags_and_the_mcap_reader(tmp_path):
 def test_recorder_writes_every_message_the_plant_published(ros_context, tmp_path):
     recorder = RecorderNode(context=ros_context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "bag")),
-        Parameter("topics", value=PLANT_TOPICS), Parameter("use_sim_time", value=True)])
+        Parameter("topics", value=PLANT_TOPICS), Parameter("sim_time", value=True)])
     plant = make_plant(ros_context, duration_s=3.0, initial_state=[0.0, 0.1, 0.0, 0.0])
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(plant)

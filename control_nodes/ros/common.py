@@ -80,6 +80,15 @@ def make_executor():
     return EventsExecutor()
 
 
+def freeze_start_up_objects() -> None:
+    """Move everything allocated at start-up (modules, CasADi functions) out of the garbage
+    collector's view, so its periodic full passes stay short while the node runs."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2."""
     stop = {"flag": False}
@@ -91,6 +100,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         node = factory()
         executor = make_executor()
         executor.add_node(node)
+        freeze_start_up_objects()
         while not stop["flag"] and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
         return 0

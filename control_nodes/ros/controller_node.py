@@ -57,8 +57,12 @@ class ControllerNode(Node, ABC):
         applied = msg.effort[0] if msg.effort else 0.0
         start = time.perf_counter()
         u, extra, health = self.compute(ns / 1e9, z, applied)
-        self.solve_times_us.append((time.perf_counter() - start) * 1e6)
+        computed = time.perf_counter()
         self.pub.publish(torque_msg(ns, u, extra))
+        prepare_start = time.perf_counter()
+        self.prepare_next(ns / 1e9)     # off the sensor-to-command path
+        self.solve_times_us.append(
+            (computed - start + time.perf_counter() - prepare_start) * 1e6)
         self.count += 1
         if self.count % DIAGNOSTICS_EVERY == 0:
             values = {"solve_times_us": " ".join(f"{v:.1f}" for v in self.solve_times_us),
@@ -68,6 +72,9 @@ class ControllerNode(Node, ABC):
     @abstractmethod
     def compute(self, t: float, z: np.ndarray, applied: float):
         """(torque N*m, extra values for the proposal's effort, health dict) for estimate z."""
+
+    def prepare_next(self, t: float) -> None:
+        """Work for the next sample that can wait until this one's proposal is out."""
 
 
 class SwingUpNode(ControllerNode):
@@ -119,13 +126,16 @@ class TnmpcNode(ControllerNode):
         if not self.active:
             self.ctrl.reset(t, z)
         out = self.ctrl.feedback(t, z)
-        self.ctrl.prepare(t + self.ctrl.ts)
         health = {"qp_status": out.qp_status, "recentres": self.ctrl.recentre_count,
                   "tube_half_widths": " ".join(f"{v:.4g}" for v in out.tube_half_widths),
                   "input_upper_nm": f"{out.input_upper_nm:.4f}",
                   "arm_rate_upper_rad_s": f"{self.arm_rate_upper:.3f}",
                   "ok": out.success}
         return out.u, (out.u_ff, out.u_nm, out.u_co, 1.0 if out.success else 0.0), health
+
+    def prepare_next(self, t):
+        """RTI's preparation phase: linearise and condense for t + Ts."""
+        self.ctrl.prepare(t + self.ctrl.ts)
 
 
 class LmpcNode(ControllerNode):

@@ -63,7 +63,9 @@ class RecorderNode(Node):
                            f"{sorted(known)}")
         if chunk < 1024:
             raise BagError(f"recorder: 'chunk_size_bytes' = {chunk} is below 1024")
-        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        # log time from /clock (sim time) rather than the wall clock; a parameter of its own,
+        # since use_sim_time would add a second /clock reader that nobody spins
+        self.sim_time = bool(self.declare_parameter("sim_time", False).value)
         self.writer = BagWriter(output, chunk_size_bytes=chunk, compression=compression)
         self.counts: dict[str, TopicCounts] = {}
         self._subs = []
@@ -100,9 +102,10 @@ class RecorderNode(Node):
                     self.now_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
                 if bag_name is None:
                     continue
-                wall_ns = time.time_ns()
+                # publish time: the writer's DDS source timestamp (system clock)
+                wall_ns = info.get("source_timestamp") or time.time_ns()
                 if not self.sim_time:
-                    self.now_ns = wall_ns
+                    self.now_ns = time.time_ns()
                 counts = self.counts[bag_name]
                 seq = info.get("publication_sequence_number")
                 if seq is not None:

@@ -118,8 +118,8 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, sequence: int = 0,
               publish_time_ns: int | None = None) -> None:
-        """log_time: the graph's clock (sim time in lockstep); publish_time: when it arrived
-        (the recorder's wall clock), used for latency."""
+        """log_time: the graph's clock (sim time in lockstep); publish_time: when its writer
+        published it (wall clock), used for latency."""
         info = self.topics[topic]
         self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
                                  publish_time=log_time_ns if publish_time_ns is None

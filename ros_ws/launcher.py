@@ -22,6 +22,7 @@ from interfaces.config import REPO_ROOT, ConfigError
 from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
+RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
@@ -94,9 +95,11 @@ class Graph:
         for name in self.node_names:
             log = open(self.out_dir / "logs" / f"{name}.log", "w")
             self.logs[name] = log
+            nice = RECORDER_NICENESS if name == "recorder" else 0
             self.procs[name] = subprocess.Popen(
                 [furuta, "node", name, "--ros-args", "--params-file", str(params)],
-                env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
     def dead(self) -> list[str]:
         return [n for n, p in self.procs.items() if p.poll() is not None and n != "plant"]

@@ -48,7 +48,7 @@ def default_out_dir(scenario: Scenario) -> Path:
 
 def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
     """(kind, topic, count) the graph must show before the plant starts (the /clock readers:
-    the supervisor's and the recorder's)."""
+    the estimator's, the supervisor's and the recorder's)."""
     stab = c.PROPOSALS[scenario.stabilizer].name
     return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
             ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
@@ -56,7 +56,7 @@ def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
             ("pub", stab, 1), ("sub", stab, 2),
             ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2), ("pub", c.MODE.name, 1),
             ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1),
-            ("sub", c.CLOCK.name, 2)]
+            ("sub", c.CLOCK.name, 3)]
 
 
 class Graph:

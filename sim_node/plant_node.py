@@ -27,6 +27,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from interfaces import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from sim_node.faults import FaultSettings
 from sim_node.physics import Push
 from sim_node.sensors import EncoderReading, ImuReading, RtkReading
 from sim_node.simulation import NS_PER_S, PlantSimulation, Sample, TrueState
@@ -82,7 +83,7 @@ class PlantNode(Node):
                               f"[theta0, theta1, dtheta0, dtheta1], got {z0}")
         self.sim = PlantSimulation(self.params, z0, seed,
                                    _pushes(times, forces, durations, self.params.push_duration_s,
-                                           push_frame))
+                                           push_frame), self._fault_settings())
         self._on_finished = on_finished
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
@@ -112,6 +113,26 @@ class PlantNode(Node):
             f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
             f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
             f"control, seed {seed}, z0 {z0}, duration {self.duration_s or 'unbounded'} s")
+
+    def _fault_settings(self) -> FaultSettings:
+        """Injected faults (none by default): see sim_node.faults."""
+        def value(name, kind):
+            return self.declare_parameter(name, kind).value
+
+        starts = list(value("blackout_times_s", Parameter.Type.DOUBLE_ARRAY) or [])
+        lengths = list(value("blackout_durations_s", Parameter.Type.DOUBLE_ARRAY) or [])
+        if len(starts) != len(lengths):
+            raise ConfigError("parameters 'blackout_times_s' and 'blackout_durations_s' must be "
+                              f"as long as each other: got {len(starts)} and {len(lengths)}")
+        try:
+            return FaultSettings(
+                drop_fraction=float(self.declare_parameter("sensor_drop_fraction", 0.0).value),
+                nan_fraction=float(self.declare_parameter("sensor_nan_fraction", 0.0).value),
+                blackouts_s=tuple(zip(starts, lengths)),
+                delay_s=float(self.declare_parameter("command_delay_s", 0.0).value),
+                jitter_s=float(self.declare_parameter("command_jitter_s", 0.0).value))
+        except ConfigError as exc:
+            raise ConfigError(f"node 'plant': {exc}") from None
 
     # ---- stepping --------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -163,7 +184,7 @@ class PlantNode(Node):
         self._waiting_since = time.monotonic()
 
     def _advance(self) -> None:
-        if self._commander and self.sim.actuator.last_stamp_s < self.sim.now_s - 1e-9:
+        if self._commander and self.sim.last_command_stamp_ns < self.sim.now_ns:
             self.missed_periods += 1
         self._publish_samples(self.sim.advance_period())
         if self.sim.now_ns >= self._next_diag_ns:
@@ -191,7 +212,7 @@ class PlantNode(Node):
         sent = self._published_wall.pop(stamp, None)
         if sent is not None:
             self.latencies_ms.append((time.monotonic() - sent) * 1e3)
-        reason = self.sim.actuator.command(float(msg.effort[0]), stamp / NS_PER_S, self.sim.now_s)
+        reason = self.sim.command(float(msg.effort[0]), stamp)
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}")
         if self.lockstep and self.started and not self.finished and stamp == self.sim.now_ns:
@@ -241,7 +262,7 @@ class PlantNode(Node):
 
     def _publish_diagnostics(self) -> None:
         counters = self.sim.actuator.counters
-        values = {**vars(counters), "sim_time_s": f"{self.sim.now_s:.3f}",
+        values = {**vars(counters), **vars(self.sim.faults.counters), "sim_time_s": f"{self.sim.now_s:.3f}",
                   "lockstep_timeouts": self.lockstep_timeouts,
                   "real_time_factor": f"{self.real_time_factor:.2f}",
                   "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",

@@ -13,6 +13,7 @@ import numpy as np
 
 from interfaces.plant_params import PlantParams
 from sim_node.actuator import Actuator
+from sim_node.faults import DelayLine, FaultSettings, SensorFaults
 from sim_node.physics import PhysicsState, Push, PybulletPlant
 from sim_node.sensors import (EncoderModel, EncoderReading, ImuModel, ImuReading, RtkModel,
                               RtkReading)
@@ -44,7 +45,7 @@ class PlantSimulation:
     """Physics + actuator + sensors. Sensor samples are taken at multiples of their periods."""
 
     def __init__(self, params: PlantParams, z0: Sequence[float], seed: int,
-                 pushes: Sequence[Push] = ()) -> None:
+                 pushes: Sequence[Push] = (), faults: FaultSettings = FaultSettings()) -> None:
         self.params = params
         self.physics = PybulletPlant(params, z0)
         self.actuator = Actuator(params.torque_limit_nm, params.command_timeout_s)
@@ -61,6 +62,10 @@ class PlantSimulation:
         self._div_truth = self.steps_per_period
         self.step_index = 0
         self.applied_torque_nm = 0.0
+        self.faults = SensorFaults(faults, seed)
+        self.delay_line = (DelayLine(faults.delay_s, faults.jitter_s, self.step_ns, seed)
+                           if faults.delay_s > 0.0 else None)
+        self.last_command_stamp_ns = -1
 
     @property
     def now_ns(self) -> int:
@@ -82,18 +87,39 @@ class PlantSimulation:
         self.pushes.append(push)
         return push
 
+    def command(self, torque_nm: float, stamp_ns: int) -> str:
+        """A torque command stamped stamp_ns: to the actuator now, or through the delay line.
+        Returns the actuator's reason for a rejection ("" when accepted or in flight)."""
+        if self.delay_line is not None:
+            self.delay_line.send(torque_nm, stamp_ns)
+            self.faults.counters.delayed_commands += 1
+            reason = ""
+        else:
+            reason = self.actuator.command(torque_nm, stamp_ns / NS_PER_S, self.now_s)
+        if not reason:
+            self.last_command_stamp_ns = max(self.last_command_stamp_ns, stamp_ns)
+        return reason
+
     def _samples(self, state: PhysicsState) -> list[Sample]:
-        """Samples due at the current step; the encoder comes last (it paces the estimator)."""
+        """Samples due at the current step; the encoder comes last (it paces the estimator).
+        Sensor readings pass through the fault injection; the true state does not."""
         n, out = self.step_index, []
         if n % self._div_imu == 0:
             out.append(Sample(self.now_ns, self.imu.measure(state.z, state.ddq)))
         if n % self._div_rtk == 0:
             out.append(Sample(self.now_ns, self.rtk.measure(state.z)))
+        if self.faults.settings.any:
+            out = [Sample(s.stamp_ns, r) for s in out
+                   if (r := self.faults.apply(s.reading, self.now_s)) is not None]
         if n % self._div_truth == 0:
             out.append(Sample(self.now_ns, TrueState(state.q.copy(), state.dq.copy(),
                                                      np.array([self.applied_torque_nm, 0.0]))))
         if n % self._div_encoder == 0:
-            out.append(Sample(self.now_ns, self.encoder.measure(state.q, self.applied_torque_nm)))
+            reading = self.encoder.measure(state.q, self.applied_torque_nm)
+            if self.faults.settings.any:
+                reading = self.faults.apply(reading, self.now_s)
+            if reading is not None:
+                out.append(Sample(self.now_ns, reading))
         return out
 
     def initial_samples(self) -> list[Sample]:
@@ -101,15 +127,23 @@ class PlantSimulation:
 
     def advance_period(self) -> list[Sample]:
         """Apply the actuator's torque for one control period; return the samples taken."""
-        self.applied_torque_nm = self.actuator.torque(self.now_s)
         samples: list[Sample] = []
-        for _ in range(self.steps_per_period):
+        for i in range(self.steps_per_period):
+            released = self.delay_line is not None and self._release_delayed()
+            if i == 0 or released:
+                self.applied_torque_nm = self.actuator.torque(self.now_s)
             theta0 = float(self.physics.state.q[0])
             forces = [p.world_force(theta0) for p in self.pushes if p.active(self.now_s)]
             state = self.physics.step(self.applied_torque_nm, forces)
             self.step_index += 1
             samples.extend(self._samples(state))
         return samples
+
+    def _release_delayed(self) -> bool:
+        due = self.delay_line.due(self.now_ns)
+        for torque, stamp in due:
+            self.actuator.command(torque, stamp / NS_PER_S, self.now_s)
+        return bool(due)
 
     @property
     def state(self) -> np.ndarray:

@@ -1,22 +1,48 @@
-"""Estimator node: sensor samples are kept by stamp; a period is processed once all its are in.
+"""Estimator node: a thin adapter over PeriodSync (which period is ready) and the EKF.
 
-A period t_k is processed when the encoders' sample and every IMU/RTK sample due at t_k (from
-their rates) have arrived, or after wait_for_sensors_s of wall time (a lost sample): so the estimate does not depend on the order in which the
-topics happen to be delivered (a replay reproduces it exactly), and a lost sample only delays
-its period by the timeout. IMU before RTK before encoders, in every period.
+Sensor samples are kept by stamp; a period is processed once all of its samples are in, or
+once the plant's clock has passed it and the grace is over (a lost sample), so the estimate
+does not depend on the order in which topics are delivered. A period without its encoder
+sample coasts on the model (with whatever IMU / RTK it has); the estimate carries the last
+measured arm torque. A sample with a non-finite field is rejected whole and counted; a sample
+for a period already processed is late: rejected and counted, never fed back in time.
 """
 from __future__ import annotations
+
+import math
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 
 from control_nodes.estimator import EstimatorSettings, StateEstimator
+from control_nodes.period_sync import PeriodSync
 from control_nodes.ros.common import declare, diagnostics, joint_state, run_node, stamp_ns
 from interfaces import contract as c
+from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 
 DIAGNOSTICS_EVERY = 10
+
+
+def _finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def imu_values(msg) -> tuple:
+    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return (q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z, msg.orientation_covariance[0],
+            msg.angular_velocity_covariance[0])
+
+
+def rtk_values(msg) -> tuple:
+    p = msg.pose.pose.position
+    return (p.x, p.y, p.z, *msg.pose.covariance)
+
+
+def encoder_values(msg) -> tuple:
+    return (*msg.position, *msg.velocity, *msg.effort)
 
 
 class EstimatorNode(Node):
@@ -27,101 +53,94 @@ class EstimatorNode(Node):
         rate_std = declare(self, "degraded_rate_std_rad_s", 0.5, lo=1e-6, hi=100.0)
         self.estimator = StateEstimator(plant, EstimatorSettings(
             degraded_theta1_std_rad=theta1_std, degraded_rate_std_rad_s=rate_std))
+        wait_s = declare(self, "wait_for_sensors_s", 0.5, lo=0.0, hi=10.0)
+        grace_s = declare(self, "clock_grace_s", 0.005, lo=0.0, hi=10.0)
+        period_ns = round(plant.control_period_s * 1e9)
+        rates_ns = {"imu": round(1e9 / plant.imu.rate_hz), "rtk": round(1e9 / plant.rtk.rate_hz),
+                    "encoder": round(1e9 / plant.encoder.rate_hz)}
+        if any(r % period_ns for r in rates_ns.values()):
+            raise ConfigError(f"node 'estimator': every sensor's sample period must be a multiple "
+                              f"of the control period ({period_ns} ns), got {rates_ns}")
+        self.sync = PeriodSync(period_ns, rates_ns, wait_s, grace_s)
         self.initialized = False
-        self.wait_for_sensors_s = declare(self, "wait_for_sensors_s", 0.5, lo=0.0, hi=10.0)
-        self.imu_period_ns = round(1e9 / plant.imu.rate_hz)
-        self.rtk_period_ns = round(1e9 / plant.rtk.rate_hz)
-        self.pending: list = []      # IMU / RTK samples not yet used
-        self.encoders: dict[int, tuple] = {}   # stamp -> (msg, wall time of arrival)
+        self.torque_nm = 0.0          # the last measured arm torque
         self.periods = 0
+        self.rejected_nonfinite = 0
         self._was_degraded = False
         self.pub = self.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
         self.diag = self.create_publisher(c.ESTIMATOR_DIAGNOSTICS.type,
                                           c.ESTIMATOR_DIAGNOSTICS.name, c.ESTIMATOR_DIAGNOSTICS.qos)
-        self.create_subscription(c.IMU.type, c.IMU.name, self._on_sample, c.IMU.qos)
-        self.create_subscription(c.RTK.type, c.RTK.name, self._on_sample, c.RTK.qos)
-        self.create_subscription(c.JOINT_STATES.type, c.JOINT_STATES.name, self._on_encoders,
-                                 c.JOINT_STATES.qos)
+        for topic, kind, values in ((c.IMU, "imu", imu_values), (c.RTK, "rtk", rtk_values),
+                                    (c.JOINT_STATES, "encoder", encoder_values)):
+            self.create_subscription(topic.type, topic.name,
+                                     lambda m, k=kind, v=values: self._on_sample(k, m, v),
+                                     topic.qos)
+        self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
         from rclpy.clock import Clock, ClockType
 
-        self.create_timer(min(0.02, max(self.wait_for_sensors_s / 2, 0.001)), self._process_ready,
+        self.create_timer(min(0.02, max(min(wait_s, grace_s) / 2, 0.001)), self._process_ready,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_sample(self, msg) -> None:
-        self.pending.append(msg)
+    # ---- inputs ----------------------------------------------------------------------------
+    def _on_sample(self, kind: str, msg, values) -> None:
+        if not _finite(values(msg)):
+            self.rejected_nonfinite += 1
+            return
+        if kind == "encoder" and (len(msg.position) < 2 or len(msg.velocity) < 2
+                                  or not msg.effort):
+            self.rejected_nonfinite += 1
+            return
+        self.sync.add(kind, stamp_ns(msg.header.stamp), msg, time.monotonic())
         self._process_ready()
 
-    def _complete(self, ns: int) -> bool:
-        stamps_imu = {stamp_ns(m.header.stamp) for m in self.pending if isinstance(m, c.IMU.type)}
-        stamps_rtk = {stamp_ns(m.header.stamp) for m in self.pending if isinstance(m, c.RTK.type)}
-        imu_ok = ns % self.imu_period_ns != 0 or ns in stamps_imu
-        rtk_ok = ns % self.rtk_period_ns != 0 or ns in stamps_rtk
-        return imu_ok and rtk_ok
+    def _on_clock(self, msg) -> None:
+        self.sync.clock(stamp_ns(msg.clock), time.monotonic())
+        self._process_ready()
 
     def _process_ready(self) -> None:
-        import time
+        for period in self.sync.ready(time.monotonic()):
+            self._process(period)
 
-        while self.encoders:
-            ns = min(self.encoders)
-            msg, arrived = self.encoders[ns]
-            waited = time.monotonic() - arrived > self.wait_for_sensors_s
-            if not (waited or self._complete(ns)):
-                return
-            del self.encoders[ns]
-            self._process(msg, ns)
-
-    def _use(self, msg, ns: int) -> None:
-        est = self.estimator
-        if isinstance(msg, c.IMU.type):
-            q, w = msg.orientation, msg.angular_velocity
-            values = (q.x, q.y, q.z, q.w, w.x, w.y, w.z)
-            if est.accept(ns, values):
-                est.update_orientation((q.x, q.y, q.z, q.w), msg.orientation_covariance[0])
-                est.update_gyro((w.x, w.y, w.z), msg.angular_velocity_covariance[0])
-        else:
-            p = msg.pose.pose.position
-            cov = np.array(msg.pose.covariance).reshape(6, 6)[:3, :3]
-            if est.accept(ns, (p.x, p.y, p.z, *cov.ravel())):
-                est.update_rtk((p.x, p.y, p.z), cov)
-
-    def _on_encoders(self, msg) -> None:
-        import time
-
-        self.encoders[stamp_ns(msg.header.stamp)] = (msg, time.monotonic())
-        self._process_ready()
-
-    def _process(self, msg, ns: int) -> None:
-        est = self.estimator
-        values = (*msg.position[:2], *msg.velocity[:2], *msg.effort[:1])
-        if len(values) < 5 or not est.accept(ns, values):
-            return
-        if not self.initialized:     # start from the first encoder reading
-            est.initialize(np.array(values[:4], dtype=float), ns)
+    # ---- one period ------------------------------------------------------------------------
+    def _process(self, period) -> None:
+        est, ns, enc = self.estimator, period.stamp_ns, period.encoder
+        if not self.initialized:
+            if enc is None:
+                return                  # no estimate before the first encoder reading
+            est.initialize(np.array([*enc.position[:2], *enc.velocity[:2]]), ns)
             self.initialized = True
-        est.predict_to(ns, msg.effort[0])
-        later = []
-        self.pending.sort(key=lambda m: (stamp_ns(m.header.stamp), not isinstance(m, c.IMU.type)))
-        for sample in self.pending:
-            sample_ns = stamp_ns(sample.header.stamp)
-            if sample_ns > ns:
-                later.append(sample)
-            else:
-                self._use(sample, sample_ns)
-        self.pending[:] = later
-        est.update_encoders(msg.position[:2], msg.velocity[:2])
-        self.pub.publish(joint_state(ns, est.z[:2], est.z[2:], [msg.effort[0], 0.0]))
+        if enc is not None:
+            self.torque_nm = enc.effort[0]
+        est.predict_to(ns, self.torque_nm)
+        imu, rtk = period.samples.get("imu"), period.samples.get("rtk")
+        if imu is not None:
+            q, w = imu.orientation, imu.angular_velocity
+            est.update_orientation((q.x, q.y, q.z, q.w), imu.orientation_covariance[0])
+            est.update_gyro((w.x, w.y, w.z), imu.angular_velocity_covariance[0])
+        if rtk is not None:
+            p = rtk.pose.pose.position
+            est.update_rtk((p.x, p.y, p.z), np.array(rtk.pose.covariance).reshape(6, 6)[:3, :3])
+        if enc is not None:
+            est.update_encoders(enc.position[:2], enc.velocity[:2])
+        else:
+            est.counters.coasted_periods += 1
+        self.pub.publish(joint_state(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
         self.periods += 1
         degraded = est.degraded
         if degraded != self._was_degraded or self.periods % DIAGNOSTICS_EVERY == 0:
             self._was_degraded = degraded
-            counters = est.counters
-            self.diag.publish(diagnostics(
-                ns, "estimator",
-                {"degraded": degraded, "std": " ".join(f"{s:.3g}" for s in est.std),
-                 "rejected_nonfinite": counters.rejected_nonfinite,
-                 "rejected_late": counters.rejected_late, "updates": counters.updates},
-                level=DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK,
-                message="degraded: coasting on the model" if degraded else "ok"))
+            self._publish_health(ns, degraded)
+
+    def _publish_health(self, ns: int, degraded: bool) -> None:
+        est = self.estimator
+        self.diag.publish(diagnostics(
+            ns, "estimator",
+            {"degraded": degraded, "std": " ".join(f"{s:.3g}" for s in est.std),
+             "rejected_nonfinite": self.rejected_nonfinite,
+             "rejected_late": self.sync.late, "incomplete_periods": self.sync.incomplete,
+             "coasted_periods": est.counters.coasted_periods, "updates": est.counters.updates},
+            level=DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK,
+            message="degraded: coasting on the model" if degraded else "ok"))
 
 
 def main(args: list[str] | None = None) -> int:

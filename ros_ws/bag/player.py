@@ -54,7 +54,10 @@ class PlayerNode(Node):
         self.rate = rate
         self.publish_clock = publish_clock
         skip = {c.CLOCK.name} if publish_clock else set()
-        self.messages = [m for m in messages if m.topic not in skip]
+        # in log-time order; within one time /clock last, as the plant publishes it (the
+        # sort is stable: other messages of one log time keep their recorded order)
+        self.messages = sorted((m for m in messages if m.topic not in skip),
+                               key=lambda m: (m.log_time_ns, m.topic == c.CLOCK.name))
         self.publishers_by_topic = {}
         for name, info in topics.items():
             if name in skip:

@@ -1,6 +1,9 @@
 """The recorder node: raw (serialised) subscriptions to the graph's topics, written to a bag.
 
-Nothing is deserialised on the hot path (only /clock, for the log time in sim-time mode). The
+Nothing is deserialised on the hot path. In sim-time mode a message's log time is its own stamp
+(its header's, or a /clock message's time: read from the serialised bytes), and the latest
+/clock for messages without one, so the bag is in simulated-time order however far the
+recorder lags behind. The
 node is not spun by an executor: ``poll`` takes every waiting message from each subscription
 directly, which keeps up with ~6,000 messages/s here (an rclpy executor: ~1,500/s; the
 EventsExecutor cannot deliver the message info needed below). Each message's publication
@@ -10,6 +13,7 @@ counted; at close it prints per-topic counts and exits non-zero on loss.
 from __future__ import annotations
 
 import signal
+import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -23,6 +27,20 @@ from interfaces import contract as c
 from ros_ws.bag.writer import BagError, BagWriter, qos_yaml
 
 TYPE_NAMES = {t.name: c.type_name(t.type) for t in c.ALL_TOPICS}
+
+
+def leads_with_stamp(msg_type) -> bool:
+    """Does the message start with a builtin_interfaces/Time (a header's stamp, or a Clock)?"""
+    first = next(iter(msg_type.get_fields_and_field_types().values()), "")
+    return first in ("std_msgs/Header", "builtin_interfaces/Time")
+
+
+def serialized_stamp_ns(data: bytes) -> int | None:
+    """The leading Time of a CDR-serialised message (after its 4-byte encapsulation)."""
+    if len(data) < 12:
+        return None
+    sec, nanosec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def absolute(name: str) -> str:
@@ -69,6 +87,7 @@ class RecorderNode(Node):
         self.writer = BagWriter(output, chunk_size_bytes=chunk, compression=compression)
         self.counts: dict[str, TopicCounts] = {}
         self._subs = []
+        self._stamped: set[str] = set()
         for name in names:
             topic = known[name]
             bag_name = absolute(topic.name)
@@ -77,6 +96,8 @@ class RecorderNode(Node):
             sub = self.create_subscription(topic.type, topic.name, _never_called, topic.qos,
                                            raw=True)
             self._subs.append((sub, bag_name))
+            if leads_with_stamp(topic.type):
+                self._stamped.add(bag_name)
         if self.sim_time and c.CLOCK.name not in names:
             self._subs.append((self.create_subscription(c.CLOCK.type, c.CLOCK.name,
                                                         _never_called, c.CLOCK.qos, raw=True),
@@ -86,9 +107,6 @@ class RecorderNode(Node):
 
     def poll(self) -> int:
         """Take and write every message waiting on any subscription; returns how many."""
-        from rclpy.serialization import deserialize_message
-        from rosgraph_msgs.msg import Clock
-
         taken = 0
         for sub, bag_name in self._subs:
             while True:
@@ -98,14 +116,15 @@ class RecorderNode(Node):
                     break
                 data, info = item
                 if sub.topic_name == c.CLOCK.name and self.sim_time:
-                    stamp = deserialize_message(data, Clock).clock
-                    self.now_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+                    self.now_ns = max(self.now_ns, serialized_stamp_ns(data) or 0)
                 if bag_name is None:
                     continue
                 # publish time: the writer's DDS source timestamp (system clock)
                 wall_ns = info.get("source_timestamp") or time.time_ns()
-                if not self.sim_time:
-                    self.now_ns = time.time_ns()
+                log_ns = time.time_ns()
+                if self.sim_time:
+                    stamp = serialized_stamp_ns(data) if bag_name in self._stamped else None
+                    log_ns = self.now_ns if stamp is None else stamp
                 counts = self.counts[bag_name]
                 seq = info.get("publication_sequence_number")
                 if seq is not None:
@@ -113,7 +132,7 @@ class RecorderNode(Node):
                         counts.lost += seq - counts.last_sequence - 1
                     counts.last_sequence = seq
                 counts.received += 1
-                self.writer.write(bag_name, data, self.now_ns, counts.received, wall_ns)
+                self.writer.write(bag_name, data, log_ns, counts.received, wall_ns)
                 taken += 1
         return taken
 

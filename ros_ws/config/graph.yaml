@@ -7,7 +7,8 @@ estimator:
   ros__parameters:
     degraded_theta1_std_rad: 0.05
     degraded_rate_std_rad_s: 0.5
-    wait_for_sensors_s: 0.5          # wall: longest wait for a period's IMU/RTK (real time: 4 ms)
+    wait_for_sensors_s: 0.5          # wall: longest wait for a period's samples (real time: 4 ms)
+    clock_grace_s: 0.005             # wall: after /clock passed a period, its missing samples are lost
 swing_up:
   ros__parameters:
     controller: fuzzy                # fuzzy (the paper's, energy-guarded), table_only, energy

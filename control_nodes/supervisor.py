@@ -1,11 +1,14 @@
 """The intelligent bypass (paper section 5): a hysteresis switch between swing-up and stabiliser.
 
-Modes: SWING_UP, STABILIZE and SAFE (zero torque). Each control period, given the estimate and
-the proposals:
+Modes: SWING_UP, STABILIZE, FALLBACK (a second stabiliser in charge) and SAFE (zero torque).
+Each control period, given the estimate and the proposals:
 
 * SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, slowed);
 * STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis), or the
   stabiliser fails: its QP failed, or it saturated for longer than saturation_time_s;
+* STABILIZE → FALLBACK when the stabiliser's proposal is missing (its node died) and a fallback
+  stabiliser is configured and has one; FALLBACK → STABILIZE as soon as the stabiliser proposes
+  again (and its QP is fine); the fallback is judged like the stabiliser otherwise;
 * any mode → SAFE when the estimate is stale or degraded, or the active proposal is missing;
   SAFE → SWING_UP once the estimate and proposals are good again (the swing-up then decides).
 
@@ -21,6 +24,7 @@ from enum import Enum
 class Mode(str, Enum):
     SWING_UP = "swing_up"
     STABILIZE = "stabilize"
+    FALLBACK = "fallback"
     SAFE = "safe"
 
 
@@ -60,39 +64,55 @@ class Supervisor:
         if switched:
             self.switches += 1
         self.mode = mode
-        if mode != Mode.STABILIZE:
+        if mode not in (Mode.STABILIZE, Mode.FALLBACK):
             self._saturated_s = 0.0
         return Decision(mode, torque, switched, reason)
 
     def decide(self, z, estimate_ok: bool, swing_up: Proposal | None,
-               stabilizer: Proposal | None, why_not_ok: str = "") -> Decision:
+               stabilizer: Proposal | None, why_not_ok: str = "",
+               fallback: Proposal | None = None) -> Decision:
         """One period: z is the estimate [θ0, θ1, θ̇0, θ̇1] (θ1 any branch)."""
         s = self.settings
         theta1 = (z[1] + math.pi) % (2 * math.pi) - math.pi
         if not estimate_ok:
             return self._switch(Mode.SAFE, why_not_ok or "estimate not usable", 0.0)
-        if self.mode == Mode.STABILIZE:
-            if stabilizer is None:
-                return self._switch(Mode.SAFE, "stabiliser proposal missing", 0.0)
-            saturated = abs(stabilizer.torque_nm) >= s.saturation_limit_nm
-            self._saturated_s = self._saturated_s + self.ts if saturated else 0.0
-            if abs(theta1) > s.release_angle_rad:
-                reason = f"left the zone: |theta1| = {abs(theta1):.2f} rad"
-            elif not stabilizer.ok:
-                reason = "stabiliser failed (QP)"
-            elif self._saturated_s > s.saturation_time_s:
-                reason = f"stabiliser saturated for {self._saturated_s:.2f} s"
-            else:
-                return self._switch(Mode.STABILIZE, "", stabilizer.torque_nm)
-            if swing_up is None:
-                return self._switch(Mode.SAFE, reason + "; swing-up proposal missing", 0.0)
-            return self._switch(Mode.SWING_UP, reason, swing_up.torque_nm)
+        if self.mode in (Mode.STABILIZE, Mode.FALLBACK):
+            if stabilizer is not None and stabilizer.ok:
+                reason = "stabiliser back" if self.mode == Mode.FALLBACK else ""
+                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, theta1, reason)
+            if self.mode == Mode.STABILIZE and stabilizer is not None:
+                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, theta1, "")
+            if fallback is not None:
+                reason = ("stabiliser proposal missing: fallback" if self.mode == Mode.STABILIZE
+                          else "")
+                return self._stabilise(Mode.FALLBACK, fallback, swing_up, theta1, reason)
+            return self._switch(Mode.SAFE, "stabiliser proposal missing", 0.0)
         # SWING_UP or SAFE
         caught = abs(theta1) <= s.catch_angle_rad and abs(z[3]) <= s.catch_rate_rad_s
+        why = f"caught: |theta1| = {abs(theta1):.2f} rad, |dtheta1| = {abs(z[3]):.2f} rad/s"
         if caught and stabilizer is not None and stabilizer.ok:
-            return self._switch(Mode.STABILIZE, f"caught: |theta1| = {abs(theta1):.2f} rad, "
-                                f"|dtheta1| = {abs(z[3]):.2f} rad/s", stabilizer.torque_nm)
+            return self._switch(Mode.STABILIZE, why, stabilizer.torque_nm)
+        if caught and stabilizer is None and fallback is not None and fallback.ok:
+            return self._switch(Mode.FALLBACK, why + " (stabiliser missing)", fallback.torque_nm)
         if swing_up is None:
             return self._switch(Mode.SAFE, "swing-up proposal missing", 0.0)
         reason = "estimate and proposals back" if self.mode == Mode.SAFE else ""
         return self._switch(Mode.SWING_UP, reason, swing_up.torque_nm)
+
+    def _stabilise(self, mode: Mode, proposal: Proposal, swing_up: Proposal | None,
+                   theta1: float, reason: str) -> Decision:
+        """Stay with this stabiliser unless it left the zone, failed or saturated too long."""
+        s = self.settings
+        saturated = abs(proposal.torque_nm) >= s.saturation_limit_nm
+        self._saturated_s = self._saturated_s + self.ts if saturated else 0.0
+        if abs(theta1) > s.release_angle_rad:
+            why = f"left the zone: |theta1| = {abs(theta1):.2f} rad"
+        elif not proposal.ok:
+            why = "stabiliser failed (QP)"
+        elif self._saturated_s > s.saturation_time_s:
+            why = f"stabiliser saturated for {self._saturated_s:.2f} s"
+        else:
+            return self._switch(mode, reason, proposal.torque_nm)
+        if swing_up is None:
+            return self._switch(Mode.SAFE, why + "; swing-up proposal missing", 0.0)
+        return self._switch(Mode.SWING_UP, why, swing_up.torque_nm)

@@ -55,6 +55,14 @@ class Section:
         self._used.add(key)
         return self._data[key]
 
+    @property
+    def source(self) -> str:
+        return self._source
+
+    def has(self, key: str) -> bool:
+        """Is the (optional) key present?"""
+        return key in self._data
+
     def section(self, key: str) -> "Section":
         child = Section(self._raw(key), self._source, f"{self._key(key)}.")
         self._children.append(child)

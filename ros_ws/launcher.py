@@ -48,15 +48,20 @@ def default_out_dir(scenario: Scenario) -> Path:
 
 def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
     """(kind, topic, count) the graph must show before the plant starts (the /clock readers:
-    the estimator's, the supervisor's and the recorder's)."""
+    the estimator's, the supervisor's and the recorder's, and this launcher's for kills)."""
     stab = c.PROPOSALS[scenario.stabilizer].name
-    return [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
+    extra = []
+    if scenario.fallback:
+        backup = c.PROPOSALS[scenario.fallback].name
+        extra = [("pub", backup, 1), ("sub", backup, 2), ("sub", c.ESTIMATE.name, 5)]
+    clock_readers = 4 if scenario.faults.kills else 3
+    return extra + [("sub", c.JOINT_STATES.name, 2), ("sub", c.IMU.name, 2), ("sub", c.RTK.name, 2),
             ("pub", c.ESTIMATE.name, 1), ("sub", c.ESTIMATE.name, 4),
             ("pub", c.SWING_UP_TORQUE.name, 1), ("sub", c.SWING_UP_TORQUE.name, 2),
             ("pub", stab, 1), ("sub", stab, 2),
             ("pub", c.COMMAND.name, 1), ("sub", c.COMMAND.name, 2), ("pub", c.MODE.name, 1),
             ("sub", c.MODE.name, 3), ("sub", c.SUPERVISOR_EVENTS.name, 1),
-            ("sub", c.CLOCK.name, 3)]
+            ("sub", c.CLOCK.name, clock_readers)]
 
 
 class Graph:
@@ -73,11 +78,15 @@ class Graph:
         self.env["PYTHONUNBUFFERED"] = "1"
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, object] = {}
+        self.killed: set[str] = set()          # killed on purpose (a fault), not restarted yet
+        self.fault_log: list[str] = []
+        self._params: Path | None = None
 
     @property
     def node_names(self) -> list[str]:
-        return ["recorder", "estimator", "swing_up", self.scenario.stabilizer, "supervisor",
-                "plant"]
+        backup = [self.scenario.fallback] if self.scenario.fallback else []
+        return ["recorder", "estimator", "swing_up", self.scenario.stabilizer, *backup,
+                "supervisor", "plant"]
 
     def start(self) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -90,19 +99,37 @@ class Graph:
         params = write_parameters(run_parameters(self.scenario, self.bag_dir,
                                                  lockstep=not self.realtime),
                                   self.out_dir / "params.yaml")
-        furuta = str(Path(sys.executable).parent / "furuta")
         (self.out_dir / "logs").mkdir(exist_ok=True)
+        self._params = params
         for name in self.node_names:
-            log = open(self.out_dir / "logs" / f"{name}.log", "w")
-            self.logs[name] = log
-            nice = RECORDER_NICENESS if name == "recorder" else 0
-            self.procs[name] = subprocess.Popen(
-                [furuta, "node", name, "--ros-args", "--params-file", str(params)],
-                env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                preexec_fn=(lambda: os.nice(nice)) if nice else None)
+            self._spawn(name, f"{name}.log")
+
+    def _spawn(self, name: str, log_name: str) -> None:
+        furuta = str(Path(sys.executable).parent / "furuta")
+        log = open(self.out_dir / "logs" / log_name, "w")
+        self.logs[log_name] = log
+        nice = RECORDER_NICENESS if name == "recorder" else 0
+        self.procs[name] = subprocess.Popen(
+            [furuta, "node", name, "--ros-args", "--params-file", str(self._params)],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            preexec_fn=(lambda: os.nice(nice)) if nice else None)
+
+    def kill(self, name: str, sim_s: float) -> None:
+        """A fault: SIGKILL the node (its exit is then expected)."""
+        self.killed.add(name)
+        self.procs[name].kill()
+        self.procs[name].wait()
+        self.fault_log.append(f"t = {sim_s:.2f} s: killed '{name}' (SIGKILL)")
+
+    def restart(self, name: str, sim_s: float) -> None:
+        self.killed.discard(name)
+        count = sum(1 for k in self.logs if k.startswith(f"{name}."))
+        self._spawn(name, f"{name}.{count + 1}.log")
+        self.fault_log.append(f"t = {sim_s:.2f} s: restarted '{name}'")
 
     def dead(self) -> list[str]:
-        return [n for n, p in self.procs.items() if p.poll() is not None and n != "plant"]
+        return [n for n, p in self.procs.items()
+                if p.poll() is not None and n != "plant" and n not in self.killed]
 
     def cpu_seconds(self) -> dict[str, float]:
         """User + system CPU time of each live node process so far (from /proc)."""
@@ -132,7 +159,8 @@ class Graph:
         return {n: p.returncode for n, p in self.procs.items()}
 
     def last_log_line(self, name: str) -> str:
-        path = self.out_dir / "logs" / f"{name}.log"
+        path = Path(self.logs[max((k for k in self.logs if k.split(".")[0] == name),
+                                  key=len)].name)
         lines = [l for l in path.read_text(errors="replace").splitlines() if l.strip()]
         return lines[-1] if lines else "(no output)"
 
@@ -169,6 +197,13 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     probe.create_subscription(c.PLANT_DIAGNOSTICS.type, c.PLANT_DIAGNOSTICS.name,
                               lambda m: sim.update(ns=stamp_ns(m.header.stamp)),
                               c.PLANT_DIAGNOSTICS.qos)
+    schedule = sorted([(k.time_s, "kill", k.node) for k in scenario.faults.kills]
+                      + [(k.restart_s, "restart", k.node) for k in scenario.faults.kills
+                         if k.restart_s is not None])
+    if schedule:         # kills at a simulated time: this launcher follows /clock too
+        probe.create_subscription(c.CLOCK.type, c.CLOCK.name,
+                                  lambda m: sim.update(ns=max(sim["ns"], stamp_ns(m.clock))),
+                                  c.CLOCK.qos)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     wall_start = time.monotonic()
@@ -188,7 +223,10 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         wall_start = time.monotonic()
         next_draw = 0.0
         while graph.procs["plant"].poll() is None and not stop["flag"]:
-            executor.spin_once(timeout_sec=0.25)
+            executor.spin_once(timeout_sec=0.02 if schedule else 0.25)
+            while schedule and sim["ns"] / 1e9 >= schedule[0][0] - 1e-9:
+                _, action, name = schedule.pop(0)
+                getattr(graph, action)(name, sim["ns"] / 1e9)
             dead = graph.dead()
             if dead:
                 raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "
@@ -212,12 +250,15 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
             (graph.out_dir / "cpu.json").write_text(json.dumps(
                 {"wall_s": wall, "cpu_s": cpu}, indent=2))
         codes = graph.stop()
+        if graph.fault_log and graph.out_dir.is_dir():
+            (graph.out_dir / "faults.log").write_text("\n".join(graph.fault_log) + "\n")
         executor.shutdown()
         probe.destroy_node()
         rclpy.shutdown(context=context)
         for s, handler in previous.items():
             signal.signal(s, handler)
-    failed = [n for n, code in codes.items() if code not in (0, None)]
+    failed = [n for n, code in codes.items()
+              if code not in (0, None) and n not in graph.killed]
     result = RunResult(out_dir, graph.bag_dir, wall, codes, failed)
     if failed:
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "

@@ -31,6 +31,9 @@ def _wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+STABILISING = ("stabilize", "fallback")     # modes in which a stabiliser is in charge
+
+
 @dataclass
 class RunData:
     t: np.ndarray                    # truth sample times, s
@@ -45,6 +48,7 @@ class RunData:
     tube_u_upper: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
     plant: dict = field(default_factory=dict)        # the plant's last diagnostics
+    estimator: dict = field(default_factory=dict)    # the estimator's last, + degraded_episodes
     wall_s: float = 0.0
     sim_s: float = 0.0
     problem: str = ""
@@ -60,6 +64,7 @@ def load_run(bag_dir: Path) -> RunData:
     clock_wall = []
     proposals: dict[str, list[tuple[float, float]]] = {}
     plant_diag: dict = {}
+    estimator_diag: dict = {}
     types = {c.absolute_name(t): t.type for t in c.ALL_TOPICS}
     for m in reader.messages():
         kind = types.get(m.topic)
@@ -80,6 +85,11 @@ def load_run(bag_dir: Path) -> RunData:
                 latency.append((m.publish_time_ns - sensor_wall[ns]) / 1e6)
         elif m.topic == c.absolute_name(c.PLANT_DIAGNOSTICS):
             plant_diag = {kv.key: kv.value for kv in msg.status[0].values}
+        elif m.topic == c.absolute_name(c.ESTIMATOR_DIAGNOSTICS):
+            values = {kv.key: kv.value for kv in msg.status[0].values}
+            if values.get("degraded") == "True" and estimator_diag.get("degraded") != "True":
+                estimator_diag["degraded_episodes"] = estimator_diag.get("degraded_episodes", 0) + 1
+            estimator_diag.update(values)
         elif m.topic == c.absolute_name(c.SUPERVISOR_EVENTS):
             values = {kv.key: kv.value for kv in msg.status[0].values}
             events.append((_ns(msg.header.stamp) / 1e9, values.get("mode", ""),
@@ -108,7 +118,7 @@ def load_run(bag_dir: Path) -> RunData:
         wall = (clock_wall[-1][1] - clock_wall[0][1]) / 1e9
     return RunData(t=a[:, 0], z=a[:, 1:5], applied=a[:, 5], cmd_t=cmd[:, 0], cmd=cmd[:, 1],
                    proposals=proposals, events=events, solve_us=solve, tube_t=tube_t,
-                   tube_u_upper=tube_u, latency_ms=latency, plant=plant_diag, wall_s=wall,
+                   tube_u_upper=tube_u, latency_ms=latency, plant=plant_diag, estimator=estimator_diag, wall_s=wall,
                    sim_s=sim, problem=reader.contents.problem)
 
 
@@ -158,7 +168,7 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
         while k < len(run.events) and run.events[k][0] <= t:
             mode = run.events[k][1]
             k += 1
-        in_stab[i] = mode == "stabilize"
+        in_stab[i] = mode in STABILISING
     violations = int(np.count_nonzero(in_stab & (np.abs(run.z[:, 2]) > ARM_RATE_LIMIT_RAD_S)))
     asked = run.proposals.get(scenario["stabilizer"], [])
     stab_times = run.t[in_stab]
@@ -172,7 +182,8 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
                                             if e[1] == "swing_up" and captured is not None
                                             and e[0] > captured)
     metrics["safe_actions"] = sum(1 for e in run.events if e[1] == "safe")
-    metrics["recovered"] = bool(mode == "stabilize" and abs(theta1[-1]) < 0.1)
+    metrics["fallback_switches"] = sum(1 for e in run.events if e[1] == "fallback")
+    metrics["recovered"] = bool(mode in STABILISING and abs(theta1[-1]) < 0.1)
     solve = run.solve_us.get(scenario["stabilizer"], [])
     metrics["solve_time_us_p50"] = _percentile(solve, 50)
     metrics["solve_time_us_p99"] = _percentile(solve, 99)
@@ -181,10 +192,24 @@ def compute_metrics(run: RunData, scenario: dict) -> dict:
         value = run.plant.get(f"latency_ms_p{q}")
         metrics[f"sensor_to_command_latency_ms_p{q}"] = (float(value) if value not in (None, "nan")
                                                          else None)
+    metrics["faults"] = _fault_counts(run)
     metrics["missed_periods"] = int(run.plant.get("missed_periods", 0))
     metrics["periods"] = int(run.plant.get("periods", 0))
     metrics["real_time_factor"] = run.sim_s / run.wall_s if run.wall_s > 0 else None
     return metrics
+
+
+def _fault_counts(run: RunData) -> dict:
+    """What the plant injected or rejected and what the estimator coasted over or rejected."""
+    plant_keys = ("dropped", "corrupted", "blacked_out", "delayed_commands",
+                  "watchdog_zeroed_periods", "rejected_nonfinite", "rejected_stamp_backwards",
+                  "rejected_stamp_future", "lockstep_timeouts")
+    out = {f"plant_{k}": int(run.plant[k]) for k in plant_keys if k in run.plant}
+    for k in ("rejected_nonfinite", "rejected_late", "incomplete_periods", "coasted_periods",
+              "degraded_episodes"):
+        if k in run.estimator:
+            out[f"estimator_{k}"] = int(run.estimator[k])
+    return out
 
 
 def plot_run(run: RunData, scenario: dict, path: Path) -> Path:
@@ -230,6 +255,8 @@ def plot_run(run: RunData, scenario: dict, path: Path) -> Path:
         for ev_t, ev_mode, _ in run.events + [(t[-1], "end", "")]:
             if mode == "stabilize":
                 ax.axvspan(start, ev_t, color="0.9", lw=0)
+            elif mode == "fallback":
+                ax.axvspan(start, ev_t, color="#dde8ff", lw=0)
             elif mode == "safe":
                 ax.axvspan(start, ev_t, color="#fdd", lw=0)
             start, mode = ev_t, ev_mode

@@ -22,6 +22,28 @@ class TipPushSpec:
 
 
 @dataclass(frozen=True)
+class KillSpec:
+    node: str
+    time_s: float                 # simulated time of the SIGKILL
+    restart_s: float | None = None
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """Injected faults (all optional): see sim_node.faults and the launcher's kills."""
+    sensor_drop_fraction: float = 0.0
+    sensor_nan_fraction: float = 0.0
+    blackouts: list[list[float]] = field(default_factory=list)   # [time_s, duration_s]
+    command_delay_ms: float = 0.0
+    command_jitter_ms: float = 0.0
+    kills: list[KillSpec] = field(default_factory=list)
+
+
+KILLABLE = ("tnmpc", "lmpc", "swing_up", "estimator", "supervisor", "recorder")
+NODE_NAMES = ("plant", *KILLABLE)
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -32,6 +54,9 @@ class Scenario:
     pushes: list[TipPushSpec] = field(default_factory=list)
     seed: int = 0
     source: str = ""
+    fallback: str | None = None          # a second stabiliser the supervisor falls back to
+    faults: FaultSpec = field(default_factory=FaultSpec)
+    parameters: dict = field(default_factory=dict)   # node -> {parameter: value}, over graph.yaml
 
     @property
     def tracking(self) -> bool:
@@ -78,9 +103,43 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
                                   p.number("duration_s", 0.001, 10.0)))
         p.finish()
     value = root.integer("seed", 0, 2**31 - 1)
+    fallback = root.choice("fallback", ("tnmpc", "lmpc")) if root.has("fallback") else None
+    if fallback == stabilizer:
+        raise root.error("fallback", f"= {fallback!r} must differ from the stabilizer")
+    faults = _faults(root.section("faults"), duration) if root.has("faults") else FaultSpec()
+    parameters = root.raw("parameters", dict) if root.has("parameters") else {}
+    for node, values in parameters.items():
+        if node not in NODE_NAMES or not isinstance(values, dict):
+            raise root.error("parameters", f"must map node names ({', '.join(NODE_NAMES)}) to "
+                             f"parameter mappings, got {node!r}: {values!r}")
     root.finish()
     return Scenario(path.stem, description, duration, list(z0), stabilizer, reference,
-                    pushes, value if seed is None else seed, str(path))
+                    pushes, value if seed is None else seed, str(path), fallback, faults,
+                    parameters)
+
+
+def _faults(sec: Section, duration: float) -> FaultSpec:
+    def opt(key: str, lo: float, hi: float) -> float:
+        return sec.number(key, lo, hi) if sec.has(key) else 0.0
+
+    blackouts, kills = [], []
+    for i, item in enumerate(sec.raw("blackouts", list) if sec.has("blackouts") else []):
+        b = Section(item, sec.source, f"faults.blackouts[{i}].")
+        blackouts.append([b.number("time_s", 0.0, duration), b.number("duration_s", 0.001, 60.0)])
+        b.finish()
+    for i, item in enumerate(sec.raw("kills", list) if sec.has("kills") else []):
+        k = Section(item, sec.source, f"faults.kills[{i}].")
+        node, at = k.choice("node", KILLABLE), k.number("time_s", 0.0, duration)
+        restart = k.number("restart_s", at, duration) if k.has("restart_s") else None
+        kills.append(KillSpec(node, at, restart))
+        k.finish()
+    spec = FaultSpec(opt("sensor_drop_fraction", 0.0, 1.0), opt("sensor_nan_fraction", 0.0, 1.0),
+                     blackouts, opt("command_delay_ms", 0.0, 1000.0),
+                     opt("command_jitter_ms", 0.0, 1000.0), kills)
+    if spec.command_jitter_ms > spec.command_delay_ms:
+        raise sec.error("command_jitter_ms", f"= {spec.command_jitter_ms} must not exceed "
+                        f"command_delay_ms ({spec.command_delay_ms})")
+    return spec
 
 
 def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
@@ -107,6 +166,17 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
                           reference_amplitude_deg=ref.get("amplitude_deg", 30.0),
                           reference_period_s=ref.get("period_s", 4.0))
     node("supervisor")["stabilizer"] = scenario.stabilizer
+    if scenario.fallback:
+        node("supervisor")["fallback"] = scenario.fallback
+        node(scenario.fallback)["active_mode"] = "fallback"
+    f = scenario.faults
+    plant.update(sensor_drop_fraction=f.sensor_drop_fraction,
+                 sensor_nan_fraction=f.sensor_nan_fraction,
+                 command_delay_s=f.command_delay_ms / 1e3,
+                 command_jitter_s=f.command_jitter_ms / 1e3)
+    if f.blackouts:      # (a ROS parameter file cannot hold an empty list)
+        plant.update(blackout_times_s=[b[0] for b in f.blackouts],
+                     blackout_durations_s=[b[1] for b in f.blackouts])
     if not lockstep:   # wall-clock timeouts of the order of one control period
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
                                   watchdog_period_s=0.002)
@@ -115,6 +185,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes
     # the bag's log time from /clock in lockstep.
     node("recorder").update(output=str(bag_dir), sim_time=lockstep)
+    for name, values in scenario.parameters.items():     # the scenario's own overrides
+        node(name).update(values)
     return params
 
 

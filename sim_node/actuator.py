@@ -21,12 +21,14 @@ class Actuator:
 
     A command is fresh while now − stamp ≤ timeout_s. Non-finite torques are rejected (the
     torque becomes 0), commands whose stamp goes backwards or lies ahead of the plant clock by
-    more than future_tolerance_s are rejected; every case is counted.
+    more than future_tolerance_s are rejected; every case is counted. Stamps come from the
+    plant's own samples, so no command is ever rightly ahead of its clock: the tolerance is 0
+    (a command stamped ahead would otherwise lock the supervisor's out as "backwards").
     """
 
     torque_limit_nm: float
     timeout_s: float
-    future_tolerance_s: float = 0.5
+    future_tolerance_s: float = 0.0
     counters: ActuatorCounters = field(default_factory=ActuatorCounters)
     _torque_nm: float = 0.0
     _stamp_s: float = -math.inf

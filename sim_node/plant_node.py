@@ -214,7 +214,8 @@ class PlantNode(Node):
             self.latencies_ms.append((time.monotonic() - sent) * 1e3)
         reason = self.sim.command(float(msg.effort[0]), stamp)
         if reason:
-            self.get_logger().warning(f"torque command rejected: {reason}")
+            self.get_logger().warning(f"torque command rejected: {reason}",
+                                      throttle_duration_sec=1.0)
         if self.lockstep and self.started and not self.finished and stamp == self.sim.now_ns:
             self._advance()
 
@@ -274,10 +275,16 @@ class PlantNode(Node):
                   // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)
+        publishers = self.count_publishers(c.COMMAND.name)
+        values["command_publishers"] = publishers
+        problems = [f"{rejected} commands rejected"] if rejected else []
+        if publishers > 1:      # only the supervisor should write plant/torque_command
+            problems.append(f"{publishers} publishers on {c.COMMAND.name}")
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if rejected or self.lockstep_timeouts else DiagnosticStatus.OK,
+            level=DiagnosticStatus.WARN if problems or self.lockstep_timeouts
+            else DiagnosticStatus.OK,
             name="plant", hardware_id="furuta_pybullet",
-            message=f"{rejected} commands rejected" if rejected else "ok",
+            message="; ".join(problems) or "ok",
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = stamp_msg(self.sim.now_ns)

@@ -305,3 +305,12 @@ def test_recorder_counts_messages_lost_upstream_and_exits_nonzero(ros_context, t
     assert recorder.lost == 4 and "LOST 4" in recorder.summary()
     recorder.close()
     recorder.destroy_node()
+
+
+def test_loss_is_counted_per_writer_when_a_topic_has_two():
+    from ros_ws.bag.recorder import TopicCounts
+
+    counts = TopicCounts()
+    for seq in (1, 2, 3, 1, 4, 2, 6, 3, 4, 7, 9):      # writer A: 1 2 3 4 6 7 9, B: 1 2 3 4
+        counts.sequence(seq)
+    assert counts.lost == 2                           # A lost 5 and 8

@@ -38,6 +38,9 @@ class ControllerNode(Node, ABC):
         super().__init__(self.kind, **kwargs)
         self.plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
         self.active = False
+        # the supervisor's mode in which this controller is in charge
+        self.active_mode = declare(self, "active_mode", "stabilize",
+                                   choices=("stabilize", "fallback"))
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
         self.count = 0
         self.pub = self.create_publisher(c.PROPOSALS[self.kind].type, c.PROPOSALS[self.kind].name,
@@ -49,7 +52,7 @@ class ControllerNode(Node, ABC):
         self.create_subscription(c.MODE.type, c.MODE.name, self._on_mode, c.MODE.qos)
 
     def _on_mode(self, msg) -> None:
-        self.active = msg.data == "stabilize"
+        self.active = msg.data == self.active_mode
 
     def _on_estimate(self, msg) -> None:
         ns = stamp_ns(msg.header.stamp)

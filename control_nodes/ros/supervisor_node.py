@@ -1,10 +1,12 @@
 """Supervisor node: the only writer of the plant's torque command.
 
-For each estimate (stamp t_k) it waits for the swing-up's and the active stabiliser's proposals
-stamped t_k, decides with control_nodes.supervisor and publishes the command stamped t_k. Its
-watchdog (a wall-clock timer): a proposal that has not come within proposal_timeout_s, or an
-estimate that has not come within estimate_timeout_s after the plant's clock moved to t_k,
-leads to the safe action (zero torque for t_k), logged on supervisor/events and the mode.
+For each estimate (stamp t_k) it waits for the swing-up's, the stabiliser's (and the fallback
+stabiliser's, if one is configured) proposals stamped t_k, decides with control_nodes.supervisor
+and publishes the command stamped t_k. Its watchdog (a wall-clock timer): a proposal that has
+not come within proposal_timeout_s, or an estimate that has not come within estimate_timeout_s
+after the plant's clock moved to t_k, leads to a decision without it (the fallback, or the safe
+action: zero torque for t_k), logged on supervisor/events and the mode. A controller whose
+proposal timed out is not waited for again until it proposes again (a restarted node).
 """
 from __future__ import annotations
 
@@ -26,6 +28,12 @@ class SupervisorNode(Node):
         super().__init__("supervisor", **kwargs)
         plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
         self.stabilizer = declare(self, "stabilizer", "tnmpc", choices=("tnmpc", "lmpc"))
+        self.fallback = declare(self, "fallback", "", choices=("", "tnmpc", "lmpc")) or None
+        if self.fallback == self.stabilizer:
+            from interfaces.config import ConfigError
+
+            raise ConfigError("node 'supervisor': parameter 'fallback' must differ from "
+                              "'stabilizer'")
         settings = SupervisorSettings(
             catch_angle_rad=declare(self, "catch_angle_rad", 0.5235987755982988, lo=0.0, hi=1.5),
             catch_rate_rad_s=declare(self, "catch_rate_rad_s", 3.0, lo=0.0, hi=50.0),
@@ -49,6 +57,9 @@ class SupervisorNode(Node):
         self.estimates: dict[int, np.ndarray] = {}
         self.estimate_wall: dict[int, float] = {}
         self.proposals: dict[str, dict[int, Proposal]] = {"swing_up": {}, self.stabilizer: {}}
+        if self.fallback:
+            self.proposals[self.fallback] = {}
+        self.silent: set[str] = set()       # controllers whose proposal timed out
         self.degraded = False
         self.last_commanded_ns = -1
         self.clock_ns = None
@@ -94,18 +105,25 @@ class SupervisorNode(Node):
         ok = len(msg.effort) < 5 or msg.effort[4] > 0.5
         torque = msg.effort[0] if msg.effort else float("nan")
         self.proposals[name][ns] = Proposal(torque, ok and np.isfinite(torque))
+        if name in self.silent:
+            self.silent.discard(name)
+            self.get_logger().info(f"'{name}' proposes again (t = {ns / 1e9:.2f} s)")
         self._try_decide(ns)
 
     # ---- deciding --------------------------------------------------------------------------
     def _try_decide(self, ns: int, force: bool = False) -> None:
         if ns not in self.estimates or ns <= self.last_commanded_ns:
             return
-        swing = self.proposals["swing_up"].get(ns)
-        stab = self.proposals[self.stabilizer].get(ns)
-        if not force and (swing is None or stab is None):
+        got = {name: store.get(ns) for name, store in self.proposals.items()}
+        waiting = [n for n, p in got.items() if p is None and n not in self.silent]
+        if waiting and not force:
             return
-        decision = self.logic.decide(self.estimates[ns], not self.degraded, swing, stab,
-                                     "estimate degraded")
+        for name in waiting:       # forced: these timed out
+            self.silent.add(name)
+            self.get_logger().warning(f"no proposal from '{name}' for t = {ns / 1e9:.2f} s")
+        decision = self.logic.decide(self.estimates[ns], not self.degraded, got["swing_up"],
+                                     got[self.stabilizer], "estimate degraded",
+                                     got.get(self.fallback) if self.fallback else None)
         self._command(ns, decision)
 
     def _command(self, ns: int, decision: Decision) -> None:

@@ -16,7 +16,7 @@ import signal
 import struct
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import rclpy
 from rclpy.node import Node
@@ -54,9 +54,24 @@ def qos_text(qos: QoSProfile) -> str:
 
 @dataclass
 class TopicCounts:
+    """Messages of one topic, and gaps in its writers' sequence numbers.
+
+    The message info names no writer, so each writer's run of sequence numbers is followed as
+    a stream: a number continues the stream whose last number is the largest below it (a new
+    writer starts a stream of its own). With one writer this is exact.
+    """
     received: int = 0
-    lost: int = 0            # gaps in the publisher's sequence numbers
-    last_sequence: int | None = None
+    lost: int = 0
+    streams: list[int] = field(default_factory=list)     # last sequence number of each writer
+
+    def sequence(self, seq: int) -> None:
+        below = [i for i, last in enumerate(self.streams) if last < seq]
+        if not below:
+            self.streams.append(seq)
+            return
+        i = max(below, key=lambda j: self.streams[j])
+        self.lost += seq - self.streams[i] - 1
+        self.streams[i] = seq
 
 
 def _never_called(_msg) -> None:
@@ -128,9 +143,7 @@ class RecorderNode(Node):
                 counts = self.counts[bag_name]
                 seq = info.get("publication_sequence_number")
                 if seq is not None:
-                    if counts.last_sequence is not None and seq > counts.last_sequence + 1:
-                        counts.lost += seq - counts.last_sequence - 1
-                    counts.last_sequence = seq
+                    counts.sequence(seq)
                 counts.received += 1
                 self.writer.write(bag_name, data, log_ns, counts.received, wall_ns)
                 taken += 1

@@ -46,6 +46,41 @@ def default_out_dir(scenario: Scenario) -> Path:
     return REPO_ROOT / "bags" / f"{scenario.name}-{stamp}"
 
 
+def preflight(params: dict) -> None:
+    """Load every configuration file the nodes will read (ConfigError names the file, the key
+    and the allowed range), so a bad file stops the run before any node starts."""
+    from control_nodes.lmpc import DEFAULT_LMPC_FILE, load_lmpc_design
+    from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
+    from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, load_tnmpc_config
+    from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+
+    files = {"tnmpc": ("tnmpc_file", DEFAULT_TNMPC_FILE, load_tnmpc_config),
+             "lmpc": ("lmpc_file", DEFAULT_LMPC_FILE, load_lmpc_design),
+             "swing_up": ("swing_up_file", DEFAULT_SWING_UP_FILE, load_swing_up_laws)}
+    for name, section in params.items():
+        values = section.get("ros__parameters", {})
+        plant = load_plant_params(values.get("plant_file", DEFAULT_PLANT_FILE))
+        if name in files:
+            key, default, loader = files[name]
+            loader(plant, values.get(key, default))
+
+
+def parameter_origin(message: str, scenario: Scenario, node: str) -> str:
+    """Where a parameter named in a node's start-up error was set: the scenario or graph.yaml."""
+    import re
+
+    from ros_ws.scenario import GRAPH_FILE
+
+    found = re.search(r"parameter '([^']+)'", message)
+    if not found:
+        return ""
+    key = found.group(1)
+    if key in scenario.parameters.get(node, {}):
+        return f" (set in {scenario.source}, parameters.{node})"
+    graph = GRAPH_FILE.read_text() if GRAPH_FILE.is_file() else ""
+    return f" (set in {GRAPH_FILE})" if re.search(rf"^\s+{re.escape(key)}:", graph, re.M) else ""
+
+
 def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
     """(kind, topic, count) the graph must show before the plant starts (the /clock readers:
     the estimator's, the supervisor's and the recorder's, and this launcher's for kills)."""
@@ -89,16 +124,16 @@ class Graph:
                 "supervisor", "plant"]
 
     def start(self) -> None:
-        self.out_dir.mkdir(parents=True, exist_ok=True)
         import dataclasses
 
         import yaml
 
+        values = run_parameters(self.scenario, self.bag_dir, lockstep=not self.realtime)
+        preflight(values)             # before anything is written or started
+        self.out_dir.mkdir(parents=True, exist_ok=True)
         (self.out_dir / "scenario.yaml").write_text(
             yaml.safe_dump(dataclasses.asdict(self.scenario), sort_keys=False))
-        params = write_parameters(run_parameters(self.scenario, self.bag_dir,
-                                                 lockstep=not self.realtime),
-                                  self.out_dir / "params.yaml")
+        params = write_parameters(values, self.out_dir / "params.yaml")
         (self.out_dir / "logs").mkdir(exist_ok=True)
         self._params = params
         for name in self.node_names:
@@ -274,8 +309,9 @@ def _wait_connected(graph: Graph, probe, executor, stop) -> str:
         executor.spin_once(timeout_sec=0.1)
         dead = [n for n, p in graph.procs.items() if p.poll() is not None]
         if dead:
+            line = graph.last_log_line(dead[0])
             return (f"node '{dead[0]}' exited at start-up (exit {graph.procs[dead[0]].returncode}):"
-                    f" {graph.last_log_line(dead[0])}")
+                    f" {line}{parameter_origin(line, graph.scenario, dead[0])}")
         short = [(k, t, n) for k, t, n in expected
                  if (probe.count_subscribers(t) if k == "sub" else probe.count_publishers(t)) < n]
         if not short:

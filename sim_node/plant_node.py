@@ -349,12 +349,14 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from control_nodes.ros.common import close_node, freeze_start_up_objects
+    from control_nodes.ros.common import (close_node, freeze_start_up_objects,
+                                         reject_unknown_parameters)
 
     rclpy.init(args=args)
     node = executor = None
     try:
         node = PlantNode()
+        reject_unknown_parameters(node)
         from rclpy.experimental import EventsExecutor
 
         executor = EventsExecutor()

@@ -80,6 +80,16 @@ def make_executor():
     return EventsExecutor()
 
 
+def reject_unknown_parameters(node: Node) -> None:
+    """A parameter given to the node (a --params-file) that it never declared is a typo: say so."""
+    given = set(getattr(node, "_parameter_overrides", {}))
+    builtin = {"use_sim_time", "start_type_description_service"}
+    unknown = sorted(given - set(node._parameters) - builtin)
+    if unknown:
+        raise ConfigError(f"node '{node.get_name()}': unknown parameter '{unknown[0]}' (known: "
+                          f"{', '.join(sorted(set(node._parameters) - builtin))})")
+
+
 def freeze_start_up_objects() -> None:
     """Move everything allocated at start-up (modules, CasADi functions) out of the garbage
     collector's view, so its periodic full passes stay short while the node runs."""
@@ -98,6 +108,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     node = executor = None
     try:
         node = factory()
+        reject_unknown_parameters(node)
         executor = make_executor()
         executor.add_node(node)
         freeze_start_up_objects()

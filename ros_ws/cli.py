@@ -83,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, seed=args.seed)
     print(f"{scenario.name}: {scenario.description}", flush=True)
     try:
-        result = run(scenario, args.out, realtime=args.realtime)
+        result = run(scenario, args.out, realtime=args.realtime, network=_network(args))
     except LaunchError as exc:
         print(f"furuta run: {exc}", file=sys.stderr)
         return 1
@@ -95,6 +95,24 @@ def _run(args: argparse.Namespace) -> int:
         for key, value in metrics.items():
             print(f"  {key:<36} {value}")
     return 0
+
+
+def _network(args: argparse.Namespace):
+    import shlex
+
+    from interfaces.config import ConfigError
+    from ros_ws.launcher import Network
+    from ros_ws.nodes import NODES
+
+    prefixes = {}
+    for item in args.node_prefix:
+        name, sep, command = item.partition("=")
+        if not sep or name not in NODES or not command.strip():
+            raise ConfigError(f"--node-prefix {item!r}: give NODE=COMMAND with NODE one of "
+                              f"{', '.join(NODES)}")
+        prefixes[name] = shlex.split(command)
+    peers = tuple(p.strip() for p in args.peers.split(",") if p.strip())
+    return Network(args.discovery_range, peers, prefixes)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -177,6 +195,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--realtime", action="store_true", help="wall-clock instead of lockstep")
     run.add_argument("--seed", type=int, default=None, help="noise seed (default: scenario's)")
     run.add_argument("--no-report", action="store_true", help="skip metrics and figures")
+    run.add_argument("--discovery-range", default="LOCALHOST",
+                     choices=("LOCALHOST", "SUBNET", "SYSTEM_DEFAULT", "OFF"),
+                     help="ROS_AUTOMATIC_DISCOVERY_RANGE of every node (default LOCALHOST)")
+    run.add_argument("--peers", default="", help="ROS_STATIC_PEERS of every node: hosts, "
+                     "comma-separated (default none: the graph stays on this host)")
+    run.add_argument("--node-prefix", action="append", default=[], metavar="NODE=COMMAND",
+                     help="start NODE under COMMAND, e.g. plant='ip netns exec rig'")
     run.set_defaults(func=_run)
 
     campaign = sub.add_parser("campaign", help="run every paper scenario and write report.md")

@@ -99,16 +99,47 @@ def _expected(scenario: Scenario, realtime: bool) -> list[tuple[str, str, int]]:
             ("sub", c.CLOCK.name, clock_readers)]
 
 
+DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "SYSTEM_DEFAULT", "OFF")
+DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_DOMAIN_ID")
+
+
+@dataclass(frozen=True)
+class Network:
+    """Whom the graph may talk to: this host only, on a private domain, unless asked.
+
+    discovery_range and peers become ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS of
+    every node (whatever the calling shell had); node_prefix runs a node under a command, e.g.
+    {"plant": ["ip", "netns", "exec", "rig"]} for a plant in another network namespace.
+    """
+    discovery_range: str = "LOCALHOST"
+    peers: tuple[str, ...] = ()
+    node_prefix: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.discovery_range not in DISCOVERY_RANGES:
+            raise ConfigError(f"discovery range {self.discovery_range!r} is not one of "
+                              f"{', '.join(DISCOVERY_RANGES)}")
+
+    def apply(self, env: dict) -> dict:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.discovery_range
+        if self.peers:
+            env["ROS_STATIC_PEERS"] = ";".join(self.peers)
+        else:
+            env.pop("ROS_STATIC_PEERS", None)
+        return env
+
+
 class Graph:
     """The processes of one run."""
 
     def __init__(self, scenario: Scenario, out_dir: Path, realtime: bool,
-                 env: dict | None = None) -> None:
+                 env: dict | None = None, network: Network = Network()) -> None:
         self.scenario = scenario
         self.out_dir = out_dir
         self.bag_dir = out_dir / "bag"
         self.realtime = realtime
-        self.env = configure_environment(dict(env or os.environ))
+        self.network = network
+        self.env = network.apply(configure_environment(dict(env or os.environ)))
         self.env.setdefault("ROS_DOMAIN_ID", str(private_domain_id()))
         self.env["PYTHONUNBUFFERED"] = "1"
         self.procs: dict[str, subprocess.Popen] = {}
@@ -144,8 +175,9 @@ class Graph:
         log = open(self.out_dir / "logs" / log_name, "w")
         self.logs[log_name] = log
         nice = RECORDER_NICENESS if name == "recorder" else 0
+        prefix = list(self.network.node_prefix.get(name, []))
         self.procs[name] = subprocess.Popen(
-            [furuta, "node", name, "--ros-args", "--params-file", str(self._params)],
+            prefix + [furuta, "node", name, "--ros-args", "--params-file", str(self._params)],
             env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
             preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
@@ -210,7 +242,8 @@ def _progress(sim_s: float, total_s: float, wall_s: float) -> None:
 
 
 def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
-        progress: bool = True, env: dict | None = None) -> RunResult:
+        progress: bool = True, env: dict | None = None,
+        network: Network = Network()) -> RunResult:
     """Run one scenario end to end; raises LaunchError naming a node that failed."""
     import rclpy
     from rclpy.node import Node
@@ -221,13 +254,14 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     out_dir = Path(out_dir) if out_dir else default_out_dir(scenario)
     if (out_dir / "bag").exists():
         raise ConfigError(f"{out_dir}: already holds a run (choose another --out)")
-    graph = Graph(scenario, out_dir, realtime, env)
+    graph = Graph(scenario, out_dir, realtime, env, network)
     stop = {"flag": False}
     previous = {s: signal.signal(s, lambda *_: stop.update(flag=True))
                 for s in (signal.SIGINT, signal.SIGTERM)}
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(graph.env["ROS_DOMAIN_ID"]))
-    probe = Node("launcher", context=context)
+    with _discovery_environment(graph.env):    # this launcher's own node joins the same way
+        rclpy.init(context=context, domain_id=int(graph.env["ROS_DOMAIN_ID"]))
+        probe = Node("launcher", context=context)
     sim = {"ns": 0}     # progress from the plant's diagnostics (once a simulated second)
     probe.create_subscription(c.PLANT_DIAGNOSTICS.type, c.PLANT_DIAGNOSTICS.name,
                               lambda m: sim.update(ns=stamp_ns(m.header.stamp)),
@@ -299,6 +333,28 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")
     return result
+
+
+class _discovery_environment:
+    """os.environ's discovery variables set as in env while rclpy reads them."""
+
+    def __init__(self, env: dict) -> None:
+        self.env, self.saved = env, {}
+
+    def __enter__(self) -> None:
+        self.saved = {k: os.environ.get(k) for k in DISCOVERY_VARIABLES}
+        for k in DISCOVERY_VARIABLES:
+            if k in self.env:
+                os.environ[k] = self.env[k]
+            else:
+                os.environ.pop(k, None)
+
+    def __exit__(self, *_) -> None:
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _wait_connected(graph: Graph, probe, executor, stop) -> str:

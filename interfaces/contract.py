@@ -23,9 +23,9 @@ RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+# /clock like every other topic: a reader that lags (the recorder under load) loses nothing, and
+# best-effort readers (rclpy's use_sim_time clock) still match a reliable writer
+CLOCK_QOS = RELIABLE
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from interfaces.ros_env import configure_environment
 
@@ -32,9 +33,10 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from benchmarks import bench_bag, bench_controllers, bench_graph
+    from benchmarks import bench_bag, bench_controllers, bench_graph, soak
 
-    which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag}
+    which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag,
+             "soak": soak}
     return which[args.which].main(args.extra)
 
 
@@ -94,6 +96,39 @@ def _run(args: argparse.Namespace) -> int:
         metrics = write_report(result.out_dir)
         for key, value in metrics.items():
             print(f"  {key:<36} {value}")
+    return 0
+
+
+def _study_dir(args: argparse.Namespace, name: str) -> Path:
+    from datetime import datetime, timezone
+
+    from interfaces.config import REPO_ROOT
+
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return Path(args.out) if args.out else REPO_ROOT / "bags" / f"{name}-{stamp}"
+
+
+def _delays(args: argparse.Namespace) -> int:
+    from ros_ws.studies import delay_study
+
+    out = _study_dir(args, "delays")
+    text, _ = delay_study(out, parallel=max(1, args.parallel))
+    print(text)
+    print(f"\nreport: {out / 'delays.md'}")
+    return 0
+
+
+def _montecarlo(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies import monte_carlo
+
+    if args.samples < 1 or not 1 <= args.parallel <= 50 or args.duration < 6.0:
+        raise ConfigError("montecarlo: --samples >= 1, --parallel in [1, 50], --duration >= 6 s")
+    out = _study_dir(args, "montecarlo")
+    text, _ = monte_carlo(out, args.samples, args.parallel, args.seed,
+                          duration_s=args.duration)
+    print(text)
+    print(f"\nreport: {out / 'montecarlo.md'}")
     return 0
 
 
@@ -208,6 +243,21 @@ def build_parser() -> argparse.ArgumentParser:
     campaign.add_argument("--out", default=None, help="folder (default bags/campaign-<UTC>)")
     campaign.set_defaults(func=_campaign)
 
+    delays = sub.add_parser("delays", help="the 6.2 test with a command delay of 2 ± 1 ms and "
+                            "10 ms, T-NMPC and LMPC")
+    delays.add_argument("--out", default=None, help="folder (default bags/delays-<UTC>)")
+    delays.add_argument("--parallel", type=int, default=2, help="graphs at once (default 2)")
+    delays.set_defaults(func=_delays)
+
+    mc = sub.add_parser("montecarlo", help="seeded random pushes, T-NMPC vs LMPC, many graphs "
+                        "at once on separate domain ids")
+    mc.add_argument("--out", default=None, help="folder (default bags/montecarlo-<UTC>)")
+    mc.add_argument("--samples", type=int, default=10, help="pushes (each run by both; 10)")
+    mc.add_argument("--parallel", type=int, default=10, help="graphs at once (default 10)")
+    mc.add_argument("--seed", type=int, default=0, help="seed of the pushes (default 0)")
+    mc.add_argument("--duration", type=float, default=10.0, help="simulated s per run (10)")
+    mc.set_defaults(func=_montecarlo)
+
     report = sub.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
     report.add_argument("run_dir")
     report.set_defaults(func=_report)
@@ -216,10 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("name", choices=sorted(NODES))
     node.set_defaults(func=_node, takes_extra=True)
 
-    bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, bag; exit 1 "
-                                         "on a missed target (e.g. bench controllers --horizons 20)")
+    bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, bag, soak; "
+                                         "exit 1 on a missed target (e.g. bench soak --minutes 30)")
     bench.add_argument("which", nargs="?", default="controllers",
-                       choices=("controllers", "graph", "bag"))
+                       choices=("controllers", "graph", "bag", "soak"))
     bench.set_defaults(func=_bench, takes_extra=True)
     plant.set_defaults(takes_extra=True)
     return parser

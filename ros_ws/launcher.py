@@ -26,6 +26,7 @@ RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catche
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
+MEMORY_SAMPLE_S = 5.0         # wall clock between samples of each node's resident memory
 
 
 class LaunchError(RuntimeError):
@@ -198,6 +199,18 @@ class Graph:
         return [n for n, p in self.procs.items()
                 if p.poll() is not None and n != "plant" and n not in self.killed]
 
+    def memory_mb(self) -> dict[str, float]:
+        """Resident memory of each live node process (MB, from /proc)."""
+        out = {}
+        for name, proc in self.procs.items():
+            try:
+                for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines():
+                    if line.startswith("VmRSS:"):
+                        out[name] = int(line.split()[1]) / 1024.0
+            except (OSError, ValueError):
+                continue
+        return out
+
     def cpu_seconds(self) -> dict[str, float]:
         """User + system CPU time of each live node process so far (from /proc)."""
         tick = os.sysconf("SC_CLK_TCK")
@@ -276,6 +289,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(probe)
     wall_start = time.monotonic()
+    memory: list[dict] = []           # resident memory per node over the run
     try:
         graph.start()
         missing = _wait_connected(graph, probe, executor, stop)
@@ -290,7 +304,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         future = client.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=30.0)
         wall_start = time.monotonic()
-        next_draw = 0.0
+        next_draw = next_memory = 0.0
         while graph.procs["plant"].poll() is None and not stop["flag"]:
             executor.spin_once(timeout_sec=0.02 if schedule else 0.25)
             while schedule and sim["ns"] / 1e9 >= schedule[0][0] - 1e-9:
@@ -300,6 +314,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
             if dead:
                 raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "
                                   f"{graph.last_log_line(dead[0])}")
+            if time.monotonic() >= next_memory:
+                next_memory = time.monotonic() + MEMORY_SAMPLE_S
+                memory.append({"sim_s": sim["ns"] / 1e9, "mb": graph.memory_mb()})
             if progress and time.monotonic() >= next_draw:
                 next_draw = time.monotonic() + 0.25
                 _progress(sim["ns"] / 1e9, scenario.duration_s, time.monotonic() - wall_start)
@@ -318,6 +335,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         if graph.out_dir.is_dir():
             (graph.out_dir / "cpu.json").write_text(json.dumps(
                 {"wall_s": wall, "cpu_s": cpu}, indent=2))
+            (graph.out_dir / "memory.json").write_text(json.dumps(memory))
         codes = graph.stop()
         if graph.fault_log and graph.out_dir.is_dir():
             (graph.out_dir / "faults.log").write_text("\n".join(graph.fault_log) + "\n")

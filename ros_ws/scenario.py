@@ -130,7 +130,9 @@ def _faults(sec: Section, duration: float) -> FaultSpec:
     for i, item in enumerate(sec.raw("kills", list) if sec.has("kills") else []):
         k = Section(item, sec.source, f"faults.kills[{i}].")
         node, at = k.choice("node", KILLABLE), k.number("time_s", 0.0, duration)
-        restart = k.number("restart_s", at, duration) if k.has("restart_s") else None
+        restart = None
+        if k.has("restart_s") and k.raw("restart_s", (int, float, type(None))) is not None:
+            restart = k.number("restart_s", at, duration)
         kills.append(KillSpec(node, at, restart))
         k.finish()
     spec = FaultSpec(opt("sensor_drop_fraction", 0.0, 1.0), opt("sensor_nan_fraction", 0.0, 1.0),
@@ -157,9 +159,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,
                  seed=scenario.seed, lockstep=lockstep, autostart=False, push_frame="arm_link")
     if scenario.pushes:
-        plant["push_times_s"] = [p.time_s for p in scenario.pushes]
-        plant["push_forces_n"] = [v for p in scenario.pushes for v in (0.0, p.force_n, 0.0)]
-        plant["push_durations_s"] = [p.duration_s for p in scenario.pushes]
+        plant["push_times_s"] = [float(p.time_s) for p in scenario.pushes]
+        plant["push_forces_n"] = [float(v) for p in scenario.pushes for v in (0.0, p.force_n, 0.0)]
+        plant["push_durations_s"] = [float(p.duration_s) for p in scenario.pushes]
     ref = scenario.reference
     for name in ("tnmpc", "lmpc"):
         node(name).update(reference=ref["type"],
@@ -175,8 +177,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
                  command_delay_s=f.command_delay_ms / 1e3,
                  command_jitter_s=f.command_jitter_ms / 1e3)
     if f.blackouts:      # (a ROS parameter file cannot hold an empty list)
-        plant.update(blackout_times_s=[b[0] for b in f.blackouts],
-                     blackout_durations_s=[b[1] for b in f.blackouts])
+        plant.update(blackout_times_s=[float(b[0]) for b in f.blackouts],
+                     blackout_durations_s=[float(b[1]) for b in f.blackouts])
     if not lockstep:   # wall-clock timeouts of the order of one control period
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
                                   watchdog_period_s=0.002)

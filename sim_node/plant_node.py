@@ -28,6 +28,7 @@ from interfaces import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 from sim_node.faults import FaultSettings
+from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
 from sim_node.sensors import EncoderReading, ImuReading, RtkReading
 from sim_node.simulation import NS_PER_S, PlantSimulation, Sample, TrueState
@@ -97,7 +98,7 @@ class PlantNode(Node):
         self.lockstep_timeouts = 0
         self._commander, self._commander_checked = False, -1.0
         self._published_wall: dict[int, float] = {}   # period stamp -> wall time of its samples
-        self.latencies_ms: list[float] = []           # samples published -> command for them
+        self.latencies = LatencyHistogram()           # samples published -> command for them
         self.missed_periods = 0                       # periods stepped without their command
         self._waiting_since = 0.0
         self._wall_start = 0.0
@@ -211,7 +212,7 @@ class PlantNode(Node):
         stamp = stamp_ns(msg.header.stamp)
         sent = self._published_wall.pop(stamp, None)
         if sent is not None:
-            self.latencies_ms.append((time.monotonic() - sent) * 1e3)
+            self.latencies.add((time.monotonic() - sent) * 1e3)
         reason = self.sim.command(float(msg.effort[0]), stamp)
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}",
@@ -268,10 +269,8 @@ class PlantNode(Node):
                   "real_time_factor": f"{self.real_time_factor:.2f}",
                   "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",
                   "pushes": len(self.sim.pushes), "missed_periods": self.missed_periods,
-                  "latency_ms_p50": f"{np.percentile(self.latencies_ms, 50):.3f}"
-                  if self.latencies_ms else "nan",
-                  "latency_ms_p99": f"{np.percentile(self.latencies_ms, 99):.3f}"
-                  if self.latencies_ms else "nan", "periods": self.sim.step_index
+                  "latency_ms_p50": f"{self.latencies.percentile(50):.3f}",
+                  "latency_ms_p99": f"{self.latencies.percentile(99):.3f}", "periods": self.sim.step_index
                   // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)
@@ -299,6 +298,15 @@ class PlantNode(Node):
                      "dtheta0 {:+.4f} rad/s, dtheta1 {:+.4f} rad/s".format(*z))
         lines.append(f"actuator: {vars(self.sim.actuator.counters)}")
         return "\n".join(lines)
+
+    def flush(self, timeout_s: float = 2.0) -> bool:
+        """Wait until every reader acknowledged the last samples: a writer destroyed with
+        samples in flight drops them (the final period's estimate would never come)."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout_s
+        return all(pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+                   for pub in self._pub.values())
 
     def destroy_node(self) -> None:
         self.sim.close()
@@ -349,8 +357,8 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from control_nodes.ros.common import (close_node, freeze_start_up_objects,
-                                         reject_unknown_parameters)
+    from control_nodes.ros.common import (PARAMETER_ERRORS, close_node,
+                                         freeze_start_up_objects, reject_unknown_parameters)
 
     rclpy.init(args=args)
     node = executor = None
@@ -364,10 +372,14 @@ def main(args: list[str] | None = None) -> int:
         freeze_start_up_objects()
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)
+        node.flush()
         print(node.summary(), flush=True)
         return 0
     except ConfigError as exc:
         print(f"plant: {exc}", flush=True)
+        return 2
+    except PARAMETER_ERRORS as exc:    # e.g. a wrong type in a --params-file
+        print(f"plant: node parameter: {exc}", flush=True)
         return 2
     except KeyboardInterrupt:
         if node is not None:

@@ -169,3 +169,19 @@ def test_actuator_rejects_stamps_going_backwards_or_from_the_future():
     assert "older" in act.command(5.0, 1.9, 2.0)
     assert "ahead" in act.command(5.0, 9.0, 2.0)
     assert act.torque(2.0) == 1.0
+
+
+def test_latency_histogram_percentiles_within_one_bin():
+    from sim_node.latency import LatencyHistogram
+
+    rng = np.random.default_rng(0)
+    values = rng.gamma(4.0, 0.6, 20000)
+    hist = LatencyHistogram()
+    for v in values:
+        hist.add(float(v))
+    for q in (50, 99):
+        exact = np.percentile(values, q)
+        assert exact <= hist.percentile(q) <= exact + 0.0101
+    assert np.isnan(LatencyHistogram().percentile(50))
+    hist.add(5000.0)                                   # beyond the range: the last bin
+    assert hist.count == 20001

@@ -7,6 +7,7 @@ import sys
 from typing import Any, Callable, Sequence
 
 import rclpy
+import rclpy.exceptions
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -17,6 +18,9 @@ from interfaces import contract as c
 from interfaces.config import ConfigError
 
 NS_PER_S = 1_000_000_000
+PARAMETER_ERRORS = (rclpy.exceptions.InvalidParameterTypeException,
+                    rclpy.exceptions.InvalidParameterValueException,
+                    rclpy.exceptions.ParameterException)
 
 
 def stamp_ns(stamp: Time) -> int:
@@ -117,6 +121,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         return 0
     except ConfigError as exc:
         print(f"furuta: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except PARAMETER_ERRORS as exc:    # e.g. a wrong type in a --params-file
+        print(f"furuta: node parameter: {exc}", file=sys.stderr, flush=True)
         return 2
     finally:
         close_node(node, executor)

@@ -30,7 +30,9 @@ def _wrap(a: float) -> float:
 
 
 class ControllerNode(Node, ABC):
-    """Shared wiring; subclasses implement ``compute(t, z, applied_torque) -> (u, extra, ok)``."""
+    """Shared wiring; subclasses build their controller in ``setup()`` and implement
+    ``compute(t, z, applied_torque) -> (u, extra, health)``. The topics are created only once
+    the controller is built, so a node that shows up in the graph is ready to answer."""
 
     kind = ""
 
@@ -43,6 +45,7 @@ class ControllerNode(Node, ABC):
                                    choices=("stabilize", "fallback"))
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
         self.count = 0
+        self.setup()
         self.pub = self.create_publisher(c.PROPOSALS[self.kind].type, c.PROPOSALS[self.kind].name,
                                          c.PROPOSALS[self.kind].qos)
         diag = c.CONTROLLER_DIAGNOSTICS[self.kind]
@@ -73,6 +76,10 @@ class ControllerNode(Node, ABC):
             self.diag.publish(diagnostics(ns, self.kind, values))
 
     @abstractmethod
+    def setup(self) -> None:
+        """Declare the controller's parameters and build it (before any topic exists)."""
+
+    @abstractmethod
     def compute(self, t: float, z: np.ndarray, applied: float):
         """(torque N*m, extra values for the proposal's effort, health dict) for estimate z."""
 
@@ -83,8 +90,7 @@ class ControllerNode(Node, ABC):
 class SwingUpNode(ControllerNode):
     kind = "swing_up"
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy", "table_only"))
         fuzzy, energy, guarded = load_swing_up_laws(
             self.plant, declare(self, "swing_up_file", str(DEFAULT_SWING_UP_FILE)))
@@ -115,8 +121,7 @@ def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
 class TnmpcNode(ControllerNode):
     kind = "tnmpc"
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         self.reference = _reference(self, self.plant)
         config = load_tnmpc_config(self.plant, declare(self, "tnmpc_file", str(DEFAULT_TNMPC_FILE)))
         self.ctrl = TubeNmpc(self.plant, config, self.reference)
@@ -144,8 +149,7 @@ class TnmpcNode(ControllerNode):
 class LmpcNode(ControllerNode):
     kind = "lmpc"
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(**kwargs)
+    def setup(self) -> None:
         self.reference = _reference(self, self.plant)
         design = load_lmpc_design(self.plant, declare(self, "lmpc_file", str(DEFAULT_LMPC_FILE)))
         self.ctrl = LinearMpc(self.plant, design)

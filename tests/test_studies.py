@@ -1,0 +1,37 @@
+"""Studies over many graphs: the command delay, ten graphs at once (Monte Carlo), the soak."""
+from __future__ import annotations
+
+from benchmarks import soak
+from ros_ws.studies import _run_one, delay_study, monte_carlo
+
+
+def test_delay_tnmpc_copes_with_2_and_10_ms_the_lmpc_only_with_2(tmp_path):
+    text, rows = delay_study(tmp_path / "delays", parallel=2)
+    print("\n" + text)
+    by = {(r["stabilizer"], r["delay_ms"]): r for r in rows}
+    for delay in (0.0, 2.0, 10.0):
+        tnmpc, lmpc = by[("tnmpc", delay)], by[("lmpc", delay)]
+        assert tnmpc["held"] and tnmpc["constraint_violations"] == 0
+        assert tnmpc["max_abs_e_theta1_rad"] < lmpc["max_abs_e_theta1_rad"]
+    assert by[("lmpc", 2.0)]["held"] and not by[("lmpc", 10.0)]["held"]
+    assert (tmp_path / "delays" / "delays.md").is_file()
+
+
+def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
+    text, summary = monte_carlo(tmp_path / "mc", samples=5, parallel=10, seed=0, duration_s=6.0)
+    print("\n" + text)
+    assert len(summary["tnmpc"]["max_abs_e_theta1_rad"]) == 5
+    assert summary["tnmpc"]["held"] == 5 and summary["tnmpc"]["constraint_violations"] == 0
+    # lockstep runs repeat exactly: the same run alone gives the same numbers, so nothing
+    # leaked between the ten graphs
+    for i, name in ((1, "tnmpc"), (3, "lmpc")):
+        alone = _run_one(str(tmp_path / "mc" / f"{i:03d}_{name}.yaml"),
+                         str(tmp_path / f"alone_{i}"), None)
+        assert alone["max_abs_e_theta1_rad"] == summary[name]["max_abs_e_theta1_rad"][i]
+        assert alone["mode_switches"] == 1
+
+
+def test_short_soak_holds_memory_and_misses_no_step(capsys):
+    assert soak.main(["--minutes", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "MB per simulated minute" in out and "missed 0" in out

@@ -267,7 +267,8 @@ def plot_run(run: RunData, scenario: dict, path: Path) -> Path:
     axes[0].legend(loc="upper right", fontsize=8)
     axes[4].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{scenario.get('name', '')}: {scenario.get('description', '')}\n"
-                 "grey: stabiliser active, red: safe stop, magenta: push", fontsize=9)
+                 "grey: stabiliser active, blue: fallback stabiliser, red: safe stop, "
+                 "magenta: push", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -11,27 +11,29 @@ plant:
     lockstep: true
     autostart: false
     push_frame: arm_link
+    sensor_drop_fraction: 0.0
+    sensor_nan_fraction: 0.0
+    command_delay_s: 0.0
+    command_jitter_s: 0.0
 estimator:
   ros__parameters:
     degraded_theta1_std_rad: 0.05
     degraded_rate_std_rad_s: 0.5
-    use_sim_time: true
+    wait_for_sensors_s: 0.5
+    clock_grace_s: 0.005
 swing_up:
   ros__parameters:
     controller: fuzzy
-    use_sim_time: true
 tnmpc:
   ros__parameters:
     reference: upright
     reference_amplitude_deg: 30.0
     reference_period_s: 4.0
-    use_sim_time: true
 lmpc:
   ros__parameters:
     reference: upright
     reference_amplitude_deg: 30.0
     reference_period_s: 4.0
-    use_sim_time: true
 supervisor:
   ros__parameters:
     catch_angle_rad: 0.5235987755982988
@@ -41,10 +43,10 @@ supervisor:
     saturation_time_s: 0.3
     proposal_timeout_s: 0.5
     estimate_timeout_s: 0.5
+    watchdog_period_s: 0.02
     stabilizer: tnmpc
-    use_sim_time: true
 recorder:
   ros__parameters:
     chunk_size_bytes: 131072
-    output: bags/reference/bag
-    use_sim_time: true
+    output: /tmp/ref/bag
+    sim_time: true

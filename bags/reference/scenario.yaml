@@ -13,3 +13,12 @@ reference:
 pushes: []
 seed: 1
 source: /work/main/ros_ws/scenarios/reference_run.yaml
+fallback: null
+faults:
+  sensor_drop_fraction: 0.0
+  sensor_nan_fraction: 0.0
+  blackouts: []
+  command_delay_ms: 0.0
+  command_jitter_ms: 0.0
+  kills: []
+parameters: {}

@@ -11,7 +11,7 @@ rosbag2_bagfile_information:
       name: /clock
       type: rosgraph_msgs/msg/Clock
       serialization_format: cdr
-      offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability:\
+      offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
         \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
         \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
         \ false\n"

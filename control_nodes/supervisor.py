@@ -68,6 +68,23 @@ class Supervisor:
             self._saturated_s = 0.0
         return Decision(mode, torque, switched, reason)
 
+    def needs(self, z, stabilizer: Proposal | None) -> tuple[str, ...]:
+        """Which proposals this period's decision depends on ("swing_up", "stabilizer",
+        "fallback"), so the supervisor need not wait for the others: stabilising in the zone
+        with a sound, unsaturated stabiliser needs only its proposal; swinging up outside the
+        catch zone needs only the swing-up's."""
+        s = self.settings
+        theta1 = abs((z[1] + math.pi) % (2 * math.pi) - math.pi)
+        if self.mode == Mode.STABILIZE and stabilizer is not None and stabilizer.ok \
+                and theta1 <= s.release_angle_rad \
+                and (abs(stabilizer.torque_nm) < s.saturation_limit_nm
+                     or self._saturated_s + self.ts <= s.saturation_time_s):
+            return ("stabilizer",)
+        if self.mode == Mode.SWING_UP and not (theta1 <= s.catch_angle_rad
+                                               and abs(z[3]) <= s.catch_rate_rad_s):
+            return ("swing_up",)
+        return ("swing_up", "stabilizer", "fallback")
+
     def decide(self, z, estimate_ok: bool, swing_up: Proposal | None,
                stabilizer: Proposal | None, why_not_ok: str = "",
                fallback: Proposal | None = None) -> Decision:

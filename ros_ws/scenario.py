@@ -180,8 +180,7 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         plant.update(blackout_times_s=[float(b[0]) for b in f.blackouts],
                      blackout_durations_s=[float(b[1]) for b in f.blackouts])
     if not lockstep:   # wall-clock timeouts of the order of one control period
-        node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
-                                  watchdog_period_s=0.002)
+        node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015)
         node("estimator")["wait_for_sensors_s"] = 0.004
     # The estimator, controllers and supervisor act on message stamps only: no node clock
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes

@@ -213,3 +213,17 @@ def test_plant_with_a_10_ms_delay_applies_each_command_one_period_later(plant_pa
         applied.append(sim.applied_torque_nm)
     assert applied == [0.0, 1.0, 2.0, 3.0, 4.0]
     sim.close()
+
+
+def test_supervisor_needs_only_the_proposals_its_decision_depends_on():
+    sup = Supervisor(SupervisorSettings(saturation_time_s=0.015), 0.01)
+    assert sup.needs(np.array([0, 2.0, 0, 0]), None) == ("swing_up",)      # far from the zone
+    assert set(sup.needs(np.array([0, 0.1, 0, 0.5]), STAB)) >= {"swing_up", "stabilizer"}
+    sup.decide(UP, True, SWING, STAB)
+    assert sup.needs(UP, STAB) == ("stabilizer",)                            # balancing
+    assert "swing_up" in sup.needs(np.array([0, 0.8, 0, 0]), STAB)          # about to leave
+    assert "swing_up" in sup.needs(UP, Proposal(2.0, ok=False))             # failed QP
+    assert "fallback" in sup.needs(UP, None)                                 # stabiliser gone
+    assert sup.needs(UP, Proposal(10.0)) == ("stabilizer",)                  # saturated 10 ms
+    sup.decide(UP, True, None, Proposal(10.0))
+    assert "swing_up" in sup.needs(UP, Proposal(10.0))                       # 20 ms > 15 ms

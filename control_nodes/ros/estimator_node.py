@@ -78,8 +78,16 @@ class EstimatorNode(Node):
         self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
         from rclpy.clock import Clock, ClockType
 
-        self.create_timer(min(0.02, max(min(wait_s, grace_s) / 2, 0.001)), self._process_ready,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # a one-shot check when a period waits for a lost sample (armed only then), and a slow
+        # one for periods no /clock will close (a replay without it)
+        self._grace = self.create_timer(max(grace_s, 1e-4), self._on_grace, clock=steady)
+        self._grace.cancel()
+        self.create_timer(min(0.02, max(wait_s / 2, 0.001)), self._process_ready, clock=steady)
+
+    def _on_grace(self) -> None:
+        self._grace.cancel()
+        self._process_ready()
 
     # ---- inputs ----------------------------------------------------------------------------
     def _on_sample(self, kind: str, msg, values) -> None:
@@ -96,6 +104,8 @@ class EstimatorNode(Node):
     def _on_clock(self, msg) -> None:
         self.sync.clock(stamp_ns(msg.clock), time.monotonic())
         self._process_ready()
+        if self.sync.periods and self._grace.is_canceled():
+            self._grace.reset()         # a sample of a passed period is missing
 
     def _process_ready(self) -> None:
         for period in self.sync.ready(time.monotonic()):

@@ -2,7 +2,7 @@
 
 For each estimate (stamp t_k) it waits for the swing-up's, the stabiliser's (and the fallback
 stabiliser's, if one is configured) proposals stamped t_k, decides with control_nodes.supervisor
-and publishes the command stamped t_k. Its watchdog (a wall-clock timer): a proposal that has
+and publishes the command stamped t_k. Its watchdog (one-shot wall-clock timers, armed only while something is due): a proposal that has
 not come within proposal_timeout_s, or an estimate that has not come within estimate_timeout_s
 after the plant's clock moved to t_k, leads to a decision without it (the fallback, or the safe
 action: zero torque for t_k), logged on supervisor/events and the mode. A controller whose
@@ -73,8 +73,14 @@ class SupervisorNode(Node):
             self.create_subscription(topic.type, topic.name,
                                      lambda m, n=name: self._on_proposal(n, m), topic.qos)
         self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
-        watchdog_s = declare(self, "watchdog_period_s", 0.02, lo=1e-4, hi=1.0)
-        self.create_timer(watchdog_s, self._watchdog, clock=self._wall_clock())
+        # the watchdog: one-shot timers, armed by an estimate (its proposals are due within
+        # proposal_timeout_s) and by the plant's clock (its estimate within estimate_timeout_s)
+        self._proposal_due = self.create_timer(self.proposal_timeout_s, self._watchdog,
+                                               clock=self._wall_clock())
+        self._estimate_due = self.create_timer(self.estimate_timeout_s, self._watchdog,
+                                               clock=self._wall_clock())
+        self._proposal_due.cancel()
+        self._estimate_due.cancel()
         self.mode_pub.publish(String(data=self.logic.mode.value))
 
     def _wall_clock(self):
@@ -87,6 +93,8 @@ class SupervisorNode(Node):
         ns = stamp_ns(msg.clock)
         if self.clock_ns is None or ns > self.clock_ns:
             self.clock_ns, self.clock_wall = ns, time.monotonic()
+            if ns > self.last_commanded_ns and ns not in self.estimates:
+                self._estimate_due.reset()      # counts from this clock
 
     def _on_estimator_health(self, msg) -> None:
         values = {kv.key: kv.value for kv in msg.status[0].values}
@@ -99,6 +107,7 @@ class SupervisorNode(Node):
         self.estimates[ns] = np.array([*msg.position[:2], *msg.velocity[:2]])
         self.estimate_wall[ns] = time.monotonic()
         self._try_decide(ns)
+        self._rearm()
 
     def _on_proposal(self, name: str, msg) -> None:
         ns = stamp_ns(msg.header.stamp)
@@ -115,7 +124,12 @@ class SupervisorNode(Node):
         if ns not in self.estimates or ns <= self.last_commanded_ns:
             return
         got = {name: store.get(ns) for name, store in self.proposals.items()}
-        waiting = [n for n, p in got.items() if p is None and n not in self.silent]
+        roles = {"swing_up": "swing_up", self.stabilizer: "stabilizer"}
+        if self.fallback:
+            roles[self.fallback] = "fallback"
+        needed = self.logic.needs(self.estimates[ns], got[self.stabilizer])
+        waiting = [n for n, p in got.items()
+                   if p is None and n not in self.silent and roles[n] in needed]
         if waiting and not force:
             return
         for name in waiting:       # forced: these timed out
@@ -141,8 +155,11 @@ class SupervisorNode(Node):
         for store in (self.estimates, self.estimate_wall, *self.proposals.values()):
             for old in [k for k in store if k <= ns]:
                 del store[old]
+        self._rearm()
 
     def _watchdog(self) -> None:
+        self._proposal_due.cancel()
+        self._estimate_due.cancel()
         now = time.monotonic()
         for ns, wall in list(self.estimate_wall.items()):
             if now - wall > self.proposal_timeout_s:
@@ -153,6 +170,20 @@ class SupervisorNode(Node):
             decision = self.logic.decide(np.zeros(4), False, None, None,
                                          f"no estimate for t = {self.clock_ns / 1e9:.2f} s")
             self._command(self.clock_ns, decision)
+        self._rearm()
+
+    def _rearm(self) -> None:
+        """Keep each one-shot armed while something it guards is outstanding."""
+        if self.estimates and self._proposal_due.is_canceled():
+            self._proposal_due.reset()
+        elif not self.estimates and not self._proposal_due.is_canceled():
+            self._proposal_due.cancel()
+        waiting = (self.clock_ns is not None and self.clock_ns > self.last_commanded_ns
+                   and self.clock_ns not in self.estimates)
+        if waiting and self._estimate_due.is_canceled():
+            self._estimate_due.reset()
+        elif not waiting and not self._estimate_due.is_canceled():
+            self._estimate_due.cancel()
 
 
 def main(args: list[str] | None = None) -> int:

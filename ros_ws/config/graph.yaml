@@ -25,7 +25,7 @@ supervisor:
     saturation_time_s: 0.3
     proposal_timeout_s: 0.5               # wall clock (lockstep) for a missing proposal
     estimate_timeout_s: 0.5               # wall clock after /clock moved, for a missing estimate
-    watchdog_period_s: 0.02               # (real-time runs: 10 ms, 15 ms and 2 ms, set by the launcher)
+                                          # (real-time runs: 10 ms and 15 ms, set by the launcher)
 recorder:
   ros__parameters:
     chunk_size_bytes: 131072

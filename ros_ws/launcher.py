@@ -1,9 +1,10 @@
 """The launcher behind ``furuta run``: every node its own process, on a private domain.
 
-Starts the nodes with ``--ros-args --params-file <run>/params.yaml`` and a log file each,
-waits until the graph is connected, starts the plant, shows progress (simulated time / total),
-stops everything on completion, Ctrl-C or SIGTERM, names any node that died, and writes the
-run's report.
+Loads every configuration file first (a bad one stops the run before any node starts), starts
+the nodes with ``--ros-args --params-file <run>/params.yaml`` and a log file each, waits until
+the graph is connected, starts the plant, shows progress (simulated time / total), kills and
+restarts nodes at the scenario's fault times, samples each node's memory and CPU, stops
+everything on completion, Ctrl-C or SIGTERM, and names any node that died unasked.
 """
 from __future__ import annotations
 

@@ -153,7 +153,9 @@ def test_late_samples_and_foreign_commands_are_rejected_and_counted(tmp_path, ro
 
 
 def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path):
-    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=14.0, fallback="lmpc",
+    # the restarted T-NMPC needs its start-up (seconds of wall clock) while the graph runs on
+    # at several times real time: 25 s of simulation leave it room
+    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=30.0, fallback="lmpc",
                           faults={"kills": [{"node": "tnmpc", "time_s": 3.0,
                                              "restart_s": 5.0}]})
     evs = events(result.bag_dir)

@@ -89,7 +89,10 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
              f"Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} from the bags in this "
              "folder (`furuta report` recomputes any row).", "",
              "| claim | paper | this run | |", "|---|---|---|---|"]
-    lines += [f"| {a} | {b} | {c_} | {d} |" for a, b, c_, d in _rows(metrics)]
+    def cell(text) -> str:       # a "|" inside a cell (|θ1|) would split the column
+        return str(text).replace("|", "\\|")
+
+    lines += [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {d} |" for a, b, c_, d in _rows(metrics)]
     rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]
     lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
            if m.get("sensor_to_command_latency_ms_p99")]

@@ -161,10 +161,15 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     evs = events(result.bag_dir)
     fell = [e for e in evs if e[1] == "fallback"]
     assert fell and 3.0 <= fell[0][0] < 3.5, evs
-    last_tnmpc = max(stamp_ns(p.header.stamp) / 1e9
-                     for p in messages(result.bag_dir, c.PROPOSALS["tnmpc"])
-                     if stamp_ns(p.header.stamp) / 1e9 < fell[0][0] + 1e-9)
-    assert fell[0][0] - last_tnmpc == pytest.approx(0.01)   # the first period without it
+    # killed when the launcher saw the clock at 3.00 s (the node may have answered that period
+    # already): the fallback commands the first period it could not answer, and no period goes
+    # without a command. (The bag may miss the dead node's last proposals: what a SIGKILLed
+    # writer had not yet delivered to the recorder is gone with it.)
+    killed_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
+    assert 0.0 <= fell[0][0] - killed_at <= 0.02 + 1e-9
+    stamps = sorted(stamp_ns(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
+    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 3000   # (the last may
+    # be cut by the shutdown)
     back = [e for e in evs if e[1] == "stabilize" and e[0] > fell[0][0]]
     assert back and back[0][2] == "stabiliser back"
     assert m["safe_actions"] == 0 and m["recovered"] and m["max_abs_e_theta1_rad"] < 0.15

@@ -86,7 +86,7 @@ TNMPC_DIAGNOSTICS = Topic("controllers/tnmpc/diagnostics", DiagnosticArray, RELI
                           "solve times (us), QP status, tube half-widths, tightened bounds")
 LMPC_DIAGNOSTICS = Topic("controllers/lmpc/diagnostics", DiagnosticArray, RELIABLE,
                          "solve times (us), saturation")
-MODE = Topic("supervisor/mode", String, LATCHED, "swing_up | stabilize | safe (latched)")
+MODE = Topic("supervisor/mode", String, LATCHED, "swing_up | stabilize | fallback | safe (latched)")
 SUPERVISOR_EVENTS = Topic("supervisor/events", DiagnosticArray, RELIABLE,
                           "every switch and safe action, with its reason and stamp")
 

@@ -357,19 +357,13 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from control_nodes.ros.common import (PARAMETER_ERRORS, close_node,
-                                         freeze_start_up_objects, reject_unknown_parameters)
+    from control_nodes.ros.common import PARAMETER_ERRORS, close_node, start_spinning
 
     rclpy.init(args=args)
     node = executor = None
     try:
         node = PlantNode()
-        reject_unknown_parameters(node)
-        from rclpy.experimental import EventsExecutor
-
-        executor = EventsExecutor()
-        executor.add_node(node)
-        freeze_start_up_objects()
+        executor = start_spinning(node)
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)
         node.flush()

@@ -103,6 +103,15 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
+def start_spinning(node: Node):
+    """The executor for a node just built: unknown parameters refused, start-up objects frozen."""
+    reject_unknown_parameters(node)
+    executor = make_executor()
+    executor.add_node(node)
+    freeze_start_up_objects()
+    return executor
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2."""
     stop = {"flag": False}
@@ -112,10 +121,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     node = executor = None
     try:
         node = factory()
-        reject_unknown_parameters(node)
-        executor = make_executor()
-        executor.add_node(node)
-        freeze_start_up_objects()
+        executor = start_spinning(node)
         while not stop["flag"] and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
         return 0

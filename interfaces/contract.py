@@ -20,7 +20,9 @@ from std_msgs.msg import String
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+# transient-local: a late joiner gets the current value (the mode), with the history before it,
+# so a reader that lags (the recorder) loses none of a quick succession of switches
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /clock like every other topic: a reader that lags (the recorder under load) loses nothing, and

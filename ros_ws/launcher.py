@@ -24,6 +24,7 @@ from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
 RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
+REALTIME_PRIORITY = 20        # real-time runs: the loop's nodes at SCHED_FIFO (0: normal priority)
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
@@ -135,8 +136,10 @@ class Graph:
     """The processes of one run."""
 
     def __init__(self, scenario: Scenario, out_dir: Path, realtime: bool,
-                 env: dict | None = None, network: Network = Network()) -> None:
+                 env: dict | None = None, network: Network = Network(),
+                 realtime_priority: int = 0) -> None:
         self.scenario = scenario
+        self.realtime_priority = realtime_priority if realtime else 0
         self.out_dir = out_dir
         self.bag_dir = out_dir / "bag"
         self.realtime = realtime
@@ -161,7 +164,8 @@ class Graph:
 
         import yaml
 
-        values = run_parameters(self.scenario, self.bag_dir, lockstep=not self.realtime)
+        values = run_parameters(self.scenario, self.bag_dir, lockstep=not self.realtime,
+                                realtime_priority=self.realtime_priority)
         preflight(values)             # before anything is written or started
         self.out_dir.mkdir(parents=True, exist_ok=True)
         (self.out_dir / "scenario.yaml").write_text(
@@ -212,6 +216,13 @@ class Graph:
                 continue
         return out
 
+    def scheduling(self) -> dict[str, str]:
+        """How each live node's threads are scheduled (control_nodes.ros.scheduling)."""
+        from control_nodes.ros.scheduling import describe
+
+        return {name: describe(proc.pid) for name, proc in self.procs.items()
+                if proc.poll() is None}
+
     def cpu_seconds(self) -> dict[str, float]:
         """User + system CPU time of each live node process so far (from /proc)."""
         tick = os.sysconf("SC_CLK_TCK")
@@ -239,10 +250,12 @@ class Graph:
             log.close()
         return {n: p.returncode for n, p in self.procs.items()}
 
-    def last_log_line(self, name: str) -> str:
+    def last_log_line(self, name: str, containing: str = "") -> str:
+        """The node's (latest process's) last log line, or its last one containing a text."""
         path = Path(self.logs[max((k for k in self.logs if k.split(".")[0] == name),
                                   key=len)].name)
-        lines = [l for l in path.read_text(errors="replace").splitlines() if l.strip()]
+        lines = [l for l in path.read_text(errors="replace").splitlines()
+                 if l.strip() and containing in l]
         return lines[-1] if lines else "(no output)"
 
 
@@ -257,8 +270,11 @@ def _progress(sim_s: float, total_s: float, wall_s: float) -> None:
 
 def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         progress: bool = True, env: dict | None = None,
-        network: Network = Network()) -> RunResult:
-    """Run one scenario end to end; raises LaunchError naming a node that failed."""
+        network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY) -> RunResult:
+    """Run one scenario end to end; raises LaunchError naming a node that failed.
+
+    realtime_priority: in real time, the loop nodes' SCHED_FIFO priority (0: normal); the
+    scheduling each node got is written to scheduling.json and a shortfall is said."""
     import rclpy
     from rclpy.node import Node
     from std_srvs.srv import Trigger
@@ -268,7 +284,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     out_dir = Path(out_dir) if out_dir else default_out_dir(scenario)
     if (out_dir / "bag").exists():
         raise ConfigError(f"{out_dir}: already holds a run (choose another --out)")
-    graph = Graph(scenario, out_dir, realtime, env, network)
+    graph = Graph(scenario, out_dir, realtime, env, network, realtime_priority)
     stop = {"flag": False}
     previous = {s: signal.signal(s, lambda *_: stop.update(flag=True))
                 for s in (signal.SIGINT, signal.SIGTERM)}
@@ -302,6 +318,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         client = probe.create_client(Trigger, c.START_SERVICE)
         if not client.wait_for_service(timeout_sec=30.0):
             raise LaunchError("node 'plant' never offered plant/start")
+        _record_scheduling(graph)
         future = client.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=30.0)
         wall_start = time.monotonic()
@@ -352,6 +369,21 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")
     return result
+
+
+def _record_scheduling(graph: Graph) -> None:
+    """scheduling.json: what was asked and what each node got; a real-time run whose loop
+    nodes did not get SCHED_FIFO says so (each node's log says why)."""
+    got = graph.scheduling()
+    asked = graph.realtime_priority
+    (graph.out_dir / "scheduling.json").write_text(json.dumps(
+        {"requested_fifo_priority": asked, "nodes": got}, indent=2))
+    short = [n for n, how in got.items()
+             if asked and n != "recorder" and not how.startswith(f"SCHED_FIFO {asked} ")]
+    if short:
+        print(f"furuta run: real-time scheduling (SCHED_FIFO {asked}) not in effect for "
+              f"{', '.join(short)}: {graph.last_log_line(short[0], 'real-time scheduling')}",
+              file=sys.stderr, flush=True)
 
 
 class _discovery_environment:

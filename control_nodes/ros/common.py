@@ -14,6 +14,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
+from control_nodes.ros.scheduling import MAX_PRIORITY, set_fifo
 from interfaces import contract as c
 from interfaces.config import ConfigError
 
@@ -77,11 +78,11 @@ def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.
     return msg
 
 
-def make_executor():
+def make_executor(context=None):
     """rclpy's EventsExecutor: ~4x less overhead per callback than SingleThreadedExecutor."""
     from rclpy.experimental import EventsExecutor
 
-    return EventsExecutor()
+    return EventsExecutor(context=context)
 
 
 def reject_unknown_parameters(node: Node) -> None:
@@ -104,11 +105,22 @@ def freeze_start_up_objects() -> None:
 
 
 def start_spinning(node: Node):
-    """The executor for a node just built: unknown parameters refused, start-up objects frozen."""
+    """The executor for a node just built: unknown parameters refused, start-up objects frozen,
+    and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
+    for every thread (see control_nodes.ros.scheduling); where that is not permitted the node
+    says why and runs at normal priority."""
+    priority = declare(node, "realtime_priority", 0, lo=0, hi=MAX_PRIORITY)
     reject_unknown_parameters(node)
-    executor = make_executor()
+    executor = make_executor(node.context)
     executor.add_node(node)
     freeze_start_up_objects()
+    if priority:
+        try:
+            threads = set_fifo(priority)
+            node.get_logger().info(f"real-time scheduling: SCHED_FIFO {priority} "
+                                   f"({threads} threads)")
+        except PermissionError as exc:
+            node.get_logger().warning(f"real-time scheduling: {exc}; running at normal priority")
     return executor
 
 

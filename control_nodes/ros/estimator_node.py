@@ -24,6 +24,7 @@ from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 
 DIAGNOSTICS_EVERY = 10
+SLOW_CHECK_S = 0.02           # wall: how often periods without a closing /clock are looked at
 
 
 def _finite(values) -> bool:
@@ -80,10 +81,11 @@ class EstimatorNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # a one-shot check when a period waits for a lost sample (armed only then), and a slow
-        # one for periods no /clock will close (a replay without it)
+        # one for periods no /clock will close (a replay without it: wait_for_sensors_s, checked
+        # every SLOW_CHECK_S; a faster periodic timer would cost wake-ups every period)
         self._grace = self.create_timer(max(grace_s, 1e-4), self._on_grace, clock=steady)
         self._grace.cancel()
-        self.create_timer(min(0.02, max(wait_s / 2, 0.001)), self._process_ready, clock=steady)
+        self.create_timer(SLOW_CHECK_S, self._process_ready, clock=steady)
 
     def _on_grace(self) -> None:
         self._grace.cancel()

@@ -1,0 +1,162 @@
+"""Real-time scheduling: SCHED_FIFO for every thread of a node, refused with a clear reason where
+not permitted, asked only for real-time runs' loop nodes, and recorded by the launcher."""
+from __future__ import annotations
+
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from control_nodes.ros.scheduling import describe, set_fifo
+from ros_ws.scenario import LOOP_NODES, load_scenario, run_parameters
+
+THREADED_SLEEPER = textwrap.dedent("""
+    import threading, time
+    for _ in range(3):
+        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()
+    print("ready", flush=True)
+    time.sleep(30)
+""")
+
+
+def _fifo_permitted() -> bool:
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= 5
+
+
+@pytest.fixture
+def sleeper():
+    proc = subprocess.Popen([sys.executable, "-c", THREADED_SLEEPER], stdout=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    yield proc
+    proc.kill()
+    proc.wait()
+
+
+def test_a_new_process_runs_at_normal_priority(sleeper):
+    assert describe(sleeper.pid) == "SCHED_OTHER nice 0 (4 threads)"
+
+
+def test_set_fifo_covers_every_thread(sleeper):
+    if not _fifo_permitted():
+        pytest.skip("SCHED_FIFO is not permitted to this user (no CAP_SYS_NICE, ulimit -r < 5)")
+    assert set_fifo(5, sleeper.pid) == 4
+    assert describe(sleeper.pid) == "SCHED_FIFO 5 (4 threads)"
+
+
+def test_a_refusal_says_what_to_grant():
+    """As an unprivileged user (nobody, rtprio limit 0) the call fails with the reason."""
+    setpriv = shutil.which("setpriv")
+    if os.geteuid() != 0 or setpriv is None:
+        pytest.skip("needs root and setpriv to drop to an unprivileged user")
+    code = "from control_nodes.ros.scheduling import set_fifo; set_fifo(5)"
+    out = subprocess.run([setpriv, "--reuid=65534", "--regid=65534", "--clear-groups",
+                          "--inh-caps=-all", sys.executable, "-c", code],
+                         capture_output=True, text=True, cwd=os.getcwd(),
+                         env={**os.environ, "PYTHONPATH": os.getcwd()})
+    if "Permission denied" in out.stderr and "scheduling" not in out.stderr:
+        pytest.skip(f"user nobody cannot read the project here: {out.stderr.splitlines()[-1]}")
+    assert out.returncode != 0
+    assert "PermissionError: SCHED_FIFO priority 5 not permitted (needs CAP_SYS_NICE" in out.stderr
+
+
+def test_a_priority_out_of_range_is_refused():
+    for bad in (0, 99, -3):
+        with pytest.raises(ValueError, match=r"outside \[1, 98\]"):
+            set_fifo(bad)
+
+
+def test_only_real_time_runs_ask_it_and_never_for_the_recorder(tmp_path):
+    scenario = load_scenario("stabilize_tnmpc")
+    realtime = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=20)
+    for name in LOOP_NODES:
+        assert realtime[name]["ros__parameters"]["realtime_priority"] == 20, name
+    assert "realtime_priority" not in realtime["recorder"]["ros__parameters"]
+    lockstep = run_parameters(scenario, tmp_path, lockstep=True, realtime_priority=20)
+    assert not any("realtime_priority" in section["ros__parameters"]
+                   for section in lockstep.values())
+    normal = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=0)
+    assert not any("realtime_priority" in section["ros__parameters"]
+                   for section in normal.values())
+
+
+def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monkeypatch):
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from control_nodes.ros import common
+
+    def refuse(priority):
+        raise PermissionError(f"SCHED_FIFO priority {priority} not permitted (test)")
+
+    warnings = []
+    monkeypatch.setattr(common, "set_fifo", refuse)
+    node = Node("rt_probe", context=ros_context,
+                parameter_overrides=[Parameter("realtime_priority", value=7)])
+    monkeypatch.setattr(node.get_logger(), "warning", lambda text, **_: warnings.append(text))
+    executor = common.start_spinning(node)
+    try:
+        assert warnings == ["real-time scheduling: SCHED_FIFO priority 7 not permitted (test); "
+                            "running at normal priority"]
+        executor.spin_once(timeout_sec=0.01)        # and it spins
+    finally:
+        common.close_node(node, executor)
+
+
+def test_a_node_refuses_a_bad_priority_parameter(ros_context):
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from control_nodes.ros import common
+    from interfaces.config import ConfigError
+
+    node = Node("rt_probe", context=ros_context,
+                parameter_overrides=[Parameter("realtime_priority", value=150)])
+    try:
+        with pytest.raises(ConfigError, match="'realtime_priority' = 150 is outside the allowed "
+                                              r"range \[0, 98\]"):
+            common.start_spinning(node)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "stabilize_tnmpc", "--rt-priority", "20"], "--rt-priority applies to --realtime"),
+    (["run", "stabilize_tnmpc", "--realtime", "--rt-priority", "99"],
+     "'99' is not a priority in [0, 98]"),
+])
+def test_the_cli_refuses_a_misplaced_or_bad_priority(tmp_path, argv, message):
+    out = subprocess.run([sys.executable, "-m", "ros_ws.cli", *argv, "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True)
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_launcher_records_what_each_node_got(tmp_path):
+    """A short real-time run: the loop's nodes at SCHED_FIFO (or the launcher says why not),
+    the recorder niced; the pendulum stays up and no period goes without its command."""
+    from ros_ws.launcher import run
+    from ros_ws.report import write_report
+    from test_graph import scenario_file
+
+    scenario = load_scenario(scenario_file(tmp_path, "rt", initial_state=[0.0, 0.05, 0.0, 0.0],
+                                           duration_s=3.0))
+    result = run(scenario, tmp_path / "run", realtime=True, progress=False,
+                 realtime_priority=20)
+    got = json.loads((result.out_dir / "scheduling.json").read_text())
+    assert got["requested_fifo_priority"] == 20
+    assert got["nodes"]["recorder"].startswith("SCHED_OTHER nice 10 ")
+    for name in ("plant", "estimator", "swing_up", "tnmpc", "supervisor"):
+        if _fifo_permitted():
+            assert got["nodes"][name].startswith("SCHED_FIFO 20 ("), got["nodes"]
+        else:
+            assert "real-time scheduling" in (result.out_dir / "logs" / f"{name}.log").read_text()
+    m = write_report(result.out_dir)
+    assert m["periods"] == 300 and m["missed_periods"] <= 3
+    assert m["max_abs_e_theta1_rad"] < 0.1

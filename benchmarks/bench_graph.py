@@ -1,10 +1,12 @@
 """The whole graph's speed: lockstep real-time factor, and real-time latency and missed periods.
 
-Runs stabilize_tnmpc (10 s, a push at 5 s) through the launcher, every node its own process:
-once in lockstep, once in real time. Latency is measured by the plant itself: from publishing
-a period's sensor samples to the arrival of the command stamped for them (wall clock).
+Runs stabilize_tnmpc (10 s, a push at 5 s) through the launcher, every node its own process,
+in lockstep and in real time as `furuta run` runs them (the loop's nodes at SCHED_FIFO where
+permitted), then both again at normal priority: the baselines, measured in the same run.
+Latency is measured by the plant itself: from publishing a period's sensor samples to the
+arrival of the command stamped for them (wall clock).
 Targets: lockstep real-time factor ≥ 3; real time: latency p99 ≤ 5 ms, < 1 % periods missed.
-Exits 1 when a target is missed.
+Exits 1 when a target is missed (the normal-priority rows are comparisons, not targets).
 """
 from __future__ import annotations
 
@@ -13,35 +15,58 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ros_ws.launcher import run
+from ros_ws.launcher import REALTIME_PRIORITY, run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
 from benchmarks.verdict import verdict
 
 
+def _loop_scheduling(run_dir: Path) -> str:
+    """The loop nodes' scheduling as one phrase ('SCHED_FIFO 20', or each node's)."""
+    nodes = json.loads((run_dir / "scheduling.json").read_text())["nodes"]
+    kinds = {how.split(" (")[0] for name, how in nodes.items() if name != "recorder"}
+    return kinds.pop() if len(kinds) == 1 else "; ".join(
+        f"{name}: {how}" for name, how in nodes.items() if name != "recorder")
+
+
+def _unscheduled(m: dict) -> str:
+    return "" if m["scheduling"].startswith("SCHED_FIFO") else \
+        f" (the loop's nodes did not get SCHED_FIFO: {m['scheduling']})"
+
+
 def main(argv: list[str] | None = None) -> int:
     scenario = load_scenario("stabilize_tnmpc")
     rows, failures = [], []
+    runs = (("lockstep", False, REALTIME_PRIORITY),
+            ("lockstep, normal priority (baseline)", False, 0),
+            ("real time", True, REALTIME_PRIORITY),
+            ("real time, normal priority (baseline)", True, 0))
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in ("lockstep", "realtime"):
-            result = run(scenario, Path(tmp) / mode, realtime=mode == "realtime", progress=False)
+        for i, (mode, realtime, priority) in enumerate(runs):
+            result = run(scenario, Path(tmp) / str(i), realtime=realtime, progress=False,
+                         realtime_priority=priority)
             m = write_report(result.out_dir)
             cpu = json.loads((result.out_dir / "cpu.json").read_text())
             m["cpu_share"] = {n: v / cpu["wall_s"] for n, v in cpu["cpu_s"].items()}
+            m["scheduling"] = _loop_scheduling(result.out_dir)
             rows.append((mode, m))
-    lock, real = rows[0][1], rows[1][1]
-    print("| mode | real-time factor | latency p50 ms | latency p99 ms | missed periods |")
-    print("|---|---|---|---|---|")
+    lock, real = rows[0][1], rows[2][1]
+    print("| mode | loop nodes' scheduling | real-time factor | latency p50 ms | latency p99 ms "
+          "| missed periods |")
+    print("|---|---|---|---|---|---|")
     for mode, m in rows:
-        print(f"| {mode} | {m['real_time_factor']:.2f} | {m['sensor_to_command_latency_ms_p50']:.2f}"
-              f" | {m['sensor_to_command_latency_ms_p99']:.2f} | {m['missed_periods']} of "
+        print(f"| {mode} | {m['scheduling']} | {m['real_time_factor']:.2f} | "
+              f"{m['sensor_to_command_latency_ms_p50']:.2f} | "
+              f"{m['sensor_to_command_latency_ms_p99']:.2f} | {m['missed_periods']} of "
               f"{m['periods']} |")
     shares = ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(lock["cpu_share"].items()))
     print(f"CPU per node, lockstep (of one core, includes start-up): {shares}")
     if lock["real_time_factor"] < 3.0:
-        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
+        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3"
+                        f"{_unscheduled(lock)}")
     if real["sensor_to_command_latency_ms_p99"] > 5.0:
-        failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f} > 5 ms")
+        failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f}"
+                        f" > 5 ms{_unscheduled(real)}")
     if real["missed_periods"] > 0.01 * real["periods"]:
         failures.append(f"{real['missed_periods']} missed periods >= 1 %")
     return verdict(failures)

@@ -24,7 +24,7 @@ from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
 RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
-REALTIME_PRIORITY = 20        # real-time runs: the loop's nodes at SCHED_FIFO (0: normal priority)
+REALTIME_PRIORITY = 20        # the loop's nodes at SCHED_FIFO where permitted (0: normal priority)
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
@@ -139,7 +139,7 @@ class Graph:
                  env: dict | None = None, network: Network = Network(),
                  realtime_priority: int = 0) -> None:
         self.scenario = scenario
-        self.realtime_priority = realtime_priority if realtime else 0
+        self.realtime_priority = realtime_priority
         self.out_dir = out_dir
         self.bag_dir = out_dir / "bag"
         self.realtime = realtime
@@ -273,8 +273,8 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY) -> RunResult:
     """Run one scenario end to end; raises LaunchError naming a node that failed.
 
-    realtime_priority: in real time, the loop nodes' SCHED_FIFO priority (0: normal); the
-    scheduling each node got is written to scheduling.json and a shortfall is said."""
+    realtime_priority: the loop nodes' SCHED_FIFO priority (0: normal); the scheduling each
+    node got is written to scheduling.json and a shortfall is said."""
     import rclpy
     from rclpy.node import Node
     from std_srvs.srv import Trigger
@@ -372,8 +372,8 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
 
 
 def _record_scheduling(graph: Graph) -> None:
-    """scheduling.json: what was asked and what each node got; a real-time run whose loop
-    nodes did not get SCHED_FIFO says so (each node's log says why)."""
+    """scheduling.json: what was asked and what each node got; a run whose loop nodes did not
+    get the SCHED_FIFO asked for says so (each node's log says why)."""
     got = graph.scheduling()
     asked = graph.realtime_priority
     (graph.out_dir / "scheduling.json").write_text(json.dumps(

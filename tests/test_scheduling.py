@@ -1,5 +1,5 @@
 """Real-time scheduling: SCHED_FIFO for every thread of a node, refused with a clear reason where
-not permitted, asked only for real-time runs' loop nodes, and recorded by the launcher."""
+not permitted, asked for the loop's nodes (never the recorder), and recorded by the launcher."""
 from __future__ import annotations
 
 import json
@@ -71,15 +71,13 @@ def test_a_priority_out_of_range_is_refused():
             set_fifo(bad)
 
 
-def test_only_real_time_runs_ask_it_and_never_for_the_recorder(tmp_path):
+def test_the_loop_nodes_ask_it_and_never_the_recorder(tmp_path):
     scenario = load_scenario("stabilize_tnmpc")
-    realtime = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=20)
-    for name in LOOP_NODES:
-        assert realtime[name]["ros__parameters"]["realtime_priority"] == 20, name
-    assert "realtime_priority" not in realtime["recorder"]["ros__parameters"]
-    lockstep = run_parameters(scenario, tmp_path, lockstep=True, realtime_priority=20)
-    assert not any("realtime_priority" in section["ros__parameters"]
-                   for section in lockstep.values())
+    for lockstep in (True, False):
+        params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=20)
+        for name in LOOP_NODES:
+            assert params[name]["ros__parameters"]["realtime_priority"] == 20, name
+        assert "realtime_priority" not in params["recorder"]["ros__parameters"]
     normal = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=0)
     assert not any("realtime_priority" in section["ros__parameters"]
                    for section in normal.values())
@@ -125,16 +123,13 @@ def test_a_node_refuses_a_bad_priority_parameter(ros_context):
         node.destroy_node()
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["run", "stabilize_tnmpc", "--rt-priority", "20"], "--rt-priority applies to --realtime"),
-    (["run", "stabilize_tnmpc", "--realtime", "--rt-priority", "99"],
-     "'99' is not a priority in [0, 98]"),
-])
-def test_the_cli_refuses_a_misplaced_or_bad_priority(tmp_path, argv, message):
-    out = subprocess.run([sys.executable, "-m", "ros_ws.cli", *argv, "--out",
-                          str(tmp_path / "run")], capture_output=True, text=True)
+@pytest.mark.parametrize("priority", ["99", "-1", "high"])
+def test_the_cli_refuses_a_bad_priority(tmp_path, priority):
+    out = subprocess.run([sys.executable, "-m", "ros_ws.cli", "run", "stabilize_tnmpc",
+                          "--rt-priority", priority, "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True)
     assert out.returncode == 2
-    assert message in out.stderr
+    assert f"{priority!r} is not a priority in [0, 98]" in out.stderr
     assert not (tmp_path / "run").exists()
 
 

@@ -16,17 +16,17 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 
+from control_nodes.ros.common import subscribe_decoded
 from interfaces import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.wire import (JointStateData, decode_joint_state, encode_clock, encode_imu,
+                             encode_joint_state)
 from sim_node.faults import FaultSettings
 from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
@@ -90,7 +90,7 @@ class PlantNode(Node):
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
                                c.PLANT_DIAGNOSTICS)}
-        self.create_subscription(c.COMMAND.type, c.COMMAND.name, self._on_command, c.COMMAND.qos)
+        subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
         self.started = False
@@ -205,11 +205,11 @@ class PlantNode(Node):
         return self.sim.now_s / wall if self.started and wall > 0 else 0.0
 
     # ---- inputs ----------------------------------------------------------------------------
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, msg: JointStateData) -> None:
         if not msg.effort:
             self.get_logger().warning("torque command without effort[0]: ignored")
             return
-        stamp = stamp_ns(msg.header.stamp)
+        stamp = msg.stamp_ns
         sent = self._published_wall.pop(stamp, None)
         if sent is not None:
             self.latencies.add((time.monotonic() - sent) * 1e3)
@@ -237,7 +237,7 @@ class PlantNode(Node):
         self.published[topic.name] += 1
 
     def _publish_clock(self) -> None:
-        self._send(c.CLOCK, Clock(clock=stamp_msg(self.sim.now_ns)))
+        self._send(c.CLOCK, encode_clock(self.sim.now_ns))
 
     def _publish_samples(self, samples: list[Sample]) -> None:
         """The estimator's inputs first, then /clock and the true state (off the loop's path)."""
@@ -313,32 +313,20 @@ class PlantNode(Node):
         super().destroy_node()
 
 
-def joint_state_msg(stamp: int, position, velocity, effort) -> JointState:
-    msg = JointState(name=list(c.JOINT_NAMES), position=[float(v) for v in position],
-                     velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
-    msg.header.stamp = stamp_msg(stamp)
-    msg.header.frame_id = c.BASE_FRAME
-    return msg
+def joint_state_msg(stamp: int, position, velocity, effort) -> bytes:
+    """A serialised JointState of both joints (interfaces.wire)."""
+    return encode_joint_state(stamp, position, velocity, effort, c.JOINT_NAMES, c.BASE_FRAME)
 
 
 def _diag3(var: float) -> list[float]:
     return [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
 
 
-def imu_msg(stamp: int, r: ImuReading) -> Imu:
-    msg = Imu()
-    msg.header.stamp = stamp_msg(stamp)
-    msg.header.frame_id = c.IMU_FRAME
-    o = msg.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in r.orientation_xyzw)
-    w = msg.angular_velocity
-    w.x, w.y, w.z = (float(v) for v in r.angular_velocity_rad_s)
-    a = msg.linear_acceleration
-    a.x, a.y, a.z = (float(v) for v in r.linear_acceleration_m_s2)
-    msg.orientation_covariance = _diag3(r.orientation_var)
-    msg.angular_velocity_covariance = _diag3(r.angular_velocity_var)
-    msg.linear_acceleration_covariance = _diag3(r.linear_acceleration_var)
-    return msg
+def imu_msg(stamp: int, r: ImuReading) -> bytes:
+    """A serialised sensor_msgs/Imu (interfaces.wire)."""
+    return encode_imu(stamp, c.IMU_FRAME, r.orientation_xyzw, _diag3(r.orientation_var),
+                      r.angular_velocity_rad_s, _diag3(r.angular_velocity_var),
+                      r.linear_acceleration_m_s2, _diag3(r.linear_acceleration_var))
 
 
 def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:

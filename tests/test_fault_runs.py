@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from control_nodes.ros.common import joint_state, stamp_ns, torque_msg
+from control_nodes.ros.common import joint_state_cdr, stamp_ns, torque_cdr
 from interfaces import contract as c
 from ros_ws.bag.reader import BagReader, repair
 from ros_ws.launcher import run
@@ -115,9 +115,9 @@ class Intruder(Node):
     def send(self) -> None:
         if self.sim_ns < 10**9:          # from t = 1 s on
             return
-        self.sensors.publish(joint_state(0, [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]))
-        self.commands.publish(torque_msg(0, 10.0))                     # stamp backwards
-        self.commands.publish(torque_msg(3_600 * 10**9, -10.0))        # far in the future
+        self.sensors.publish(joint_state_cdr(0, [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]))
+        self.commands.publish(torque_cdr(0, 10.0))                     # stamp backwards
+        self.commands.publish(torque_cdr(3_600 * 10**9, -10.0))        # far in the future
         self.sent += 1
 
 

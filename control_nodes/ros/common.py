@@ -12,10 +12,10 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
 
 from control_nodes.ros.scheduling import MAX_PRIORITY, set_fifo
 from interfaces import contract as c
+from interfaces import wire
 from interfaces.config import ConfigError
 
 NS_PER_S = 1_000_000_000
@@ -53,20 +53,34 @@ def declare(node: Node, name: str, default: Any, *, lo: float | None = None,
     return value
 
 
-def joint_state(ns: int, position: Sequence[float], velocity: Sequence[float] = (),
-                effort: Sequence[float] = (), names: Sequence[str] = c.JOINT_NAMES) -> JointState:
-    msg = JointState(name=list(names), position=[float(v) for v in position],
-                     velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
-    msg.header.stamp = stamp_msg(ns)
-    msg.header.frame_id = c.BASE_FRAME
-    return msg
+def joint_state_cdr(ns: int, position: Sequence[float], velocity: Sequence[float] = (),
+                    effort: Sequence[float] = (), names: Sequence[str] = c.JOINT_NAMES) -> bytes:
+    """A serialised sensor_msgs/JointState in the base frame (a publisher sends the bytes)."""
+    return wire.encode_joint_state(ns, position, velocity, effort, names, c.BASE_FRAME)
 
 
-def torque_msg(ns: int, torque_nm: float, extra: Sequence[float] = ()) -> JointState:
-    """A torque (proposal or command) for the arm joint, stamped with its estimate's stamp."""
-    msg = JointState(name=[c.ARM_JOINT_NAME], effort=[float(torque_nm), *map(float, extra)])
-    msg.header.stamp = stamp_msg(ns)
-    return msg
+def torque_cdr(ns: int, torque_nm: float, extra: Sequence[float] = ()) -> bytes:
+    """A torque (proposal or command) for the arm joint, stamped with its estimate's stamp:
+    a serialised JointState with effort [torque_nm, *extra]."""
+    return wire.encode_joint_state(ns, effort=(torque_nm, *extra), names=(c.ARM_JOINT_NAME,))
+
+
+def subscribe_decoded(node: Node, topic: c.Topic, decode: Callable[[bytes], Any],
+                      callback: Callable[[Any], None]):
+    """A subscription that reads the topic's bytes with ``decode`` (interfaces.wire), skipping
+    rclpy's message objects; a malformed message is dropped, counted in
+    ``node.malformed_messages`` and logged."""
+    def on_bytes(data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except wire.WireError as exc:
+            node.malformed_messages = getattr(node, "malformed_messages", 0) + 1
+            node.get_logger().warning(f"{topic.name}: malformed message dropped ({exc})",
+                                      throttle_duration_sec=1.0)
+            return
+        callback(msg)
+
+    return node.create_subscription(topic.type, topic.name, on_bytes, topic.qos, raw=True)
 
 
 def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.OK,
@@ -117,6 +131,7 @@ def start_spinning(node: Node):
     if priority:
         try:
             threads = set_fifo(priority)
+            node.realtime_priority = priority
             node.get_logger().info(f"real-time scheduling: SCHED_FIFO {priority} "
                                    f"({threads} threads)")
         except PermissionError as exc:

@@ -16,11 +16,14 @@ from rclpy.node import Node
 
 from control_nodes.lmpc import DEFAULT_LMPC_FILE, LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation, Upright
-from control_nodes.ros.common import declare, diagnostics, run_node, stamp_ns, torque_msg
+from control_nodes.ros.common import (declare, diagnostics, run_node, subscribe_decoded,
+                                     torque_cdr)
+from control_nodes.ros.scheduling import set_fifo
 from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
 from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, TubeNmpc, load_tnmpc_config
 from interfaces import contract as c
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.wire import JointStateData, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
 
@@ -39,10 +42,10 @@ class ControllerNode(Node, ABC):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.kind, **kwargs)
         self.plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
-        self.active = False
-        # the supervisor's mode in which this controller is in charge
-        self.active_mode = declare(self, "active_mode", "stabilize",
-                                   choices=("stabilize", "fallback"))
+        self.active = False               # in charge: the supervisor commands this proposal
+        self.in_charge_modes = self.declare_in_charge_modes()
+        self.realtime_priority = 0        # SCHED_FIFO priority granted (start_spinning), or 0
+        self._ranked_active: bool | None = None     # in charge, as its priority says
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
         self.count = 0
         self.setup()
@@ -50,21 +53,30 @@ class ControllerNode(Node, ABC):
                                          c.PROPOSALS[self.kind].qos)
         diag = c.CONTROLLER_DIAGNOSTICS[self.kind]
         self.diag = self.create_publisher(diag.type, diag.name, diag.qos)
-        self.create_subscription(c.ESTIMATE.type, c.ESTIMATE.name, self._on_estimate,
-                                 c.ESTIMATE.qos)
+        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
         self.create_subscription(c.MODE.type, c.MODE.name, self._on_mode, c.MODE.qos)
 
-    def _on_mode(self, msg) -> None:
-        self.active = msg.data == self.active_mode
+    def declare_in_charge_modes(self) -> tuple[str, ...]:
+        """The supervisor's modes in which this controller is in charge (a stabiliser: the
+        parameter active_mode, stabilize or fallback)."""
+        return (declare(self, "active_mode", "stabilize", choices=("stabilize", "fallback")),)
 
-    def _on_estimate(self, msg) -> None:
-        ns = stamp_ns(msg.header.stamp)
+    def _on_mode(self, msg) -> None:
+        self.active = msg.data in self.in_charge_modes
+        if self.realtime_priority > 1 and self.active != self._ranked_active:
+            # the controller in charge runs at the loop's priority and the others one below,
+            # so on two cores their answers never hold up the one that is commanded
+            set_fifo(self.realtime_priority if self.active else self.realtime_priority - 1)
+            self._ranked_active = self.active
+
+    def _on_estimate(self, msg: JointStateData) -> None:
+        ns = msg.stamp_ns
         z = np.array([*msg.position[:2], *msg.velocity[:2]], dtype=float)
         applied = msg.effort[0] if msg.effort else 0.0
         start = time.perf_counter()
         u, extra, health = self.compute(ns / 1e9, z, applied)
         computed = time.perf_counter()
-        self.pub.publish(torque_msg(ns, u, extra))
+        self.pub.publish(torque_cdr(ns, u, extra))
         prepare_start = time.perf_counter()
         self.prepare_next(ns / 1e9)     # off the sensor-to-command path
         self.solve_times_us.append(
@@ -89,6 +101,9 @@ class ControllerNode(Node, ABC):
 
 class SwingUpNode(ControllerNode):
     kind = "swing_up"
+
+    def declare_in_charge_modes(self) -> tuple[str, ...]:
+        return ("swing_up",)
 
     def setup(self) -> None:
         which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy", "table_only"))

@@ -18,10 +18,12 @@ from rclpy.node import Node
 
 from control_nodes.estimator import EstimatorSettings, StateEstimator
 from control_nodes.period_sync import PeriodSync
-from control_nodes.ros.common import declare, diagnostics, joint_state, run_node, stamp_ns
+from control_nodes.ros.common import (declare, diagnostics, joint_state_cdr, run_node, stamp_ns,
+                                     subscribe_decoded)
 from interfaces import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.wire import ImuData, JointStateData, decode_clock, decode_imu, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
 SLOW_CHECK_S = 0.02           # wall: how often periods without a closing /clock are looked at
@@ -31,10 +33,9 @@ def _finite(values) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def imu_values(msg) -> tuple:
-    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    return (q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z, msg.orientation_covariance[0],
-            msg.angular_velocity_covariance[0])
+def imu_values(msg: ImuData) -> tuple:
+    return (*msg.orientation, *msg.angular_velocity, *msg.linear_acceleration,
+            msg.orientation_covariance[0], msg.angular_velocity_covariance[0])
 
 
 def rtk_values(msg) -> tuple:
@@ -42,7 +43,7 @@ def rtk_values(msg) -> tuple:
     return (p.x, p.y, p.z, *msg.pose.covariance)
 
 
-def encoder_values(msg) -> tuple:
+def encoder_values(msg: JointStateData) -> tuple:
     return (*msg.position, *msg.velocity, *msg.effort)
 
 
@@ -71,12 +72,15 @@ class EstimatorNode(Node):
         self.pub = self.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
         self.diag = self.create_publisher(c.ESTIMATOR_DIAGNOSTICS.type,
                                           c.ESTIMATOR_DIAGNOSTICS.name, c.ESTIMATOR_DIAGNOSTICS.qos)
-        for topic, kind, values in ((c.IMU, "imu", imu_values), (c.RTK, "rtk", rtk_values),
-                                    (c.JOINT_STATES, "encoder", encoder_values)):
-            self.create_subscription(topic.type, topic.name,
-                                     lambda m, k=kind, v=values: self._on_sample(k, m, v),
-                                     topic.qos)
-        self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
+        # the 100 Hz inputs straight from their bytes (interfaces.wire), the 10 Hz RTK as usual
+        subscribe_decoded(self, c.IMU, decode_imu,
+                          lambda m: self._on_sample("imu", m, imu_values, m.stamp_ns))
+        subscribe_decoded(self, c.JOINT_STATES, decode_joint_state,
+                          lambda m: self._on_sample("encoder", m, encoder_values, m.stamp_ns))
+        self.create_subscription(c.RTK.type, c.RTK.name,
+                                 lambda m: self._on_sample("rtk", m, rtk_values,
+                                                           stamp_ns(m.header.stamp)), c.RTK.qos)
+        subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
         from rclpy.clock import Clock, ClockType
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -92,7 +96,7 @@ class EstimatorNode(Node):
         self._process_ready()
 
     # ---- inputs ----------------------------------------------------------------------------
-    def _on_sample(self, kind: str, msg, values) -> None:
+    def _on_sample(self, kind: str, msg, values, ns: int) -> None:
         if not _finite(values(msg)):
             self.rejected_nonfinite += 1
             return
@@ -100,11 +104,11 @@ class EstimatorNode(Node):
                                   or not msg.effort):
             self.rejected_nonfinite += 1
             return
-        self.sync.add(kind, stamp_ns(msg.header.stamp), msg, time.monotonic())
+        self.sync.add(kind, ns, msg, time.monotonic())
         self._process_ready()
 
-    def _on_clock(self, msg) -> None:
-        self.sync.clock(stamp_ns(msg.clock), time.monotonic())
+    def _on_clock(self, clock_ns: int) -> None:
+        self.sync.clock(clock_ns, time.monotonic())
         self._process_ready()
         if self.sync.periods and self._grace.is_canceled():
             self._grace.reset()         # a sample of a passed period is missing
@@ -126,9 +130,8 @@ class EstimatorNode(Node):
         est.predict_to(ns, self.torque_nm)
         imu, rtk = period.samples.get("imu"), period.samples.get("rtk")
         if imu is not None:
-            q, w = imu.orientation, imu.angular_velocity
-            est.update_orientation((q.x, q.y, q.z, q.w), imu.orientation_covariance[0])
-            est.update_gyro((w.x, w.y, w.z), imu.angular_velocity_covariance[0])
+            est.update_orientation(imu.orientation, imu.orientation_covariance[0])
+            est.update_gyro(imu.angular_velocity, imu.angular_velocity_covariance[0])
         if rtk is not None:
             p = rtk.pose.pose.position
             est.update_rtk((p.x, p.y, p.z), np.array(rtk.pose.covariance).reshape(6, 6)[:3, :3])
@@ -136,7 +139,7 @@ class EstimatorNode(Node):
             est.update_encoders(enc.position[:2], enc.velocity[:2])
         else:
             est.counters.coasted_periods += 1
-        self.pub.publish(joint_state(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
+        self.pub.publish(joint_state_cdr(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
         self.periods += 1
         degraded = est.degraded
         if degraded != self._was_degraded or self.periods % DIAGNOSTICS_EVERY == 0:

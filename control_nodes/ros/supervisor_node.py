@@ -17,10 +17,12 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from control_nodes.ros.common import declare, diagnostics, run_node, stamp_ns, torque_msg
+from control_nodes.ros.common import (declare, diagnostics, run_node, subscribe_decoded,
+                                     torque_cdr)
 from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
 from interfaces import contract as c
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
 
 class SupervisorNode(Node):
@@ -64,15 +66,13 @@ class SupervisorNode(Node):
         self.last_commanded_ns = -1
         self.clock_ns = None
         self.clock_wall = 0.0
-        self.create_subscription(c.ESTIMATE.type, c.ESTIMATE.name, self._on_estimate,
-                                 c.ESTIMATE.qos)
+        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
         self.create_subscription(c.ESTIMATOR_DIAGNOSTICS.type, c.ESTIMATOR_DIAGNOSTICS.name,
                                  self._on_estimator_health, c.ESTIMATOR_DIAGNOSTICS.qos)
         for name in self.proposals:
-            topic = c.PROPOSALS[name]
-            self.create_subscription(topic.type, topic.name,
-                                     lambda m, n=name: self._on_proposal(n, m), topic.qos)
-        self.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock, c.CLOCK.qos)
+            subscribe_decoded(self, c.PROPOSALS[name], decode_joint_state,
+                              lambda m, n=name: self._on_proposal(n, m))
+        subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
         # the watchdog: one-shot timers, armed by an estimate (its proposals are due within
         # proposal_timeout_s) and by the plant's clock (its estimate within estimate_timeout_s)
         self._proposal_due = self.create_timer(self.proposal_timeout_s, self._watchdog,
@@ -89,8 +89,7 @@ class SupervisorNode(Node):
         return Clock(clock_type=ClockType.STEADY_TIME)
 
     # ---- inputs ----------------------------------------------------------------------------
-    def _on_clock(self, msg) -> None:
-        ns = stamp_ns(msg.clock)
+    def _on_clock(self, ns: int) -> None:
         if self.clock_ns is None or ns > self.clock_ns:
             self.clock_ns, self.clock_wall = ns, time.monotonic()
             if ns > self.last_commanded_ns and ns not in self.estimates:
@@ -100,8 +99,8 @@ class SupervisorNode(Node):
         values = {kv.key: kv.value for kv in msg.status[0].values}
         self.degraded = values.get("degraded") == "True"
 
-    def _on_estimate(self, msg) -> None:
-        ns = stamp_ns(msg.header.stamp)
+    def _on_estimate(self, msg: JointStateData) -> None:
+        ns = msg.stamp_ns
         if ns <= self.last_commanded_ns:
             return
         self.estimates[ns] = np.array([*msg.position[:2], *msg.velocity[:2]])
@@ -109,8 +108,8 @@ class SupervisorNode(Node):
         self._try_decide(ns)
         self._rearm()
 
-    def _on_proposal(self, name: str, msg) -> None:
-        ns = stamp_ns(msg.header.stamp)
+    def _on_proposal(self, name: str, msg: JointStateData) -> None:
+        ns = msg.stamp_ns
         ok = len(msg.effort) < 5 or msg.effort[4] > 0.5
         torque = msg.effort[0] if msg.effort else float("nan")
         self.proposals[name][ns] = Proposal(torque, ok and np.isfinite(torque))
@@ -142,7 +141,7 @@ class SupervisorNode(Node):
 
     def _command(self, ns: int, decision: Decision) -> None:
         limit = self.torque_limit_nm
-        self.cmd.publish(torque_msg(ns, min(max(decision.torque_nm, -limit), limit)))
+        self.cmd.publish(torque_cdr(ns, min(max(decision.torque_nm, -limit), limit)))
         self.last_commanded_ns = ns
         if decision.switched:
             self.mode_pub.publish(String(data=decision.mode.value))

@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from interfaces import contract as c
 from interfaces.ros_env import configure_environment
-from sim_node.plant_node import imu_msg, joint_state_msg, rtk_msg
+from sim_node.plant_node import imu_cdr, joint_state_cdr, rtk_msg
 from sim_node.sensors import ImuReading, RtkReading
 
 STRESS_TOPICS = (c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
@@ -23,11 +23,11 @@ def sample(topic: c.Topic, stamp_ns: int):
     import numpy as np
 
     if topic is c.IMU:
-        return imu_msg(stamp_ns, ImuReading(np.array([0, 0, 0, 1.0]), np.ones(3), np.ones(3),
+        return imu_cdr(stamp_ns, ImuReading(np.array([0, 0, 0, 1.0]), np.ones(3), np.ones(3),
                                             1e-4, 1e-4, 1e-3))
     if topic is c.RTK:
         return rtk_msg(stamp_ns, RtkReading(np.ones(3), np.eye(3) * 1e-4))
-    return joint_state_msg(stamp_ns, [0.1, 0.2], [0.3, 0.4], [0.5, 0.0])
+    return joint_state_cdr(stamp_ns, [0.1, 0.2], [0.3, 0.4], [0.5, 0.0])
 
 
 def publish(rate_hz: float, duration_s: float, wait_s: float = 20.0) -> dict[str, int]:

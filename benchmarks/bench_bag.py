@@ -46,19 +46,18 @@ def _throughput(rate: int, tmp: Path) -> tuple[bool, float, int]:
 
 
 def _replay_accuracy(tmp: Path) -> float:
-    from rclpy.serialization import serialize_message
 
     from ros_ws.bag.player import PlayerNode
     from ros_ws.bag.reader import BagReader as Reader
     from ros_ws.bag.writer import BagWriter
-    from sim_node.plant_node import joint_state_msg
+    from sim_node.plant_node import joint_state_cdr
     import rclpy
 
     writer = BagWriter(tmp / "replay")
     writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", "")
     for i in range(500):
         writer.write("/sensors/joint_states",
-                     serialize_message(joint_state_msg(i * 10**7, [0.0, 0.0], [0, 0], [0, 0])),
+                     joint_state_cdr(i * 10**7, [0.0, 0.0], [0, 0], [0, 0]),
                      i * 10**7)
     writer.close()
     reader = Reader(tmp / "replay")

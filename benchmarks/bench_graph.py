@@ -1,12 +1,13 @@
 """The whole graph's speed: lockstep real-time factor, and real-time latency and missed periods.
 
 Runs stabilize_tnmpc (10 s, a push at 5 s) through the launcher, every node its own process,
-in lockstep and in real time as `furuta run` runs them (the loop's nodes at SCHED_FIFO where
-permitted), then both again at normal priority: the baselines, measured in the same run.
+in lockstep and in real time as `furuta run` runs them (real time: the loop's nodes at
+SCHED_FIFO where permitted), then in real time at normal priority: the baseline, measured in
+the same run.
 Latency is measured by the plant itself: from publishing a period's sensor samples to the
 arrival of the command stamped for them (wall clock).
 Targets: lockstep real-time factor ≥ 3; real time: latency p99 ≤ 5 ms, < 1 % periods missed.
-Exits 1 when a target is missed (the normal-priority rows are comparisons, not targets).
+Exits 1 when a target is missed (the normal-priority row is a comparison, not a target).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from benchmarks.verdict import verdict
 
 def _loop_scheduling(run_dir: Path) -> str:
     """The loop nodes' scheduling as one phrase ('SCHED_FIFO 20', or each node's)."""
-    nodes = json.loads((run_dir / "scheduling.json").read_text())["nodes"]
+    nodes = json.loads((run_dir / "scheduling.json").read_text())["start"]
     kinds = {how.split(" (")[0] for name, how in nodes.items() if name != "recorder"}
     return kinds.pop() if len(kinds) == 1 else "; ".join(
         f"{name}: {how}" for name, how in nodes.items() if name != "recorder")
@@ -37,9 +38,7 @@ def _unscheduled(m: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     scenario = load_scenario("stabilize_tnmpc")
     rows, failures = [], []
-    runs = (("lockstep", False, REALTIME_PRIORITY),
-            ("lockstep, normal priority (baseline)", False, 0),
-            ("real time", True, REALTIME_PRIORITY),
+    runs = (("lockstep", False, 0), ("real time", True, REALTIME_PRIORITY),
             ("real time, normal priority (baseline)", True, 0))
     with tempfile.TemporaryDirectory() as tmp:
         for i, (mode, realtime, priority) in enumerate(runs):
@@ -50,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
             m["cpu_share"] = {n: v / cpu["wall_s"] for n, v in cpu["cpu_s"].items()}
             m["scheduling"] = _loop_scheduling(result.out_dir)
             rows.append((mode, m))
-    lock, real = rows[0][1], rows[2][1]
+    lock, real = rows[0][1], rows[1][1]
     print("| mode | loop nodes' scheduling | real-time factor | latency p50 ms | latency p99 ms "
           "| missed periods |")
     print("|---|---|---|---|---|---|")
@@ -62,8 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     shares = ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(lock["cpu_share"].items()))
     print(f"CPU per node, lockstep (of one core, includes start-up): {shares}")
     if lock["real_time_factor"] < 3.0:
-        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3"
-                        f"{_unscheduled(lock)}")
+        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
     if real["sensor_to_command_latency_ms_p99"] > 5.0:
         failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f}"
                         f" > 5 ms{_unscheduled(real)}")

@@ -94,6 +94,10 @@ def _run(args: argparse.Namespace) -> int:
     from ros_ws.launcher import REALTIME_PRIORITY, LaunchError, run
     from ros_ws.scenario import load_scenario
 
+    if args.rt_priority is not None and not args.realtime:
+        print("furuta run: --rt-priority applies to --realtime runs (a lockstep run is a "
+              "simulation and runs at normal priority)", file=sys.stderr)
+        return 2
     scenario = load_scenario(args.scenario, seed=args.seed)
     print(f"{scenario.name}: {scenario.description}", flush=True)
     try:
@@ -243,9 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, help="run folder (default bags/<scenario>-<UTC>)")
     run.add_argument("--realtime", action="store_true", help="wall-clock instead of lockstep")
     run.add_argument("--rt-priority", type=_rt_priority, default=None, metavar="N",
-                     help="SCHED_FIFO priority of the loop's nodes (all but the recorder), 1-98,"
-                     " or 0 for normal priority (default 20; needs CAP_SYS_NICE or 'ulimit -r',"
-                     " else the nodes say so and run at normal priority)")
+                     help="with --realtime: SCHED_FIFO priority of the loop's nodes (all but "
+                     "the recorder), 1-98, or 0 for normal priority (default 20; needs "
+                     "CAP_SYS_NICE or 'ulimit -r', else the nodes say so and run at normal "
+                     "priority)")
     run.add_argument("--seed", type=int, default=None, help="noise seed (default: scenario's)")
     run.add_argument("--no-report", action="store_true", help="skip metrics and figures")
     run.add_argument("--discovery-range", default="LOCALHOST",

@@ -24,7 +24,7 @@ from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.scenario import Scenario, run_parameters, write_parameters
 
 RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
-REALTIME_PRIORITY = 20        # the loop's nodes at SCHED_FIFO where permitted (0: normal priority)
+REALTIME_PRIORITY = 20        # real-time runs: the loop's nodes at SCHED_FIFO (0: normal priority)
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 STOP_TIMEOUT_S = 15.0
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
@@ -139,7 +139,7 @@ class Graph:
                  env: dict | None = None, network: Network = Network(),
                  realtime_priority: int = 0) -> None:
         self.scenario = scenario
-        self.realtime_priority = realtime_priority
+        self.realtime_priority = realtime_priority if realtime else 0
         self.out_dir = out_dir
         self.bag_dir = out_dir / "bag"
         self.realtime = realtime
@@ -273,8 +273,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY) -> RunResult:
     """Run one scenario end to end; raises LaunchError naming a node that failed.
 
-    realtime_priority: the loop nodes' SCHED_FIFO priority (0: normal); the scheduling each
-    node got is written to scheduling.json and a shortfall is said."""
+    realtime_priority: in real time, the loop nodes' SCHED_FIFO priority (0: normal; a lockstep
+    run is a simulation and stays at normal priority, a good neighbour to whatever else runs);
+    the scheduling each node got is written to scheduling.json and a shortfall is said."""
     import rclpy
     from rclpy.node import Node
     from std_srvs.srv import Trigger
@@ -318,7 +319,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         client = probe.create_client(Trigger, c.START_SERVICE)
         if not client.wait_for_service(timeout_sec=30.0):
             raise LaunchError("node 'plant' never offered plant/start")
-        _record_scheduling(graph)
+        _record_scheduling(graph, "start")
         future = client.call_async(Trigger.Request())
         executor.spin_until_future_complete(future, timeout_sec=30.0)
         wall_start = time.monotonic()
@@ -350,6 +351,8 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     finally:
         wall = time.monotonic() - wall_start
         cpu = graph.cpu_seconds()
+        if (graph.out_dir / "scheduling.json").is_file():
+            _record_scheduling(graph, "end")
         if graph.out_dir.is_dir():
             (graph.out_dir / "cpu.json").write_text(json.dumps(
                 {"wall_s": wall, "cpu_s": cpu}, indent=2))
@@ -371,16 +374,21 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     return result
 
 
-def _record_scheduling(graph: Graph) -> None:
-    """scheduling.json: what was asked and what each node got; a run whose loop nodes did not
-    get the SCHED_FIFO asked for says so (each node's log says why)."""
+def _record_scheduling(graph: Graph, when: str) -> None:
+    """scheduling.json: what was asked and what each node got, at the start ("start") and at
+    the end of the run ("end"); a real-time run whose loop nodes did not get SCHED_FIFO says so
+    at the start (each node's log says why). A controller not in charge runs one priority
+    below the others (control_nodes.ros.controller_node)."""
+    path = graph.out_dir / "scheduling.json"
     got = graph.scheduling()
     asked = graph.realtime_priority
-    (graph.out_dir / "scheduling.json").write_text(json.dumps(
-        {"requested_fifo_priority": asked, "nodes": got}, indent=2))
+    record = json.loads(path.read_text()) if when == "end" and path.is_file() else \
+        {"requested_fifo_priority": asked}
+    record[when] = got
+    path.write_text(json.dumps(record, indent=2))
     short = [n for n, how in got.items()
-             if asked and n != "recorder" and not how.startswith(f"SCHED_FIFO {asked} ")]
-    if short:
+             if asked and n != "recorder" and not how.startswith("SCHED_FIFO ")]
+    if short and when == "start":
         print(f"furuta run: real-time scheduling (SCHED_FIFO {asked}) not in effect for "
               f"{', '.join(short)}: {graph.last_log_line(short[0], 'real-time scheduling')}",
               file=sys.stderr, flush=True)

@@ -151,8 +151,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
                    graph_file: Path = GRAPH_FILE, realtime_priority: int = 0) -> dict:
     """Every node's parameters for this run: graph.yaml, then the scenario's values.
 
-    realtime_priority (0: none) is the SCHED_FIFO priority of the loop's nodes, every node but
-    the recorder, which stays at normal priority (niced) and catches up from its queues."""
+    realtime_priority (real-time runs only; 0: none) is the SCHED_FIFO priority of the loop's
+    nodes, every node but the recorder, which stays at normal priority (niced) and catches up
+    from its queues."""
     params = load_yaml(graph_file)
     for name, section in params.items():
         if not isinstance(section, dict) or "ros__parameters" not in section:
@@ -188,12 +189,12 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     if not lockstep:   # wall-clock timeouts of the order of one control period
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015)
         node("estimator")["wait_for_sensors_s"] = 0.004
+        if realtime_priority:
+            for name in LOOP_NODES:
+                node(name)["realtime_priority"] = int(realtime_priority)
     # The estimator, controllers and supervisor act on message stamps only: no node clock
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes
     # the bag's log time from /clock in lockstep.
-    if realtime_priority:
-        for name in LOOP_NODES:
-            node(name)["realtime_priority"] = int(realtime_priority)
     node("recorder").update(output=str(bag_dir), sim_time=lockstep)
     for name, values in scenario.parameters.items():     # the scenario's own overrides
         node(name).update(values)

@@ -22,7 +22,6 @@ import numpy as np
 import yaml
 
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
-from ros_ws.launcher import REALTIME_PRIORITY
 from ros_ws.scenario import FaultSpec, TipPushSpec, load_scenario
 
 DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
@@ -39,8 +38,7 @@ def _write_scenario(path: Path, base: str, **changes) -> Path:
     return path
 
 
-def _run_one(scenario_file: str, out_dir: str, domain_id: int | None,
-             realtime_priority: int) -> dict:
+def _run_one(scenario_file: str, out_dir: str, domain_id: int | None) -> dict:
     """In a worker process: one launcher run and its report."""
     import os
 
@@ -50,17 +48,12 @@ def _run_one(scenario_file: str, out_dir: str, domain_id: int | None,
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
-    result = run(load_scenario(scenario_file), Path(out_dir), progress=False, env=env,
-                 realtime_priority=realtime_priority)
+    result = run(load_scenario(scenario_file), Path(out_dir), progress=False, env=env)
     return write_report(result.out_dir)
 
 
 def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
-    """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids.
-
-    Graphs run side by side at normal priority: several graphs' SCHED_FIFO loops would take
-    the cores from each other's recorders."""
-    priority = REALTIME_PRIORITY if parallel == 1 else 0
+    """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids."""
     lo, hi = PRIVATE_DOMAIN_RANGE
     domains = random.SystemRandom().sample(range(lo, hi + 1), min(parallel, hi - lo + 1))
     results: list[dict | None] = [None] * len(jobs)
@@ -69,8 +62,7 @@ def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
     with ProcessPoolExecutor(max_workers=parallel, mp_context=context) as pool:
         futures = {}
         for i, (scenario, out) in enumerate(jobs):
-            futures[pool.submit(_run_one, str(scenario), str(out), domains[i % len(domains)],
-                                priority)] = i
+            futures[pool.submit(_run_one, str(scenario), str(out), domains[i % len(domains)])] = i
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             done += 1

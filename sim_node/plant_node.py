@@ -249,17 +249,17 @@ class PlantNode(Node):
         for sample in [s for s in samples if not isinstance(s.reading, TrueState)]:
             reading = sample.reading
             if isinstance(reading, EncoderReading):
-                self._send(c.JOINT_STATES, joint_state_msg(
+                self._send(c.JOINT_STATES, joint_state_cdr(
                     sample.stamp_ns, reading.position_rad, reading.velocity_rad_s,
                     reading.effort_nm))
             elif isinstance(reading, ImuReading):
-                self._send(c.IMU, imu_msg(sample.stamp_ns, reading))
+                self._send(c.IMU, imu_cdr(sample.stamp_ns, reading))
             elif isinstance(reading, RtkReading):
                 self._send(c.RTK, rtk_msg(sample.stamp_ns, reading))
         self._publish_clock()
         for sample in truths:
             truth = sample.reading
-            self._send(c.TRUE_STATE, joint_state_msg(
+            self._send(c.TRUE_STATE, joint_state_cdr(
                 sample.stamp_ns, truth.position_rad, truth.velocity_rad_s, truth.effort_nm))
 
     def _publish_diagnostics(self) -> None:
@@ -313,7 +313,7 @@ class PlantNode(Node):
         super().destroy_node()
 
 
-def joint_state_msg(stamp: int, position, velocity, effort) -> bytes:
+def joint_state_cdr(stamp: int, position, velocity, effort) -> bytes:
     """A serialised JointState of both joints (interfaces.wire)."""
     return encode_joint_state(stamp, position, velocity, effort, c.JOINT_NAMES, c.BASE_FRAME)
 
@@ -322,7 +322,7 @@ def _diag3(var: float) -> list[float]:
     return [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
 
 
-def imu_msg(stamp: int, r: ImuReading) -> bytes:
+def imu_cdr(stamp: int, r: ImuReading) -> bytes:
     """A serialised sensor_msgs/Imu (interfaces.wire)."""
     return encode_imu(stamp, c.IMU_FRAME, r.orientation_xyzw, _diag3(r.orientation_var),
                       r.angular_velocity_rad_s, _diag3(r.angular_velocity_var),

@@ -12,14 +12,14 @@ from pathlib import Path
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 
 from graph_tools import make_plant, spin_until, start_plant
 from interfaces import contract as c
 from ros_ws.bag.reader import BagReader, repair
 from ros_ws.bag.recorder import RecorderNode, qos_text
 from ros_ws.bag.writer import BagWriter
-from sim_node.plant_node import joint_state_msg
+from sim_node.plant_node import joint_state_cdr
 
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")
@@ -37,8 +37,8 @@ def synthetic_bag(path: Path, n: int = 200, chunk: int = 2048) -> Path:
     writer = BagWriter(path, chunk_size_bytes=chunk)
     writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
     for i in range(n):
-        msg = joint_state_msg(i * 10_000_000, [0.01 * i, 1.0], [0.0, 0.0], [0.0, 0.0])
-        writer.write("/sensors/joint_states", serialize_message(msg), i * 10_000_000, i)
+        msg = joint_state_cdr(i * 10_000_000, [0.01 * i, 1.0], [0.0, 0.0], [0.0, 0.0])
+        writer.write("/sensors/joint_states", msg, i * 10_000_000, i)
     writer.close()
     return path
 
@@ -105,7 +105,7 @@ def test_abandoned_recorder_loses_at_most_one_chunk(ros_context, tmp_path):
     chunk = 4096
     writer = BagWriter(tmp_path / "bag", chunk_size_bytes=chunk)
     writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
-    data = serialize_message(joint_state_msg(0, [0.1, 0.2], [0.3, 0.4], [0.5, 0.0]))
+    data = joint_state_cdr(0, [0.1, 0.2], [0.3, 0.4], [0.5, 0.0])
     for i in range(1000):
         writer.write("/sensors/joint_states", data, i, i)
     # no close(): as after SIGKILL
@@ -218,9 +218,9 @@ def test_replay_is_byte_identical_and_ordered(ros_domain, ros_context, tmp_path)
     from benchmarks.bag_stress import sample
 
     for i in range(300):
-        js = joint_state_msg(i * 10_000_000, [0.001 * i, 2.0], [0.0, 1.0], [0.2, 0.0])
-        writer.write("/sensors/joint_states", serialize_message(js), i * 10_000_000, i)
-        writer.write("/sensors/imu", serialize_message(sample(c.IMU, i)), i * 10_000_000, i)
+        js = joint_state_cdr(i * 10_000_000, [0.001 * i, 2.0], [0.0, 1.0], [0.2, 0.0])
+        writer.write("/sensors/joint_states", js, i * 10_000_000, i)
+        writer.write("/sensors/imu", sample(c.IMU, i), i * 10_000_000, i)
     writer.close()
     recorder = RecorderNode(context=ros_context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "copy")),
@@ -296,7 +296,7 @@ def test_recorder_counts_messages_lost_upstream_and_exits_nonzero(ros_context, t
     recorder = RecorderNode(context=ros_context, parameter_overrides=[
         Parameter("output", value=str(tmp_path / "bag")),
         Parameter("topics", value=["sensors/joint_states"])])
-    data = serialize_message(joint_state_msg(0, [0.0, 0.0], [0, 0], [0, 0]))
+    data = joint_state_cdr(0, [0.0, 0.0], [0, 0], [0, 0])
     seqs = [1, 2, 3, 7, 8, 10]
     recorder._subs = [(_FakeSub("sensors/joint_states",
                                 [(data, {"publication_sequence_number": s}) for s in seqs]),

@@ -1,5 +1,6 @@
 """Real-time scheduling: SCHED_FIFO for every thread of a node, refused with a clear reason where
-not permitted, asked for the loop's nodes (never the recorder), and recorded by the launcher."""
+not permitted, asked for real-time runs' loop nodes (never the recorder), recorded by the
+launcher, and the controller in charge ranked above the others."""
 from __future__ import annotations
 
 import json
@@ -71,16 +72,16 @@ def test_a_priority_out_of_range_is_refused():
             set_fifo(bad)
 
 
-def test_the_loop_nodes_ask_it_and_never_the_recorder(tmp_path):
+def test_only_real_time_runs_ask_it_and_never_for_the_recorder(tmp_path):
     scenario = load_scenario("stabilize_tnmpc")
-    for lockstep in (True, False):
-        params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=20)
-        for name in LOOP_NODES:
-            assert params[name]["ros__parameters"]["realtime_priority"] == 20, name
-        assert "realtime_priority" not in params["recorder"]["ros__parameters"]
-    normal = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=0)
-    assert not any("realtime_priority" in section["ros__parameters"]
-                   for section in normal.values())
+    realtime = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=20)
+    for name in LOOP_NODES:
+        assert realtime[name]["ros__parameters"]["realtime_priority"] == 20, name
+    assert "realtime_priority" not in realtime["recorder"]["ros__parameters"]
+    for lockstep, priority in ((True, 20), (False, 0)):
+        params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=priority)
+        assert not any("realtime_priority" in section["ros__parameters"]
+                       for section in params.values())
 
 
 def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monkeypatch):
@@ -123,13 +124,16 @@ def test_a_node_refuses_a_bad_priority_parameter(ros_context):
         node.destroy_node()
 
 
-@pytest.mark.parametrize("priority", ["99", "-1", "high"])
-def test_the_cli_refuses_a_bad_priority(tmp_path, priority):
-    out = subprocess.run([sys.executable, "-m", "ros_ws.cli", "run", "stabilize_tnmpc",
-                          "--rt-priority", priority, "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True)
+@pytest.mark.parametrize("argv, message", [
+    (["--rt-priority", "20"], "--rt-priority applies to --realtime runs"),
+    (["--realtime", "--rt-priority", "99"], "'99' is not a priority in [0, 98]"),
+    (["--realtime", "--rt-priority", "high"], "'high' is not a priority in [0, 98]"),
+])
+def test_the_cli_refuses_a_misplaced_or_bad_priority(tmp_path, argv, message):
+    out = subprocess.run([sys.executable, "-m", "ros_ws.cli", "run", "stabilize_tnmpc", *argv,
+                          "--out", str(tmp_path / "run")], capture_output=True, text=True)
     assert out.returncode == 2
-    assert f"{priority!r} is not a priority in [0, 98]" in out.stderr
+    assert message in out.stderr
     assert not (tmp_path / "run").exists()
 
 
@@ -146,11 +150,19 @@ def test_the_launcher_records_what_each_node_got(tmp_path):
                  realtime_priority=20)
     got = json.loads((result.out_dir / "scheduling.json").read_text())
     assert got["requested_fifo_priority"] == 20
-    assert got["nodes"]["recorder"].startswith("SCHED_OTHER nice 10 ")
-    for name in ("plant", "estimator", "swing_up", "tnmpc", "supervisor"):
-        if _fifo_permitted():
-            assert got["nodes"][name].startswith("SCHED_FIFO 20 ("), got["nodes"]
-        else:
+    start, end = got["start"], got["end"]
+    assert start["recorder"].startswith("SCHED_OTHER nice 10 ")
+    if _fifo_permitted():
+        assert start["plant"].startswith("SCHED_FIFO 20 (") and "plant" not in end  # done
+        for name in ("estimator", "supervisor"):
+            assert start[name].startswith("SCHED_FIFO 20 (") and end[name] == start[name]
+        # before the start the mode is swing_up; balancing, the T-NMPC is in charge
+        assert start["swing_up"].startswith("SCHED_FIFO 20 (")
+        assert start["tnmpc"].startswith("SCHED_FIFO 19 (")
+        assert end["tnmpc"].startswith("SCHED_FIFO 20 (")
+        assert end["swing_up"].startswith("SCHED_FIFO 19 (")
+    else:
+        for name in ("plant", "estimator", "supervisor", "tnmpc", "swing_up"):
             assert "real-time scheduling" in (result.out_dir / "logs" / f"{name}.log").read_text()
     m = write_report(result.out_dir)
     assert m["periods"] == 300 and m["missed_periods"] <= 3

@@ -127,3 +127,41 @@ def test_absurd_lengths_and_stamps_are_refused():
         wire.decode_imu(b"\x07\x07\x00\x00" + bytes(200))
     with pytest.raises(wire.WireError, match="9 values got 2"):
         wire.encode_imu(0, "", (0, 0, 0, 1), (1, 2), (0, 0, 0), [0] * 9, (0, 0, 0), [0] * 9)
+
+
+def test_a_node_drops_a_malformed_message_counts_it_and_goes_on(ros_context):
+    """Garbage bytes on estimator/state: the swing-up skips them (counted, logged) and answers
+    the next good estimate."""
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from control_nodes.ros.common import joint_state_cdr
+    from control_nodes.ros.controller_node import SwingUpNode
+    from interfaces import contract as c
+
+    node = SwingUpNode(context=ros_context)
+    probe = Node("probe", context=ros_context)
+    answers = []
+    probe.create_subscription(c.SWING_UP_TORQUE.type, c.SWING_UP_TORQUE.name,
+                              lambda m: answers.append(m.header.stamp.nanosec),
+                              c.SWING_UP_TORQUE.qos)
+    estimates = probe.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for n in (node, probe):
+        executor.add_node(n)
+    try:
+        deadline = time.monotonic() + 10.0
+        while estimates.get_subscription_count() < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        estimates.publish(b"\x00\x01\x00\x00" + b"\xff" * 9)       # truncated garbage
+        estimates.publish(joint_state_cdr(20_000_000, [0.0, math.pi], [0.0, 0.0], [0.0, 0.0]))
+        while not answers and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert answers == [20_000_000]
+        assert node.malformed_messages == 1
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()

@@ -120,7 +120,7 @@ def freeze_start_up_objects() -> None:
 
 def start_spinning(node: Node):
     """The executor for a node just built: unknown parameters refused, start-up objects frozen,
-    and, if the parameter realtime_priority is set (the launcher's loop nodes), SCHED_FIFO at that priority
+    and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
     for every thread (see control_nodes.ros.scheduling); where that is not permitted the node
     says why and runs at normal priority."""
     priority = declare(node, "realtime_priority", 0, lo=0, hi=MAX_PRIORITY)

@@ -1,9 +1,10 @@
 """Real-time scheduling of a node's threads (Linux SCHED_FIFO), and reading it back.
 
-The loop's nodes (plant, estimator, controllers, supervisor) ask for SCHED_FIFO once they are
-built: a woken thread then runs at once instead of waiting behind the recorder or another
-process's time slice, which keeps the sensor-to-command latency's tail short in real time and
-the chain of hand-overs quick in lockstep.
+In a real-time run the loop's nodes (plant, estimator, controllers, supervisor) ask for
+SCHED_FIFO once they are built: a woken thread then runs at once instead of waiting behind the
+recorder or another process's time slice, which keeps the sensor-to-command latency's tail
+short. (Lockstep runs stay at normal priority: as fast as they can go, a FIFO loop would leave
+other processes, the recorder among them, little of the machine.)
 The kernel's real-time throttling (sched_rt_runtime_us, 95 % by default) still leaves time to
 everything else. Setting it needs CAP_SYS_NICE or an rtprio limit (``ulimit -r``); without
 either, the node says so and runs at normal priority.

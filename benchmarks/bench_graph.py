@@ -23,9 +23,13 @@ from benchmarks.verdict import verdict
 
 
 def _loop_scheduling(run_dir: Path) -> str:
-    """The loop nodes' scheduling as one phrase ('SCHED_FIFO 20', or each node's)."""
+    """The loop nodes' scheduling at the start as one phrase: 'SCHED_FIFO 19-20' (a
+    controller not in charge runs one below), 'SCHED_OTHER nice 0', or each node's."""
     nodes = json.loads((run_dir / "scheduling.json").read_text())["start"]
     kinds = {how.split(" (")[0] for name, how in nodes.items() if name != "recorder"}
+    if all(k.startswith("SCHED_FIFO ") for k in kinds):
+        levels = sorted(int(k.split()[1]) for k in kinds)
+        return f"SCHED_FIFO {levels[0]}" + (f"-{levels[-1]}" if len(levels) > 1 else "")
     return kinds.pop() if len(kinds) == 1 else "; ".join(
         f"{name}: {how}" for name, how in nodes.items() if name != "recorder")
 

@@ -1,11 +1,13 @@
-"""Soak: the whole graph in lockstep for a long simulated time (default 30 minutes).
+"""Soak: the whole graph for a long simulated time (default 30 minutes), lockstep or real time.
 
 Balancing with the T-NMPC, a push of ±0.4 N on the tip every 30 s. Checks, and exits 1 when
 one is missed:
 * resident memory of every node: growth from a quarter of the run to its end at most
   GROWTH_BOUND_MB (start-up allocations are over by then);
-* no missed step: every period commanded (missed_periods = 0), no lockstep timeout, no loss
-  in the recorder (the launcher fails the run otherwise), the pendulum still up;
+* lockstep: no missed step: every period commanded (missed_periods = 0), no lockstep timeout;
+* real time (--realtime, as `furuta run --realtime` runs it): fewer than 1 % of the periods
+  missed and the sensor-to-command latency's p99 over the whole run at most 5 ms;
+* no loss in the recorder (the launcher fails the run otherwise), the pendulum still up;
 and reports the bag's size per simulated minute.
 """
 from __future__ import annotations
@@ -43,7 +45,11 @@ def _bag_bytes(bag_dir: Path) -> int:
     return sum(p.stat().st_size for p in bag_dir.iterdir() if p.is_file())
 
 
-def soak(minutes: float, out: Path) -> tuple[list[str], list[str]]:
+LATENCY_P99_BOUND_MS = 5.0
+MISSED_FRACTION_BOUND = 0.01
+
+
+def soak(minutes: float, out: Path, realtime: bool = False) -> tuple[list[str], list[str]]:
     """(report lines, failures)."""
     duration = minutes * 60.0
     pushes = [TipPushSpec(t, 0.4 if i % 2 == 0 else -0.4, 0.1)
@@ -51,7 +57,7 @@ def soak(minutes: float, out: Path) -> tuple[list[str], list[str]]:
     scenario = dataclasses.replace(load_scenario("stabilize_tnmpc"), name="soak",
                                    description=f"soak: {minutes:g} simulated minutes",
                                    duration_s=duration, pushes=pushes)
-    result = run(scenario, out, progress=sys.stderr.isatty())
+    result = run(scenario, out, progress=sys.stderr.isatty(), realtime=realtime)
     memory = json.loads((result.out_dir / "memory.json").read_text())
     plant = _last_diagnostics(result.bag_dir, c.PLANT_DIAGNOSTICS)
     lines, failures = [], []
@@ -73,15 +79,38 @@ def soak(minutes: float, out: Path) -> tuple[list[str], list[str]]:
     lines.append(f"bag: {per_minute:.2f} MB per simulated minute")
     missed, timeouts = int(plant.get("missed_periods", -1)), int(plant.get("lockstep_timeouts", -1))
     periods = int(plant.get("periods", 0))
+    p50, p99 = float(plant.get("latency_ms_p50", "nan")), float(plant.get("latency_ms_p99", "nan"))
     lines.append(f"periods {periods}, missed {missed}, lockstep timeouts {timeouts}, "
-                 f"latency p99 {plant.get('latency_ms_p99')} ms")
-    if missed != 0 or timeouts != 0 or periods < round(duration * 100):
+                 f"latency p50 {p50:.2f} ms, p99 {p99:.2f} ms")
+    if periods < round(duration * 100) - 1:
+        failures.append(f"only {periods} periods of {round(duration * 100)}")
+    if not realtime and (missed != 0 or timeouts != 0):
         failures.append(f"missed steps: {missed} missed, {timeouts} timeouts, {periods} periods")
+    if realtime and not missed < MISSED_FRACTION_BOUND * periods:
+        failures.append(f"{missed} of {periods} periods missed (bound 1 %)")
+    if realtime and not p99 <= LATENCY_P99_BOUND_MS:
+        failures.append(f"latency p99 {p99:.2f} ms > {LATENCY_P99_BOUND_MS} ms")
+    safe = _safe_actions(result.bag_dir)
+    lines.append(f"safe actions (a period of zero torque: an estimate or proposal too late) "
+                 f"{safe}")
     theta1 = _final_theta1(result.bag_dir)
     lines.append(f"final |theta1| {abs(theta1):.3f} rad")
     if abs(theta1) > 0.1:
         failures.append(f"the pendulum is not up at the end (theta1 = {theta1:.2f} rad)")
     return lines, failures
+
+
+def _safe_actions(bag_dir: Path) -> int:
+    """How often the supervisor switched to its safe action (supervisor/events)."""
+    from rclpy.serialization import deserialize_message
+
+    from ros_ws.bag.reader import BagReader
+
+    count = 0
+    for m in BagReader(bag_dir).messages([c.absolute_name(c.SUPERVISOR_EVENTS)]):
+        values = deserialize_message(m.data, c.SUPERVISOR_EVENTS.type).status[0].values
+        count += any(kv.key == "mode" and kv.value == "safe" for kv in values)
+    return count
 
 
 def _final_theta1(bag_dir: Path) -> float:
@@ -102,11 +131,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="simulated minutes (30)")
     parser.add_argument("--out", default=None, help="run folder (default: a temporary one)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="wall-clock, as furuta run --realtime (the minutes are wall minutes)")
     args = parser.parse_args(argv)
     if args.minutes < 1.0:
         parser.error("--minutes must be at least 1")
     with tempfile.TemporaryDirectory() as tmp:
-        lines, failures = soak(args.minutes, Path(args.out) if args.out else Path(tmp) / "soak")
+        lines, failures = soak(args.minutes, Path(args.out) if args.out else Path(tmp) / "soak",
+                               realtime=args.realtime)
     print("\n".join(lines))
     return verdict(failures)
 

@@ -35,3 +35,17 @@ def test_short_soak_holds_memory_and_misses_no_step(capsys):
     assert soak.main(["--minutes", "1"]) == 0
     out = capsys.readouterr().out
     assert "MB per simulated minute" in out and "missed 0" in out
+
+
+def test_a_real_time_soak_reports_latency_and_missed_periods(tmp_path):
+    """Ten seconds of the soak in real time: memory, recorder and pendulum checks as in
+    lockstep, and the latency and missed periods reported (their bounds are the benchmark's
+    to judge, not a test's: this machine's speed varies)."""
+    lines, failures = soak.soak(10 / 60, tmp_path / "soak_rt", realtime=True)
+    timing = ("latency p99 ", "periods missed")
+    assert [f for f in failures if not any(t in f for t in timing)] == [], lines
+    summary = next(line for line in lines if line.startswith("periods "))
+    assert summary.startswith("periods 1000, missed ") and "lockstep timeouts 0" in summary
+    p99 = float(summary.rsplit("p99 ", 1)[1].split()[0])
+    assert p99 > 0.0 and (p99 <= soak.LATENCY_P99_BOUND_MS) == (not any(
+        f.startswith("latency p99") for f in failures))

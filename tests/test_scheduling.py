@@ -156,14 +156,28 @@ def test_the_launcher_records_what_each_node_got(tmp_path):
         assert start["plant"].startswith("SCHED_FIFO 20 (") and "plant" not in end  # done
         for name in ("estimator", "supervisor"):
             assert start[name].startswith("SCHED_FIFO 20 (") and end[name] == start[name]
-        # before the start the mode is swing_up; balancing, the T-NMPC is in charge
+        # before the start the mode is swing_up; at the end (balancing, unless a late message
+        # made the last period safe) the controller in charge at the loop's priority
         assert start["swing_up"].startswith("SCHED_FIFO 20 (")
         assert start["tnmpc"].startswith("SCHED_FIFO 19 (")
-        assert end["tnmpc"].startswith("SCHED_FIFO 20 (")
-        assert end["swing_up"].startswith("SCHED_FIFO 19 (")
+        last_mode = _last_mode(result.bag_dir)
+        for name, in_charge_in in (("tnmpc", "stabilize"), ("swing_up", "swing_up")):
+            want = 20 if last_mode == in_charge_in else 19
+            assert end[name].startswith(f"SCHED_FIFO {want} ("), (last_mode, end)
     else:
         for name in ("plant", "estimator", "supervisor", "tnmpc", "swing_up"):
             assert "real-time scheduling" in (result.out_dir / "logs" / f"{name}.log").read_text()
     m = write_report(result.out_dir)
     assert m["periods"] == 300 and m["missed_periods"] <= 3
     assert m["max_abs_e_theta1_rad"] < 0.1
+
+
+def _last_mode(bag_dir) -> str:
+    from rclpy.serialization import deserialize_message
+
+    from interfaces import contract as c
+    from ros_ws.bag.reader import BagReader
+
+    modes = [deserialize_message(m.data, c.MODE.type).data
+             for m in BagReader(bag_dir).messages([c.absolute_name(c.MODE)])]
+    return modes[-1]

@@ -19,6 +19,7 @@ from rclpy.serialization import deserialize_message
 from control_nodes.ros.common import joint_state_cdr, stamp_ns, torque_cdr
 from interfaces import contract as c
 from ros_ws.bag.reader import BagReader, repair
+from ros_ws.bag.recorder import serialized_stamp_ns
 from ros_ws.launcher import run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
@@ -27,11 +28,11 @@ from test_graph import scenario_file
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 
 
-def fault_run(tmp_path, name, env=None, **fields):
+def fault_run(tmp_path, name, env=None, realtime=False, **fields):
     fields.setdefault("initial_state", UPRIGHT)
     fields.setdefault("duration_s", 6.0)
     scenario = load_scenario(scenario_file(tmp_path, name, **fields))
-    result = run(scenario, tmp_path / f"run_{name}", progress=False, env=env)
+    result = run(scenario, tmp_path / f"run_{name}", progress=False, env=env, realtime=realtime)
     metrics = write_report(result.out_dir)
     print(f"\n{name}: {metrics['faults']}, max |theta1| {metrics['max_abs_e_theta1_rad']:.3f}, "
           f"safe {metrics['safe_actions']}, switches {metrics['mode_switches']}")
@@ -174,6 +175,29 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     assert back and back[0][2] == "stabiliser back"
     assert m["safe_actions"] == 0 and m["recovered"] and m["max_abs_e_theta1_rad"] < 0.15
     assert (result.out_dir / "faults.log").read_text().count("tnmpc") == 2
+
+
+def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):
+    """Real time: the supervisor's proposal timeout is one period (10 ms of wall clock), so the
+    period the dead T-NMPC cannot answer is commanded with the LMPC's proposal about 10 ms
+    after its samples, not 0.5 s (lockstep's timeout) later."""
+    result, m = fault_run(tmp_path, "kill_tnmpc_rt", duration_s=5.0, fallback="lmpc",
+                          realtime=True, faults={"kills": [{"node": "tnmpc", "time_s": 3.0}]})
+    killed_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
+    fell = [e for e in events(result.bag_dir) if e[1] == "fallback"]
+    assert fell and 0.0 <= fell[0][0] - killed_at <= 0.05, (killed_at, fell)
+    sent = {}            # stamp -> when (wall) the plant published the period's first sample
+    for msg in BagReader(result.bag_dir).messages([c.absolute_name(c.IMU)]):
+        sent[serialized_stamp_ns(msg.data)] = msg.publish_time_ns
+    fallback_ns = round(fell[0][0] * 1e9)
+    command = next(msg for msg in BagReader(result.bag_dir).messages(
+        [c.absolute_name(c.COMMAND)]) if serialized_stamp_ns(msg.data) == fallback_ns)
+    waited_ms = (command.publish_time_ns - sent[fallback_ns]) / 1e6
+    print(f"killed at {killed_at:.2f} s, fallback from {fell[0][0]:.2f} s, {waited_ms:.1f} ms")
+    assert 9.0 <= waited_ms <= 20.0, waited_ms          # the 10 ms timeout, then at once
+    stamps = sorted(stamp_ns(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
+    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 499
+    assert m["max_abs_e_theta1_rad"] < 0.15 and m["recovered"]
 
 
 def test_supervisor_killed_the_plant_watchdog_zeroes_the_torque(tmp_path):

@@ -113,6 +113,47 @@ def test_stale_estimate_triggers_the_safe_action(ros_context):
     probe.destroy_node()
 
 
+def test_a_period_waiting_on_a_controller_found_dead_is_decided_at_once(ros_context):
+    """Real time: the next period's estimate and proposals are in while the supervisor still
+    waits for the dead stabiliser's answer to this one. Once the timeout decides this period
+    (on the fallback), the next is decided at once, not after a timeout of its own."""
+    from control_nodes.ros.common import joint_state_cdr, torque_cdr
+    from control_nodes.ros.supervisor_node import SupervisorNode
+
+    timeout_s = 0.2
+    sup = SupervisorNode(context=ros_context, parameter_overrides=[
+        Parameter("fallback", value="lmpc"), Parameter("proposal_timeout_s", value=timeout_s)])
+    probe = Node("probe", context=ros_context)
+    commands = []
+    probe.create_subscription(c.COMMAND.type, c.COMMAND.name,
+                              lambda m: commands.append((m.header.stamp.nanosec,
+                                                         time.monotonic())), c.COMMAND.qos)
+    estimate = probe.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
+    proposal = {name: probe.create_publisher(c.PROPOSALS[name].type, c.PROPOSALS[name].name,
+                                             c.PROPOSALS[name].qos)
+                for name in ("tnmpc", "lmpc", "swing_up")}
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sup)
+    executor.add_node(probe)
+    assert spin_until(executor, lambda: all(p.get_subscription_count() > 0
+                                            for p in (estimate, *proposal.values())), 10.0)
+    upright = ([0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    estimate.publish(joint_state_cdr(0, *upright))                  # t = 0: all answer
+    for name in proposal:
+        proposal[name].publish(torque_cdr(0, 0.5, (0.0, 0.0, 0.0, 1.0)))
+    assert spin_until(executor, lambda: len(commands) == 1, 5.0)
+    for ns in (10_000_000, 20_000_000):                             # the T-NMPC is gone
+        estimate.publish(joint_state_cdr(ns, *upright))
+        proposal["lmpc"].publish(torque_cdr(ns, 0.25))
+        proposal["swing_up"].publish(torque_cdr(ns, 1.0))
+    assert spin_until(executor, lambda: len(commands) == 3, 5.0), commands
+    (first, t_first), (second, t_second) = commands[1], commands[2]
+    assert (first, second) == (10_000_000, 20_000_000)
+    assert t_second - t_first < timeout_s / 2
+    sup.destroy_node()
+    probe.destroy_node()
+
+
 def test_invalid_parameter_file_stops_the_node(tmp_path, ros_domain):
     params = tmp_path / "bad.yaml"
     params.write_text(yaml.safe_dump({"tnmpc": {"ros__parameters": {"reference_period_s": -1.0}}}))

@@ -139,11 +139,16 @@ class EstimatorNode(Node):
             est.update_encoders(enc.position[:2], enc.velocity[:2])
         else:
             est.counters.coasted_periods += 1
-        self.pub.publish(joint_state_cdr(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
         self.periods += 1
         degraded = est.degraded
-        if degraded != self._was_degraded or self.periods % DIAGNOSTICS_EVERY == 0:
+        changed = degraded != self._was_degraded
+        if changed:
+            # before the estimate: the supervisor then judges this estimate by it, whatever the
+            # timing (both leave this process in this order), so lockstep runs repeat exactly
             self._was_degraded = degraded
+            self._publish_health(ns, degraded)
+        self.pub.publish(joint_state_cdr(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
+        if not changed and self.periods % DIAGNOSTICS_EVERY == 0:
             self._publish_health(ns, degraded)
 
     def _publish_health(self, ns: int, degraded: bool) -> None:

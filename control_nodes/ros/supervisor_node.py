@@ -141,10 +141,14 @@ class SupervisorNode(Node):
 
     def _command(self, ns: int, decision: Decision) -> None:
         limit = self.torque_limit_nm
+        if decision.switched:
+            # the mode before the command: the next estimate, which the command causes, then
+            # reaches each controller after the mode it is to be answered in (lockstep runs
+            # repeat exactly only so; published after, a busy machine let them cross)
+            self.mode_pub.publish(String(data=decision.mode.value))
         self.cmd.publish(torque_cdr(ns, min(max(decision.torque_nm, -limit), limit)))
         self.last_commanded_ns = ns
         if decision.switched:
-            self.mode_pub.publish(String(data=decision.mode.value))
             level = DiagnosticStatus.WARN if decision.mode == Mode.SAFE else DiagnosticStatus.OK
             self.events.publish(diagnostics(ns, "supervisor", {"mode": decision.mode.value,
                                                                 "reason": decision.reason},
@@ -155,6 +159,11 @@ class SupervisorNode(Node):
             for old in [k for k in store if k <= ns]:
                 del store[old]
         self._rearm()
+        # in real time the next period may be waiting already, for a controller this decision
+        # found silent: decide it now rather than after its own timeout (or never, if a later
+        # period is decided first)
+        for later in sorted(self.estimates):
+            self._try_decide(later)
 
     def _watchdog(self) -> None:
         self._proposal_due.cancel()

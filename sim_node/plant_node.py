@@ -21,12 +21,11 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 
-from control_nodes.ros.common import subscribe_decoded
+from control_nodes.ros.common import joint_state_cdr, subscribe_decoded
 from interfaces import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
-from interfaces.wire import (JointStateData, decode_joint_state, encode_clock, encode_imu,
-                             encode_joint_state)
+from interfaces.wire import JointStateData, decode_joint_state, encode_clock, encode_imu
 from sim_node.faults import FaultSettings
 from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
@@ -311,11 +310,6 @@ class PlantNode(Node):
     def destroy_node(self) -> None:
         self.sim.close()
         super().destroy_node()
-
-
-def joint_state_cdr(stamp: int, position, velocity, effort) -> bytes:
-    """A serialised JointState of both joints (interfaces.wire)."""
-    return encode_joint_state(stamp, position, velocity, effort, c.JOINT_NAMES, c.BASE_FRAME)
 
 
 def _diag3(var: float) -> list[float]:

@@ -339,7 +339,7 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from control_nodes.ros.common import PARAMETER_ERRORS, close_node, start_spinning
+    from control_nodes.ros.common import PARAMETER_ERRORS, close_node, start_spinning, watch_exit
 
     rclpy.init(args=args)
     node = executor = None
@@ -362,4 +362,5 @@ def main(args: list[str] | None = None) -> int:
             print(node.summary(), flush=True)
         return 130
     finally:
+        watch_exit()
         close_node(node, executor)

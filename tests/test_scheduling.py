@@ -9,6 +9,7 @@ import resource
 import shutil
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import pytest
@@ -50,18 +51,27 @@ def test_set_fifo_covers_every_thread(sleeper):
     assert describe(sleeper.pid) == "SCHED_FIFO 5 (4 threads)"
 
 
-def test_a_refusal_says_what_to_grant():
-    """As an unprivileged user (nobody, rtprio limit 0) the call fails with the reason."""
-    setpriv = shutil.which("setpriv")
-    if os.geteuid() != 0 or setpriv is None:
-        pytest.skip("needs root and setpriv to drop to an unprivileged user")
-    code = "from control_nodes.ros.scheduling import set_fifo; set_fifo(5)"
-    out = subprocess.run([setpriv, "--reuid=65534", "--regid=65534", "--clear-groups",
-                          "--inh-caps=-all", sys.executable, "-c", code],
-                         capture_output=True, text=True, cwd=os.getcwd(),
-                         env={**os.environ, "PYTHONPATH": os.getcwd()})
-    if "Permission denied" in out.stderr and "scheduling" not in out.stderr:
-        pytest.skip(f"user nobody cannot read the project here: {out.stderr.splitlines()[-1]}")
+def test_a_refusal_says_what_to_grant(tmp_path):
+    """As an unprivileged user (nobody, rtprio limit 0) the call fails with the reason. The
+    module (standard library only) is copied where nobody can read it, and run by the system's
+    Python: the project and its venv may sit in a folder only root can enter."""
+    setpriv, python = shutil.which("setpriv"), shutil.which("python3", path="/usr/bin:/bin")
+    if os.geteuid() != 0 or setpriv is None or python is None:
+        pytest.skip("needs root, setpriv and /usr/bin/python3 to drop to an unprivileged user")
+    import control_nodes.ros.scheduling as scheduling
+
+    public = tempfile.mkdtemp(prefix="furuta_sched_")
+    try:
+        os.chmod(public, 0o755)
+        shutil.copy(scheduling.__file__, os.path.join(public, "scheduling.py"))
+        os.chmod(os.path.join(public, "scheduling.py"), 0o644)
+        out = subprocess.run([setpriv, "--reuid=65534", "--regid=65534", "--clear-groups",
+                              "--inh-caps=-all", python, "-c",
+                              "from scheduling import set_fifo; set_fifo(5)"],
+                             capture_output=True, text=True, cwd=public,
+                             env={"PATH": "/usr/bin:/bin", "PYTHONPATH": public})
+    finally:
+        shutil.rmtree(public, ignore_errors=True)
     assert out.returncode != 0
     assert "PermissionError: SCHED_FIFO priority 5 not permitted (needs CAP_SYS_NICE" in out.stderr
 

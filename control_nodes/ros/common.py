@@ -159,7 +159,19 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         print(f"furuta: node parameter: {exc}", file=sys.stderr, flush=True)
         return 2
     finally:
+        watch_exit()
         close_node(node, executor)
+
+
+EXIT_HANG_S = 8.0      # wall: a shutdown taking longer prints every thread's stack and exits 1
+
+
+def watch_exit() -> None:
+    """For a node process about to exit: should the exit hang, the log gets every thread's
+    stack after EXIT_HANG_S (before the launcher's SIGKILL) and the process exits 1."""
+    import faulthandler
+
+    faulthandler.dump_traceback_later(EXIT_HANG_S, exit=True)
 
 
 def close_node(node, executor) -> None:

@@ -34,11 +34,11 @@ from pathlib import Path
 import numpy as np
 
 from control_nodes.linear import discretize
-from interfaces.config import REPO_ROOT
+from interfaces.paths import cache_dir
 from interfaces.plant_model import linearize
 from interfaces.plant_params import PlantParams
 
-CACHE_DIR = REPO_ROOT / ".cache" / "ancillary"
+CACHE_DIR = cache_dir("ancillary")
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from interfaces.config import REPO_ROOT
+from interfaces.paths import cache_dir
 
-CACHE_DIR = Path(os.environ.get("FURUTA_CODEGEN_CACHE", REPO_ROOT / ".cache" / "codegen"))
+CACHE_DIR = cache_dir("codegen")
 CFLAGS = ["-O2", "-fPIC", "-shared", "-march=x86-64", "-fno-math-errno"]
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from control_nodes.fast_call import BufferedFunction
 from interfaces.plant_model import casadi_bar_point, casadi_rk4
 from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -42,10 +43,6 @@ class EstimatorCounters:
     rejected_nonfinite: int = 0
     rejected_late: int = 0
     coasted_periods: int = 0
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def angles_from_quaternion(q_xyzw) -> tuple[float, float]:

@@ -21,11 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from control_nodes.linear import discretize
-from interfaces.config import CONFIG_DIR, Section, load_yaml
-from interfaces.plant_model import linearize, wrap_angle
+from interfaces.config import Section, load_yaml
+from interfaces.paths import LMPC_FILE
+from interfaces.plant_model import linearize
+from interfaces.units import wrap_angle
 from interfaces.plant_params import PlantParams
 
-DEFAULT_LMPC_FILE = CONFIG_DIR / "lmpc.yaml"
+DEFAULT_LMPC_FILE = LMPC_FILE
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ x_{i+1}, condensed onto Δu:  ΔX = Φ Δx0 + Γ Δu + g.  The work is split:
 * preparation (before the state is known): linearise along the shifted guess and condense
   into the QP's Hessian, constraint matrix and the parts of the gradient and bounds;
 * feedback (when z̄(t_k) arrives): Δx0 = z̄(t_k) − x_0, gradient and bounds, one dense QP
-  (DAQP, chosen by measurement: benchmarks/bench_controllers.py), ū_0 = u_0 + Δu_0;
+  (DAQP, chosen by measurement: ros_ws/bench/bench_controllers.py), ū_0 = u_0 + Δu_0;
 * update: expand ΔX, shift the guess one sample (warm start).
 
 Every phase is one compiled CasADi function; data stay CasADi DMs between them, because

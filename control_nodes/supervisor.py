@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from interfaces.units import wrap_angle
+
 
 class Mode(str, Enum):
     SWING_UP = "swing_up"
@@ -74,7 +76,7 @@ class Supervisor:
         with a sound, unsaturated stabiliser needs only its proposal; swinging up outside the
         catch zone needs only the swing-up's."""
         s = self.settings
-        theta1 = abs((z[1] + math.pi) % (2 * math.pi) - math.pi)
+        theta1 = abs(wrap_angle(z[1]))
         if self.mode == Mode.STABILIZE and stabilizer is not None and stabilizer.ok \
                 and theta1 <= s.release_angle_rad \
                 and (abs(stabilizer.torque_nm) < s.saturation_limit_nm
@@ -90,7 +92,7 @@ class Supervisor:
                fallback: Proposal | None = None) -> Decision:
         """One period: z is the estimate [θ0, θ1, θ̇0, θ̇1] (θ1 any branch)."""
         s = self.settings
-        theta1 = (z[1] + math.pi) % (2 * math.pi) - math.pi
+        theta1 = wrap_angle(z[1])
         if not estimate_ok:
             return self._switch(Mode.SAFE, why_not_ok or "estimate not usable", 0.0)
         if self.mode in (Mode.STABILIZE, Mode.FALLBACK):

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from interfaces.config import CONFIG_DIR, ConfigError, Section, load_yaml
+from interfaces.config import ConfigError, Section, load_yaml
+from interfaces.paths import SWING_UP_FILE
 from interfaces.plant_params import PlantParams
 
-DEFAULT_SWING_UP_FILE = CONFIG_DIR / "swing_up.yaml"
+DEFAULT_SWING_UP_FILE = SWING_UP_FILE
 TWO_PI = 2.0 * math.pi
 
 

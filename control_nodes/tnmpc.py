@@ -24,10 +24,11 @@ from control_nodes.codegen import compile_functions
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
 from control_nodes.tube import ZonotopeTube, casadi_tube
-from interfaces.config import CONFIG_DIR, Section, load_yaml
+from interfaces.config import Section, load_yaml
+from interfaces.paths import TNMPC_FILE
 from interfaces.plant_params import PlantParams
 
-DEFAULT_TNMPC_FILE = CONFIG_DIR / "tnmpc.yaml"
+DEFAULT_TNMPC_FILE = TNMPC_FILE
 CONSTRAINED_STATES = (2,)   # θ̇0 carries the state constraint (θ0 is a continuous joint)
 
 

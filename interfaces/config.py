@@ -7,8 +7,6 @@ from typing import Any, Mapping
 
 import yaml
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = REPO_ROOT / "ros_ws" / "config"
 
 
 class ConfigError(ValueError):

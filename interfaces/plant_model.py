@@ -117,11 +117,6 @@ def generalized_force(z: Sequence[float], force_world: Sequence[float], p: Plant
     return float(f @ dp_dth0), float(f @ dp_dth1)
 
 
-def wrap_angle(angle: float) -> float:
-    """Angle in rad wrapped to [−π, π)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 # ---- CasADi -------------------------------------------------------------------------------
 
 def casadi_rhs(p: PlantParams):

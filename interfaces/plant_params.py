@@ -4,9 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from interfaces.config import CONFIG_DIR, Section, load_yaml
+from interfaces.config import Section, load_yaml
+from interfaces.paths import PLANT_FILE
 
-DEFAULT_PLANT_FILE = CONFIG_DIR / "plant.yaml"
+DEFAULT_PLANT_FILE = PLANT_FILE
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
-NS_PER_S = 1_000_000_000
+from interfaces.units import NS_PER_S
+
 _HEADER_LE = b"\x00\x01\x00\x00"      # CDR, little-endian
 _BASE = 4                              # alignment counts from the end of the header
 

@@ -7,7 +7,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from interfaces.config import REPO_ROOT
+from interfaces.paths import new_run_dir
 from ros_ws.launcher import run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
@@ -113,8 +113,7 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
 
 
 def run_campaign(out: Path | None = None, scenarios=PAPER_SCENARIOS) -> Path:
-    out = Path(out) if out else REPO_ROOT / "bags" / (
-        "campaign-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    out = Path(out) if out else new_run_dir("campaign")
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}
     for i, name in enumerate(scenarios, 1):

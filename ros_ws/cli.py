@@ -10,7 +10,7 @@ from interfaces.ros_env import configure_environment
 
 
 def _plant(args: argparse.Namespace) -> int:
-    from sim_node import plant_node
+    from sim_node.ros import plant_node
 
     ros_args = ["--ros-args",
                 "-p", f"duration_s:={args.duration}",
@@ -33,7 +33,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from benchmarks import bench_bag, bench_controllers, bench_graph, soak
+    from ros_ws.bench import bench_bag, bench_controllers, bench_graph, soak
 
     which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag,
              "soak": soak}
@@ -79,7 +79,7 @@ def _node(args: argparse.Namespace) -> int:
 
 
 def _rt_priority(text: str) -> int:
-    from control_nodes.ros.scheduling import MAX_PRIORITY
+    from interfaces.scheduling import MAX_PRIORITY
 
     try:
         value = int(text)
@@ -118,12 +118,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _study_dir(args: argparse.Namespace, name: str) -> Path:
-    from datetime import datetime, timezone
+    from interfaces.paths import new_run_dir
 
-    from interfaces.config import REPO_ROOT
-
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    return Path(args.out) if args.out else REPO_ROOT / "bags" / f"{name}-{stamp}"
+    return Path(args.out) if args.out else new_run_dir(name)
 
 
 def _delays(args: argparse.Namespace) -> int:

@@ -5,7 +5,7 @@ import importlib
 
 # name -> (module, entry function taking the ROS arguments); imported only when started
 NODES: dict[str, tuple[str, str]] = {
-    "plant": ("sim_node.plant_node", "main"),
+    "plant": ("sim_node.ros.plant_node", "main"),
     "estimator": ("control_nodes.ros.estimator_node", "main"),
     "swing_up": ("control_nodes.ros.controller_node", "main_swing_up"),
     "tnmpc": ("control_nodes.ros.controller_node", "main_tnmpc"),

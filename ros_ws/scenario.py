@@ -8,10 +8,9 @@ from pathlib import Path
 
 import yaml
 
-from interfaces.config import CONFIG_DIR, REPO_ROOT, ConfigError, Section, load_yaml
-
-SCENARIO_DIR = REPO_ROOT / "ros_ws" / "scenarios"
-GRAPH_FILE = CONFIG_DIR / "graph.yaml"
+from interfaces.config import ConfigError, Section, load_yaml
+from interfaces.paths import GRAPH_FILE, SCENARIO_DIR
+from interfaces.ros import contract as c
 
 
 @dataclass(frozen=True)
@@ -39,8 +38,7 @@ class FaultSpec:
     kills: list[KillSpec] = field(default_factory=list)
 
 
-KILLABLE = ("tnmpc", "lmpc", "swing_up", "estimator", "supervisor", "recorder")
-NODE_NAMES = ("plant", *KILLABLE)
+KILLABLE = tuple(n for n in c.NODE_NAMES if n != "plant")   # the plant's exit ends the run
 
 
 @dataclass(frozen=True)
@@ -61,6 +59,13 @@ class Scenario:
     @property
     def tracking(self) -> bool:
         return self.reference.get("type") == "arm_oscillation"
+
+    @property
+    def nodes(self) -> list[str]:
+        """The run's nodes in start order (the plant last: it waits for its start call)."""
+        backup = [self.fallback] if self.fallback else []
+        return ["recorder", "estimator", "swing_up", self.stabilizer, *backup, "supervisor",
+                "plant"]
 
 
 def scenario_names() -> list[str]:
@@ -88,7 +93,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     if abs(z0[1]) > 2 * math.pi or abs(z0[2]) > 50 or abs(z0[3]) > 50:
         raise root.error("initial_state", f"= {z0} is outside |theta1| <= 2 pi, "
                          "|dtheta0|, |dtheta1| <= 50 rad/s")
-    stabilizer = root.choice("stabilizer", ("tnmpc", "lmpc"))
+    stabilizer = root.choice("stabilizer", c.STABILIZERS)
     ref = root.section("reference")
     kind = ref.choice("type", ("upright", "arm_oscillation"))
     reference = {"type": kind}
@@ -103,14 +108,14 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
                                   p.number("duration_s", 0.001, 10.0)))
         p.finish()
     value = root.integer("seed", 0, 2**31 - 1)
-    fallback = root.choice("fallback", ("tnmpc", "lmpc")) if root.has("fallback") else None
+    fallback = root.choice("fallback", c.STABILIZERS) if root.has("fallback") else None
     if fallback == stabilizer:
         raise root.error("fallback", f"= {fallback!r} must differ from the stabilizer")
     faults = _faults(root.section("faults"), duration) if root.has("faults") else FaultSpec()
     parameters = root.raw("parameters", dict) if root.has("parameters") else {}
     for node, values in parameters.items():
-        if node not in NODE_NAMES or not isinstance(values, dict):
-            raise root.error("parameters", f"must map node names ({', '.join(NODE_NAMES)}) to "
+        if node not in c.NODE_NAMES or not isinstance(values, dict):
+            raise root.error("parameters", f"must map node names ({', '.join(c.NODE_NAMES)}) to "
                              f"parameter mappings, got {node!r}: {values!r}")
     root.finish()
     return Scenario(path.stem, description, duration, list(z0), stabilizer, reference,
@@ -142,9 +147,6 @@ def _faults(sec: Section, duration: float) -> FaultSpec:
         raise sec.error("command_jitter_ms", f"= {spec.command_jitter_ms} must not exceed "
                         f"command_delay_ms ({spec.command_delay_ms})")
     return spec
-
-
-LOOP_NODES = ("plant", "estimator", "swing_up", "tnmpc", "lmpc", "supervisor")
 
 
 def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
@@ -190,7 +192,7 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015)
         node("estimator")["wait_for_sensors_s"] = 0.004
         if realtime_priority:
-            for name in LOOP_NODES:
+            for name in c.LOOP_NODES:
                 node(name)["realtime_priority"] = int(realtime_priority)
     # The estimator, controllers and supervisor act on message stamps only: no node clock
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes

@@ -12,14 +12,12 @@ from typing import Sequence, Union
 import numpy as np
 
 from interfaces.plant_params import PlantParams
+from interfaces.units import NS_PER_S
 from sim_node.actuator import Actuator
 from sim_node.faults import DelayLine, FaultSettings, SensorFaults
 from sim_node.physics import PhysicsState, Push, PybulletPlant
 from sim_node.sensors import (EncoderModel, EncoderReading, ImuModel, ImuReading, RtkModel,
                               RtkReading)
-
-NS_PER_S = 1_000_000_000
-
 
 @dataclass
 class TrueState:

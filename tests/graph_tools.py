@@ -10,8 +10,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from interfaces import contract as c
-from sim_node.plant_node import PlantNode, stamp_ns
+from interfaces.ros import contract as c
+from interfaces.units import ns_from_stamp
+from sim_node.ros.plant_node import PlantNode
 
 
 class Collector(Node):
@@ -35,7 +36,7 @@ class Collector(Node):
         return all(s.get_publisher_count() > 0 for s in self.subs)
 
     def stamps_s(self, topic: c.Topic) -> list[float]:
-        return [stamp_ns(m.header.stamp) / 1e9 for m in self.messages[topic.name]]
+        return [ns_from_stamp(m.header.stamp) / 1e9 for m in self.messages[topic.name]]
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout_s: float) -> bool:

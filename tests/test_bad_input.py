@@ -8,7 +8,7 @@ import subprocess
 import pytest
 import yaml
 
-from interfaces.config import CONFIG_DIR
+from interfaces.paths import CONFIG_DIR
 from test_graph import FURUTA, scenario_file
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]

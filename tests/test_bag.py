@@ -15,11 +15,12 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from graph_tools import make_plant, spin_until, start_plant
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader, repair
-from ros_ws.bag.recorder import RecorderNode, qos_text
+from ros_ws.bag.qos import profile_yaml
+from ros_ws.bag.recorder import RecorderNode
 from ros_ws.bag.writer import BagWriter
-from sim_node.plant_node import joint_state_cdr
+from sim_node.ros.plant_node import joint_state_cdr
 
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")
@@ -29,7 +30,7 @@ PLANT_TOPICS = ["/clock", "sensors/joint_states", "sensors/imu", "sensors/rtk", 
 # estimator 100, three proposals 300, command 100, diagnostics and mode ~20, /clock 100) and
 # runs at a real-time factor of ~3: about 3,200 messages/s. The stress test doubles that.
 STRESS_RATE_HZ = 6400
-QOS = qos_text(c.RELIABLE)
+QOS = profile_yaml(c.RELIABLE)
 STRESS_DURATION_S = 60
 
 
@@ -215,7 +216,7 @@ def test_replay_is_byte_identical_and_ordered(ros_domain, ros_context, tmp_path)
     writer = BagWriter(source)
     writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", QOS)
     writer.add_topic("/sensors/imu", "sensor_msgs/msg/Imu", QOS)
-    from benchmarks.bag_stress import sample
+    from ros_ws.bench.bag_stress import sample
 
     for i in range(300):
         js = joint_state_cdr(i * 10_000_000, [0.001 * i, 2.0], [0.0, 1.0], [0.2, 0.0])
@@ -254,7 +255,7 @@ def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
                             "sensors/joint_states", "sensors/imu", "sensors/rtk",
                             "sim/true_state"], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
-    pub = subprocess.run([sys.executable, "-m", "benchmarks.bag_stress", str(STRESS_RATE_HZ),
+    pub = subprocess.run([sys.executable, "-m", "ros_ws.bench.bag_stress", str(STRESS_RATE_HZ),
                           str(STRESS_DURATION_S)], env=env, capture_output=True, text=True,
                          timeout=STRESS_DURATION_S + 60, cwd=Path(__file__).resolve().parents[1])
     time.sleep(2.0)

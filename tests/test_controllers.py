@@ -8,10 +8,10 @@ import pytest
 import yaml
 
 from control_nodes.ancillary_gain import scaled_plant
-from control_nodes.closed_loop import count_swings, in_zone, simulate_closed_loop
-from control_nodes.evaluation import push_test, tube_monte_carlo
+from control_nodes.analysis.closed_loop import count_swings, in_zone, simulate_closed_loop
+from control_nodes.analysis.evaluation import push_test, tube_monte_carlo
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
-from control_nodes.min_time_swing_up import solve_min_time_swing_up
+from control_nodes.analysis.min_time_swing_up import solve_min_time_swing_up
 from control_nodes.reference import ArmOscillation
 from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config

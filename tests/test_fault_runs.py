@@ -16,8 +16,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from control_nodes.ros.common import joint_state_cdr, stamp_ns, torque_cdr
-from interfaces import contract as c
+from interfaces.ros.node import joint_state_cdr, torque_cdr
+from interfaces.units import ns_from_stamp
+from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader, repair
 from ros_ws.bag.recorder import serialized_stamp_ns
 from ros_ws.launcher import run
@@ -49,7 +50,7 @@ def events(bag_dir):
     out = []
     for msg in messages(bag_dir, c.SUPERVISOR_EVENTS):
         values = {kv.key: kv.value for kv in msg.status[0].values}
-        out.append((stamp_ns(msg.header.stamp) / 1e9, values["mode"], values["reason"]))
+        out.append((ns_from_stamp(msg.header.stamp) / 1e9, values["mode"], values["reason"]))
     return out
 
 
@@ -110,7 +111,7 @@ class Intruder(Node):
         self.commands = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
         self.sim_ns = 0
         self.create_subscription(c.CLOCK.type, c.CLOCK.name,
-                                 lambda m: setattr(self, "sim_ns", stamp_ns(m.clock)), c.CLOCK.qos)
+                                 lambda m: setattr(self, "sim_ns", ns_from_stamp(m.clock)), c.CLOCK.qos)
         self.sent = 0
 
     def send(self) -> None:
@@ -168,7 +169,7 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     # writer had not yet delivered to the recorder is gone with it.)
     killed_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
     assert 0.0 <= fell[0][0] - killed_at <= 0.02 + 1e-9
-    stamps = sorted(stamp_ns(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
+    stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
     assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 3000   # (the last may
     # be cut by the shutdown)
     back = [e for e in evs if e[1] == "stabilize" and e[0] > fell[0][0]]
@@ -195,7 +196,7 @@ def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):
     waited_ms = (command.publish_time_ns - sent[fallback_ns]) / 1e6
     print(f"killed at {killed_at:.2f} s, fallback from {fell[0][0]:.2f} s, {waited_ms:.1f} ms")
     assert 9.0 <= waited_ms <= 20.0, waited_ms          # the 10 ms timeout, then at once
-    stamps = sorted(stamp_ns(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
+    stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
     assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 499
     assert m["max_abs_e_theta1_rad"] < 0.15 and m["recovered"]
 
@@ -204,10 +205,10 @@ def test_supervisor_killed_the_plant_watchdog_zeroes_the_torque(tmp_path):
     result, m = fault_run(tmp_path, "kill_supervisor", duration_s=3.0,
                           faults={"kills": [{"node": "supervisor", "time_s": 2.0}]},
                           parameters={"plant": {"lockstep_timeout_s": 0.05}})
-    commands = [stamp_ns(x.header.stamp) / 1e9 for x in messages(result.bag_dir, c.COMMAND)]
+    commands = [ns_from_stamp(x.header.stamp) / 1e9 for x in messages(result.bag_dir, c.COMMAND)]
     last = max(commands)
     assert 1.9 <= last < 2.2
-    truth = [(stamp_ns(x.header.stamp) / 1e9, x.effort[0])
+    truth = [(ns_from_stamp(x.header.stamp) / 1e9, x.effort[0])
              for x in messages(result.bag_dir, c.TRUE_STATE)]
     timeout = 0.05
     assert all(u == 0.0 for t, u in truth if t > last + timeout + 0.011)

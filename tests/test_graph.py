@@ -18,7 +18,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from graph_tools import spin_until
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader
 from ros_ws.launcher import run
 from ros_ws.report import write_report
@@ -117,7 +117,7 @@ def test_a_period_waiting_on_a_controller_found_dead_is_decided_at_once(ros_cont
     """Real time: the next period's estimate and proposals are in while the supervisor still
     waits for the dead stabiliser's answer to this one. Once the timeout decides this period
     (on the fallback), the next is decided at once, not after a timeout of its own."""
-    from control_nodes.ros.common import joint_state_cdr, torque_cdr
+    from interfaces.ros.node import joint_state_cdr, torque_cdr
     from control_nodes.ros.supervisor_node import SupervisorNode
 
     timeout_s = 0.2

@@ -15,8 +15,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from graph_tools import Collector, run_plant, spin_until
-from interfaces import contract as c
-from sim_node.plant_node import stamp_msg, stamp_ns
+from interfaces.ros import contract as c
+from interfaces.ros.node import stamp_msg
+from interfaces.units import ns_from_stamp
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -36,7 +37,7 @@ def test_topic_rates_stamps_and_frames(ros_context, plant_params):
         assert abs(rate_hz(stamps) - hz) <= 0.05 * hz, topic.name
         assert np.all(np.diff(stamps) > 0), f"{topic.name} stamps not increasing"
         assert stamps[0] == 0.0 and stamps[-1] == pytest.approx(3.0)
-    clock = [stamp_ns(m.clock) for m in col.messages[c.CLOCK.name]]
+    clock = [ns_from_stamp(m.clock) for m in col.messages[c.CLOCK.name]]
     assert clock == sorted(clock) and clock[-1] == 3_000_000_000
     joint = col.messages[c.JOINT_STATES.name][-1]
     assert list(joint.name) == list(c.JOINT_NAMES) and joint.header.frame_id == c.BASE_FRAME
@@ -110,7 +111,7 @@ class Commander(Node):
                                  c.JOINT_STATES.qos)
 
     def _on_joints(self, msg: JointState) -> None:
-        torque = self.torque_for(stamp_ns(msg.header.stamp) / 1e9)
+        torque = self.torque_for(ns_from_stamp(msg.header.stamp) / 1e9)
         if torque is None:
             return
         cmd = JointState(name=[c.ARM_JOINT_NAME], effort=[torque])
@@ -120,7 +121,7 @@ class Commander(Node):
 
 def applied_torques(col):
     """(stamp_s, torque applied over the period ending at that stamp) from the true state."""
-    return [(stamp_ns(m.header.stamp) / 1e9, m.effort[0]) for m in col.messages[c.TRUE_STATE.name]]
+    return [(ns_from_stamp(m.header.stamp) / 1e9, m.effort[0]) for m in col.messages[c.TRUE_STATE.name]]
 
 
 def test_command_watchdog_zeroes_torque(ros_context, plant_params):

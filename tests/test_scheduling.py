@@ -14,8 +14,9 @@ import textwrap
 
 import pytest
 
-from control_nodes.ros.scheduling import describe, set_fifo
-from ros_ws.scenario import LOOP_NODES, load_scenario, run_parameters
+from interfaces.scheduling import describe, set_fifo
+from interfaces.ros.contract import LOOP_NODES
+from ros_ws.scenario import load_scenario, run_parameters
 
 THREADED_SLEEPER = textwrap.dedent("""
     import threading, time
@@ -58,7 +59,7 @@ def test_a_refusal_says_what_to_grant(tmp_path):
     setpriv, python = shutil.which("setpriv"), shutil.which("python3", path="/usr/bin:/bin")
     if os.geteuid() != 0 or setpriv is None or python is None:
         pytest.skip("needs root, setpriv and /usr/bin/python3 to drop to an unprivileged user")
-    import control_nodes.ros.scheduling as scheduling
+    import interfaces.scheduling as scheduling
 
     public = tempfile.mkdtemp(prefix="furuta_sched_")
     try:
@@ -98,7 +99,7 @@ def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monke
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from control_nodes.ros import common
+    from interfaces.ros import node as common
 
     def refuse(priority):
         raise PermissionError(f"SCHED_FIFO priority {priority} not permitted (test)")
@@ -121,7 +122,7 @@ def test_a_node_refuses_a_bad_priority_parameter(ros_context):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from control_nodes.ros import common
+    from interfaces.ros import node as common
     from interfaces.config import ConfigError
 
     node = Node("rt_probe", context=ros_context,
@@ -185,7 +186,7 @@ def test_the_launcher_records_what_each_node_got(tmp_path):
 def _last_mode(bag_dir) -> str:
     from rclpy.serialization import deserialize_message
 
-    from interfaces import contract as c
+    from interfaces.ros import contract as c
     from ros_ws.bag.reader import BagReader
 
     modes = [deserialize_message(m.data, c.MODE.type).data

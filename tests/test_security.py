@@ -10,7 +10,7 @@ import rclpy
 from rclpy.node import Node
 
 from graph_tools import make_plant, spin_until
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from interfaces.config import ConfigError
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
 from ros_ws.launcher import Graph, Network

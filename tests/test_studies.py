@@ -1,7 +1,7 @@
 """Studies over many graphs: the command delay, ten graphs at once (Monte Carlo), the soak."""
 from __future__ import annotations
 
-from benchmarks import soak
+from ros_ws.bench import soak
 from ros_ws.studies import _run_one, delay_study, monte_carlo
 
 

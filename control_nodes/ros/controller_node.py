@@ -16,20 +16,17 @@ from rclpy.node import Node
 
 from control_nodes.lmpc import DEFAULT_LMPC_FILE, LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation, Upright
-from control_nodes.ros.common import (declare, diagnostics, run_node, subscribe_decoded,
+from interfaces.ros.node import (declare, diagnostics, run_node, subscribe_decoded,
                                      torque_cdr)
-from control_nodes.ros.scheduling import set_fifo
+from interfaces.scheduling import set_fifo
 from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
 from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, TubeNmpc, load_tnmpc_config
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.units import wrap_angle
 from interfaces.wire import JointStateData, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class ControllerNode(Node, ABC):
@@ -130,7 +127,7 @@ def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
     The arm is a continuous joint: after a swing-up it may be a turn or two away from 0.
     """
     ref0 = float(reference.at(np.array([t]))[0][0, 0])
-    return np.array([ref0 + _wrap(z[0] - ref0), _wrap(z[1]), z[2], z[3]]), ref0
+    return np.array([ref0 + wrap_angle(z[0] - ref0), wrap_angle(z[1]), z[2], z[3]]), ref0
 
 
 class TnmpcNode(ControllerNode):

@@ -18,11 +18,12 @@ from rclpy.node import Node
 
 from control_nodes.estimator import EstimatorSettings, StateEstimator
 from control_nodes.period_sync import PeriodSync
-from control_nodes.ros.common import (declare, diagnostics, joint_state_cdr, run_node, stamp_ns,
+from interfaces.ros.node import (declare, diagnostics, joint_state_cdr, run_node,
                                      subscribe_decoded)
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.units import ns_from_stamp
 from interfaces.wire import ImuData, JointStateData, decode_clock, decode_imu, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
@@ -79,7 +80,7 @@ class EstimatorNode(Node):
                           lambda m: self._on_sample("encoder", m, encoder_values, m.stamp_ns))
         self.create_subscription(c.RTK.type, c.RTK.name,
                                  lambda m: self._on_sample("rtk", m, rtk_values,
-                                                           stamp_ns(m.header.stamp)), c.RTK.qos)
+                                                           ns_from_stamp(m.header.stamp)), c.RTK.qos)
         subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
         from rclpy.clock import Clock, ClockType
 

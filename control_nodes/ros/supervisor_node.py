@@ -17,10 +17,10 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from control_nodes.ros.common import (declare, diagnostics, run_node, subscribe_decoded,
+from interfaces.ros.node import (declare, diagnostics, run_node, subscribe_decoded,
                                      torque_cdr)
 from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 

@@ -11,32 +11,14 @@ import time
 from dataclasses import dataclass, field
 
 import rclpy
-import yaml
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from interfaces import contract as c
+from interfaces.ros import contract as c
+from interfaces.ros.node import stamp_msg
+from ros_ws.bag.qos import profile_from_yaml
 from ros_ws.bag.reader import BagMessage, BagReader
 from ros_ws.bag.writer import BagError
-
-
-def _qos(text: str) -> QoSProfile:
-    """The first offered profile of a topic, as recorded; reliable keep-last 1000 by default."""
-    profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    try:
-        offered = yaml.safe_load(text) or []
-        first = offered[0]
-        profile = QoSProfile(
-            history=HistoryPolicy.KEEP_ALL if first["history"] == 2 else HistoryPolicy.KEEP_LAST,
-            depth=max(int(first["depth"]), 1000),
-            reliability=(ReliabilityPolicy.BEST_EFFORT if first["reliability"] == 2
-                         else ReliabilityPolicy.RELIABLE),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if first["durability"] == 1
-                        else DurabilityPolicy.VOLATILE))
-    except (yaml.YAMLError, IndexError, KeyError, TypeError, ValueError):
-        pass
-    return profile
 
 
 @dataclass
@@ -63,7 +45,7 @@ class PlayerNode(Node):
             if name in skip:
                 continue
             self.publishers_by_topic[name] = self.create_publisher(
-                c.message_class(info.type_name), name, _qos(info.qos))
+                c.message_class(info.type_name), name, profile_from_yaml(info.qos))
         self.clock_pub = (self.create_publisher(Clock, c.CLOCK.name, c.CLOCK.qos)
                           if publish_clock else None)
         self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})
@@ -97,7 +79,7 @@ class PlayerNode(Node):
                 break
             if self.clock_pub is not None and msg.log_time_ns != last_clock:
                 ns = msg.log_time_ns
-                self.clock_pub.publish(Clock(clock=_time(ns)))
+                self.clock_pub.publish(Clock(clock=stamp_msg(ns)))
                 last_clock = ns
             self.publishers_by_topic[msg.topic].publish(msg.data)
             self.stats.lateness_s.append(time.monotonic() - due)
@@ -114,12 +96,6 @@ class PlayerNode(Node):
         for pub in self.publishers_by_topic.values():
             ok = pub.wait_for_all_acked(Duration(seconds=timeout_s)) and ok
         return ok
-
-
-def _time(ns: int):
-    from builtin_interfaces.msg import Time
-
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def replay(bag: str, *, rate: float = 1.0, topics: list[str] | None = None, loop: bool = False,

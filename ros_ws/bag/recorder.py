@@ -20,11 +20,12 @@ from dataclasses import dataclass, field
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from interfaces import contract as c
-from ros_ws.bag.writer import BagError, BagWriter, qos_yaml
+from interfaces.ros import contract as c
+from interfaces.units import NS_PER_S
+from ros_ws.bag.qos import profile_yaml
+from ros_ws.bag.writer import BagError, BagWriter
 
 TYPE_NAMES = {t.name: c.type_name(t.type) for t in c.ALL_TOPICS}
 
@@ -40,16 +41,7 @@ def serialized_stamp_ns(data: bytes) -> int | None:
     if len(data) < 12:
         return None
     sec, nanosec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
-def absolute(name: str) -> str:
-    return name if name.startswith("/") else "/" + name
-
-
-def qos_text(qos: QoSProfile) -> str:
-    return qos_yaml(qos.history.name.lower(), qos.depth, qos.reliability.name.lower(),
-                    qos.durability.name.lower())
+    return sec * NS_PER_S + nanosec
 
 
 @dataclass
@@ -105,8 +97,8 @@ class RecorderNode(Node):
         self._stamped: set[str] = set()
         for name in names:
             topic = known[name]
-            bag_name = absolute(topic.name)
-            self.writer.add_topic(bag_name, TYPE_NAMES[name], qos_text(topic.qos))
+            bag_name = c.absolute_name(topic)
+            self.writer.add_topic(bag_name, TYPE_NAMES[name], profile_yaml(topic.qos))
             self.counts[bag_name] = TopicCounts()
             sub = self.create_subscription(topic.type, topic.name, _never_called, topic.qos,
                                            raw=True)

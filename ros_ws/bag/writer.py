@@ -17,10 +17,6 @@ from mcap.writer import CompressionType, Writer
 
 METADATA_FILE = "metadata.yaml"
 ROSBAG2_VERSION = 8
-_POLICY = {"history": {"keep_last": 1, "keep_all": 2},
-           "reliability": {"reliable": 1, "best_effort": 2},
-           "durability": {"transient_local": 1, "volatile": 2}}
-_INFINITE = {"sec": 2147483647, "nsec": 4294967295}
 
 
 class BagError(RuntimeError):
@@ -52,16 +48,6 @@ class _WriteThrough:
         if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
-
-
-def qos_yaml(history: str, depth: int, reliability: str, durability: str) -> str:
-    """offered_qos_profiles as rosbag2 (version 8) stores it: a YAML list in a string."""
-    profile = {"history": _POLICY["history"][history], "depth": depth,
-               "reliability": _POLICY["reliability"][reliability],
-               "durability": _POLICY["durability"][durability],
-               "deadline": _INFINITE, "lifespan": _INFINITE, "liveliness": 1,
-               "liveliness_lease_duration": _INFINITE, "avoid_ros_namespace_conventions": False}
-    return yaml.safe_dump([profile], sort_keys=False)
 
 
 def message_definition(type_name: str) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 
 from interfaces.plant_model import generalized_force, rk4_step
 from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
 
 Controller = Callable[[float, np.ndarray], float]
 
@@ -74,7 +75,7 @@ def simulate_closed_loop(controller: Controller, plant: PlantParams, z0: Sequenc
 
 
 def in_zone(z: np.ndarray, zone_rad: float = math.pi / 6) -> bool:
-    return abs((z[1] + math.pi) % (2 * math.pi) - math.pi) <= zone_rad
+    return abs(wrap_angle(z[1])) <= zone_rad
 
 
 def count_swings(theta1: np.ndarray) -> int:

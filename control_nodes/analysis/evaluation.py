@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from control_nodes.ancillary_gain import scaled_plant
-from control_nodes.closed_loop import TipPush, Trajectory, simulate_closed_loop
+from control_nodes.analysis.closed_loop import TipPush, Trajectory, simulate_closed_loop
 from control_nodes.tnmpc import TubeNmpc
 from interfaces.plant_params import PlantParams
 

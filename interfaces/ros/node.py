@@ -13,19 +13,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from control_nodes.ros.scheduling import MAX_PRIORITY, set_fifo
-from interfaces import contract as c
+from interfaces.scheduling import MAX_PRIORITY, set_fifo
+from interfaces.ros import contract as c
 from interfaces import wire
 from interfaces.config import ConfigError
+from interfaces.units import NS_PER_S, ns_from_stamp
 
-NS_PER_S = 1_000_000_000
 PARAMETER_ERRORS = (rclpy.exceptions.InvalidParameterTypeException,
                     rclpy.exceptions.InvalidParameterValueException,
                     rclpy.exceptions.ParameterException)
-
-
-def stamp_ns(stamp: Time) -> int:
-    return stamp.sec * NS_PER_S + stamp.nanosec
 
 
 def stamp_msg(ns: int) -> Time:
@@ -121,7 +117,7 @@ def freeze_start_up_objects() -> None:
 def start_spinning(node: Node):
     """The executor for a node just built: unknown parameters refused, start-up objects frozen,
     and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
-    for every thread (see control_nodes.ros.scheduling); where that is not permitted the node
+    for every thread (see interfaces.scheduling); where that is not permitted the node
     says why and runs at normal priority."""
     priority = declare(node, "realtime_priority", 0, lo=0, hi=MAX_PRIORITY)
     reject_unknown_parameters(node)

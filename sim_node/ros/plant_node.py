@@ -14,33 +14,25 @@ from typing import Callable
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 
-from control_nodes.ros.common import joint_state_cdr, subscribe_decoded
-from interfaces import contract as c
+from interfaces.ros.node import joint_state_cdr, stamp_msg, subscribe_decoded
+from interfaces.ros import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.units import NS_PER_S
 from interfaces.wire import JointStateData, decode_joint_state, encode_clock, encode_imu
 from sim_node.faults import FaultSettings
 from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
 from sim_node.sensors import EncoderReading, ImuReading, RtkReading
-from sim_node.simulation import NS_PER_S, PlantSimulation, Sample, TrueState
+from sim_node.simulation import PlantSimulation, Sample, TrueState
 
 HANGING_AT_REST = [0.0, math.pi, 0.0, 0.0]
-
-
-def stamp_msg(stamp_ns: int) -> Time:
-    return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
-
-
-def stamp_ns(stamp: Time) -> int:
-    return stamp.sec * NS_PER_S + stamp.nanosec
 
 
 def _pushes(times: list[float], forces: list[float], durations: list[float],
@@ -339,7 +331,7 @@ def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from control_nodes.ros.common import PARAMETER_ERRORS, close_node, start_spinning, watch_exit
+    from interfaces.ros.node import PARAMETER_ERRORS, close_node, start_spinning, watch_exit
 
     rclpy.init(args=args)
     node = executor = None

@@ -1,6 +1,6 @@
 """A stress publisher for the recorder: the plant's sensor topics at a given aggregate rate.
 
-``python -m benchmarks.bag_stress RATE DURATION`` waits until every topic has a subscriber,
+``python -m ros_ws.bench.bag_stress RATE DURATION`` waits until every topic has a subscriber,
 publishes RATE messages/s in total for DURATION s, then prints ``sent <topic> <count>`` lines.
 """
 from __future__ import annotations
@@ -11,9 +11,9 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from interfaces import contract as c
+from interfaces.ros import contract as c
 from interfaces.ros_env import configure_environment
-from sim_node.plant_node import imu_cdr, joint_state_cdr, rtk_msg
+from sim_node.ros.plant_node import imu_cdr, joint_state_cdr, rtk_msg
 from sim_node.sensors import ImuReading, RtkReading
 
 STRESS_TOPICS = (c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)

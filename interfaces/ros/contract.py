@@ -104,6 +104,48 @@ ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, ESTIMATOR_DIAGNOSTICS, SWING_UP_TORQUE, T
 ORIENTATION_UNOBSERVED_VAR = 1e6
 
 
+# The graph's nodes and what each one publishes and subscribes to: the one table the launcher
+# checks the running graph against before the plant starts, and the tests check the nodes by.
+CONTROLLERS = ("swing_up", "tnmpc", "lmpc")
+STABILIZERS = ("tnmpc", "lmpc")
+
+
+@dataclass(frozen=True)
+class NodeTopics:
+    publishes: tuple[Topic, ...]
+    subscribes: tuple[Topic, ...]
+    proposals_of_the_run: bool = False   # also each proposal topic of the run's controllers
+
+
+NODE_TOPICS: dict[str, NodeTopics] = {
+    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PLANT_DIAGNOSTICS),
+                        (COMMAND, PUSH)),
+    "estimator": NodeTopics((ESTIMATE, ESTIMATOR_DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
+    **{name: NodeTopics((PROPOSALS[name], CONTROLLER_DIAGNOSTICS[name]), (ESTIMATE, MODE))
+       for name in CONTROLLERS},
+    "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS),
+                             (ESTIMATE, ESTIMATOR_DIAGNOSTICS, CLOCK), proposals_of_the_run=True),
+    "recorder": NodeTopics((), ALL_TOPICS),
+}
+NODE_NAMES = tuple(NODE_TOPICS)
+LOOP_NODES = tuple(n for n in NODE_NAMES if n != "recorder")   # on the sensor-to-command path
+
+
+def expected_connections(nodes: tuple[str, ...] | list[str]) -> dict[tuple[str, str], int]:
+    """{("pub" | "sub", topic name): count} that a graph of these nodes shows once every node
+    is up (from NODE_TOPICS)."""
+    counts: dict[tuple[str, str], int] = {}
+    controllers = [n for n in nodes if n in CONTROLLERS]
+    for name in nodes:
+        entry = NODE_TOPICS[name]
+        subscribes = entry.subscribes + (tuple(PROPOSALS[k] for k in controllers)
+                                         if entry.proposals_of_the_run else ())
+        for kind, topics in (("pub", entry.publishes), ("sub", subscribes)):
+            for topic in topics:
+                counts[(kind, topic.name)] = counts.get((kind, topic.name), 0) + 1
+    return counts
+
+
 def type_name(msg_type: type) -> str:
     """'pkg/msg/Name' of a message class (as rosbag2 and the MCAP schemas write it)."""
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"

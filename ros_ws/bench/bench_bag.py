@@ -1,6 +1,6 @@
 """Recorder throughput before the first loss, and replay timing accuracy; exits 1 on a miss.
 
-Throughput: the stress publisher (benchmarks.bag_stress) at rising aggregate rates, 10 s each,
+Throughput: the stress publisher (ros_ws.bench.bag_stress) at rising aggregate rates, 10 s each,
 into `furuta record`; the highest rate with nothing lost, in messages/s and MB/s. Replay: a
 synthetic 100 Hz bag replayed at rate 1; p99 deviation of the publish times from the recorded
 schedule. Targets: ≥ 6,400 messages/s (twice the campaign graph's lockstep rate) lossless;
@@ -20,7 +20,7 @@ import numpy as np
 
 from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.bag.reader import BagReader
-from benchmarks.verdict import verdict
+from ros_ws.bench.verdict import verdict
 
 RATES = (2000, 4000, 6400, 8000, 10000, 12000)
 TARGET_RATE = 6400
@@ -34,7 +34,7 @@ def _throughput(rate: int, tmp: Path) -> tuple[bool, float, int]:
     rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--topics",
                             "sensors/joint_states", "sensors/imu", "sensors/rtk", "sim/true_state"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    pub = subprocess.run([sys.executable, "-m", "benchmarks.bag_stress", str(rate), "10"],
+    pub = subprocess.run([sys.executable, "-m", "ros_ws.bench.bag_stress", str(rate), "10"],
                          env=env, capture_output=True, text=True, cwd=ROOT, timeout=120)
     time.sleep(2.0)
     rec.send_signal(signal.SIGINT)
@@ -50,7 +50,7 @@ def _replay_accuracy(tmp: Path) -> float:
     from ros_ws.bag.player import PlayerNode
     from ros_ws.bag.reader import BagReader as Reader
     from ros_ws.bag.writer import BagWriter
-    from sim_node.plant_node import joint_state_cdr
+    from sim_node.ros.plant_node import joint_state_cdr
     import rclpy
 
     writer = BagWriter(tmp / "replay")

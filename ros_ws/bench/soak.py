@@ -19,8 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks.verdict import verdict
-from interfaces import contract as c
+from ros_ws.bench.verdict import verdict
+from interfaces.ros import contract as c
 from ros_ws.launcher import run
 from ros_ws.scenario import TipPushSpec, load_scenario
 
@@ -124,7 +124,7 @@ def _final_theta1(bag_dir: Path) -> float:
     for m in BagReader(bag_dir).messages([c.absolute_name(c.TRUE_STATE)]):
         last = m
     theta1 = deserialize_message(last.data, c.TRUE_STATE.type).position[1]
-    return (theta1 + math.pi) % (2 * math.pi) - math.pi
+    return wrap_angle(theta1)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,14 +18,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from control_nodes.closed_loop import TipPush, simulate_closed_loop
+from control_nodes.analysis.closed_loop import TipPush, simulate_closed_loop
 from control_nodes.codegen import compile_functions
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.rti import NominalRti, build_rti_functions
 from control_nodes.swing_up import load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.plant_params import load_plant_params
-from benchmarks.verdict import verdict
+from ros_ws.bench.verdict import verdict
 
 DURATION_S = 3.0
 Z0 = [0.0, 0.3, 0.0, 0.0]

@@ -1,0 +1,86 @@
+"""The launcher's own node: it watches the graph come up (against the contract's node table),
+starts the plant, and follows simulated time for progress and timed faults."""
+from __future__ import annotations
+
+import time
+
+from interfaces.ros import contract as c
+from interfaces.units import ns_from_stamp
+from ros_ws.launcher.network import discovery_environment
+
+CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
+DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
+START_TIMEOUT_S = 30.0
+
+
+class LaunchError(RuntimeError):
+    """The graph could not run; the message says which node and why."""
+
+
+class Probe:
+    """A node in the run's domain. ``sim_ns`` is the latest simulated time seen: from the
+    plant's diagnostics (once a simulated second) and, with ``follow_clock`` (timed faults),
+    from /clock."""
+
+    def __init__(self, env: dict, follow_clock: bool) -> None:
+        import rclpy
+        from rclpy.node import Node
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        with discovery_environment(env):
+            rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
+            self.node = Node("launcher", context=self.context)
+        self.sim_ns = 0
+        self.own_subscriptions = [c.PLANT_DIAGNOSTICS]
+        self.node.create_subscription(c.PLANT_DIAGNOSTICS.type, c.PLANT_DIAGNOSTICS.name,
+                                      self._on_plant_diagnostics, c.PLANT_DIAGNOSTICS.qos)
+        if follow_clock:
+            self.own_subscriptions.append(c.CLOCK)
+            self.node.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock,
+                                          c.CLOCK.qos)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_plant_diagnostics(self, msg) -> None:
+        self.sim_ns = ns_from_stamp(msg.header.stamp)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_ns = max(self.sim_ns, ns_from_stamp(msg.clock))
+
+    @property
+    def sim_s(self) -> float:
+        return self.sim_ns / 1e9
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def missing_connections(self, nodes: list[str]) -> list[tuple[str, str, int]]:
+        """(kind, topic, expected count) not yet seen for a graph of ``nodes`` (this node's own
+        subscriptions counted in)."""
+        expected = c.expected_connections(nodes)
+        for topic in self.own_subscriptions:
+            expected[("sub", topic.name)] = expected.get(("sub", topic.name), 0) + 1
+        count = {"pub": self.node.count_publishers, "sub": self.node.count_subscribers}
+        return [(kind, name, n) for (kind, name), n in sorted(expected.items())
+                if count[kind](name) < n]
+
+    def settle(self) -> None:
+        """Spin DISCOVERY_SETTLE_S more: every writer learns of its readers."""
+        until = time.monotonic() + DISCOVERY_SETTLE_S
+        while time.monotonic() < until:
+            self.spin(0.05)
+
+    def start_plant(self) -> None:
+        from std_srvs.srv import Trigger
+
+        client = self.node.create_client(Trigger, c.START_SERVICE)
+        if not client.wait_for_service(timeout_sec=START_TIMEOUT_S):
+            raise LaunchError(f"node 'plant' never offered {c.START_SERVICE}")
+        future = client.call_async(Trigger.Request())
+        self.executor.spin_until_future_complete(future, timeout_sec=START_TIMEOUT_S)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)

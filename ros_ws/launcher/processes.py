@@ -1,0 +1,138 @@
+"""The processes of one run: one per node, each with its log, started, killed, restarted and
+stopped on request, and sampled from /proc (memory, CPU, scheduling)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from interfaces.ros_env import configure_environment, private_domain_id
+from ros_ws.launcher.network import Network
+from ros_ws.scenario import Scenario
+
+RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
+STOP_TIMEOUT_S = 15.0
+
+
+class Graph:
+    """The node processes of one run, started with ``furuta node NAME --ros-args
+    --params-file <params>`` in the environment of ``network`` on a private domain."""
+
+    def __init__(self, scenario: Scenario, out_dir: Path, realtime: bool,
+                 env: dict | None = None, network: Network = Network(),
+                 realtime_priority: int = 0) -> None:
+        self.scenario = scenario
+        self.realtime_priority = realtime_priority if realtime else 0
+        self.out_dir = out_dir
+        self.bag_dir = out_dir / "bag"
+        self.realtime = realtime
+        self.network = network
+        self.env = network.apply(configure_environment(dict(env or os.environ)))
+        self.env.setdefault("ROS_DOMAIN_ID", str(private_domain_id()))
+        self.env["PYTHONUNBUFFERED"] = "1"
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, object] = {}
+        self.killed: set[str] = set()          # killed on purpose (a fault), not restarted yet
+        self.fault_log: list[str] = []
+        self.params_file: Path | None = None
+
+    @property
+    def node_names(self) -> list[str]:
+        return self.scenario.nodes
+
+    def start(self, params_file: Path) -> None:
+        self.params_file = params_file
+        (self.out_dir / "logs").mkdir(exist_ok=True)
+        for name in self.node_names:
+            self._spawn(name, f"{name}.log")
+
+    def _spawn(self, name: str, log_name: str) -> None:
+        furuta = str(Path(sys.executable).parent / "furuta")
+        log = open(self.out_dir / "logs" / log_name, "w")
+        self.logs[log_name] = log
+        nice = RECORDER_NICENESS if name == "recorder" else 0
+        prefix = list(self.network.node_prefix.get(name, []))
+        self.procs[name] = subprocess.Popen(
+            prefix + [furuta, "node", name, "--ros-args", "--params-file", str(self.params_file)],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            preexec_fn=(lambda: os.nice(nice)) if nice else None)
+
+    def kill(self, name: str, sim_s: float) -> None:
+        """A fault: SIGKILL the node (its exit is then expected)."""
+        self.killed.add(name)
+        self.procs[name].kill()
+        self.procs[name].wait()
+        self.fault_log.append(f"t = {sim_s:.2f} s: killed '{name}' (SIGKILL)")
+
+    def restart(self, name: str, sim_s: float) -> None:
+        self.killed.discard(name)
+        count = sum(1 for k in self.logs if k.startswith(f"{name}."))
+        self._spawn(name, f"{name}.{count + 1}.log")
+        self.fault_log.append(f"t = {sim_s:.2f} s: restarted '{name}'")
+
+    def exited(self) -> list[str]:
+        """Nodes whose process has ended, for whatever reason."""
+        return [n for n, p in self.procs.items() if p.poll() is not None]
+
+    def dead(self) -> list[str]:
+        """Nodes that died unasked while the plant runs."""
+        return [n for n in self.exited() if n != "plant" and n not in self.killed]
+
+    def memory_mb(self) -> dict[str, float]:
+        """Resident memory of each live node process (MB, from /proc)."""
+        out = {}
+        for name, proc in self.procs.items():
+            try:
+                for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines():
+                    if line.startswith("VmRSS:"):
+                        out[name] = int(line.split()[1]) / 1024.0
+            except (OSError, ValueError):
+                continue
+        return out
+
+    def scheduling(self) -> dict[str, str]:
+        """How each live node's threads are scheduled (interfaces.scheduling)."""
+        from interfaces.scheduling import describe
+
+        return {name: describe(proc.pid) for name, proc in self.procs.items()
+                if proc.poll() is None}
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """User + system CPU time of each live node process so far (from /proc)."""
+        tick = os.sysconf("SC_CLK_TCK")
+        out = {}
+        for name, proc in self.procs.items():
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                continue
+        return out
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT to every live node, SIGKILL to any still alive after STOP_TIMEOUT_S; the exit
+        codes."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for log in self.logs.values():
+            log.close()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+    def last_log_line(self, name: str, containing: str = "") -> str:
+        """The node's (latest process's) last log line, or its last one containing a text."""
+        path = Path(self.logs[max((k for k in self.logs if k.split(".")[0] == name),
+                                  key=len)].name)
+        lines = [line for line in path.read_text(errors="replace").splitlines()
+                 if line.strip() and containing in line]
+        return lines[-1] if lines else "(no output)"

@@ -1,0 +1,163 @@
+"""One run end to end: parameters checked, nodes started, the graph awaited, the plant started,
+timed faults applied, progress shown, everything stopped, the artefacts written."""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from interfaces.config import ConfigError
+from interfaces.paths import new_run_dir
+from ros_ws.launcher import artifacts
+from ros_ws.launcher.network import Network
+from ros_ws.launcher.preflight import parameter_origin, preflight
+from ros_ws.launcher.probe import CONNECT_TIMEOUT_S, LaunchError, Probe
+from ros_ws.launcher.processes import Graph
+from ros_ws.scenario import Scenario, run_parameters
+
+REALTIME_PRIORITY = 20        # real-time runs: the loop's nodes at SCHED_FIFO (0: normal priority)
+MEMORY_SAMPLE_S = 5.0         # wall clock between samples of each node's resident memory
+PROGRESS_DRAW_S = 0.25
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    bag_dir: Path
+    wall_s: float
+    exit_codes: dict[str, int] = field(default_factory=dict)
+    failed: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Session:
+    """What one run tracks while the plant steps."""
+    graph: Graph
+    probe: Probe
+    faults: list[tuple[float, str, str]]      # (sim time, "kill" | "restart", node), in order
+    progress: bool
+    stop_requested: bool = False
+    wall_start: float = field(default_factory=time.monotonic)
+    memory: list[dict] = field(default_factory=list)
+    next_memory: float = 0.0
+    next_draw: float = 0.0
+
+    def request_stop(self, *_) -> None:
+        self.stop_requested = True
+
+    def wait_connected(self) -> None:
+        """Until the graph shows every connection of the contract's node table; a node that
+        exits first is named with the last line of its log (and where its parameter came
+        from)."""
+        graph, deadline = self.graph, time.monotonic() + CONNECT_TIMEOUT_S
+        missing: list = []
+        while time.monotonic() < deadline and not self.stop_requested:
+            self.probe.spin(0.1)
+            exited = graph.exited()
+            if exited:
+                name = exited[0]
+                line = graph.last_log_line(name)
+                raise LaunchError(f"node '{name}' exited at start-up (exit "
+                                  f"{graph.procs[name].returncode}): {line}"
+                                  f"{parameter_origin(line, graph.scenario, name)}")
+            missing = self.probe.missing_connections(graph.node_names)
+            if not missing:
+                return
+        raise LaunchError("interrupted" if self.stop_requested
+                          else f"graph not connected: {missing}")
+
+    def step(self) -> None:
+        """One pass of the loop while the plant runs: faults due, dead nodes, samples,
+        progress."""
+        graph, probe = self.graph, self.probe
+        probe.spin(0.02 if self.faults else 0.25)
+        while self.faults and probe.sim_s >= self.faults[0][0] - 1e-9:
+            _, action, name = self.faults.pop(0)
+            getattr(graph, action)(name, probe.sim_s)
+        dead = graph.dead()
+        if dead:
+            raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "
+                              f"{graph.last_log_line(dead[0])}")
+        now = time.monotonic()
+        if now >= self.next_memory:
+            self.next_memory = now + MEMORY_SAMPLE_S
+            self.memory.append({"sim_s": probe.sim_s, "mb": graph.memory_mb()})
+        if self.progress and now >= self.next_draw:
+            self.next_draw = now + PROGRESS_DRAW_S
+            self.draw(probe.sim_s)
+
+    def draw(self, sim_s: float, end: str = "") -> None:
+        total_s = self.graph.scenario.duration_s
+        width = 30
+        frac = min(max(sim_s / total_s, 0.0), 1.0)
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        wall = time.monotonic() - self.wall_start
+        rtf = sim_s / wall if wall > 0 else 0.0
+        sys.stderr.write(f"\r  [{bar}] {sim_s:6.2f} / {total_s:.2f} s sim  (x{rtf:.1f}){end}")
+        sys.stderr.flush()
+
+
+def _timed_faults(scenario: Scenario) -> list[tuple[float, str, str]]:
+    kills = scenario.faults.kills
+    return sorted([(k.time_s, "kill", k.node) for k in kills]
+                  + [(k.restart_s, "restart", k.node) for k in kills if k.restart_s is not None])
+
+
+def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
+        progress: bool = True, env: dict | None = None,
+        network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY) -> RunResult:
+    """Run one scenario end to end; raises LaunchError naming a node that failed.
+
+    progress: a progress bar on stderr, drawn only where stderr is a terminal.
+    realtime_priority: in real time, the loop nodes' SCHED_FIFO priority (0: normal; a lockstep
+    run is a simulation and stays at normal priority, a good neighbour to whatever else runs);
+    the scheduling each node got is written to scheduling.json and a shortfall is said."""
+    out_dir = Path(out_dir) if out_dir else new_run_dir(scenario.name)
+    if (out_dir / "bag").exists():
+        raise ConfigError(f"{out_dir}: already holds a run (choose another --out)")
+    graph = Graph(scenario, out_dir, realtime, env, network, realtime_priority)
+    params = run_parameters(scenario, graph.bag_dir, lockstep=not realtime,
+                            realtime_priority=graph.realtime_priority)
+    preflight(params)                  # before anything is written or started
+    faults = _timed_faults(scenario)
+    session = _Session(graph, Probe(graph.env, follow_clock=bool(faults)), faults,
+                       progress and sys.stderr.isatty())
+    previous = {s: signal.signal(s, session.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    codes: dict[str, int] = {}
+    try:
+        graph.start(artifacts.write_inputs(out_dir, scenario, params))
+        session.wait_connected()
+        session.probe.settle()
+        artifacts.record_scheduling(graph, "start")
+        session.probe.start_plant()
+        session.wall_start = time.monotonic()
+        while graph.procs["plant"].poll() is None and not session.stop_requested:
+            session.step()
+        if session.progress:
+            session.draw(scenario.duration_s if not session.stop_requested
+                         else session.probe.sim_s, end="\n")
+        if session.stop_requested:
+            raise LaunchError("interrupted")
+        if graph.procs["plant"].returncode != 0:
+            raise LaunchError(f"node 'plant' failed (exit {graph.procs['plant'].returncode}): "
+                              f"{graph.last_log_line('plant')}")
+    finally:
+        wall = time.monotonic() - session.wall_start
+        cpu = graph.cpu_seconds()
+        if (out_dir / "scheduling.json").is_file():
+            artifacts.record_scheduling(graph, "end")
+        if out_dir.is_dir():
+            artifacts.write_usage(out_dir, wall, cpu, session.memory)
+        codes = graph.stop()
+        if out_dir.is_dir():
+            artifacts.write_fault_log(out_dir, graph.fault_log)
+        session.probe.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    failed = [n for n, code in codes.items() if code not in (0, None) and n not in graph.killed]
+    if failed:
+        raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
+                          f"{graph.last_log_line(failed[0])}")
+    return RunResult(out_dir, graph.bag_dir, wall, codes, failed)

@@ -1,0 +1,40 @@
+"""The limits a run is judged by, read from the run's own parameters (params.yaml): the
+actuator's torque limit from the plant file the plant ran with, the arm-rate constraint from
+the T-NMPC's constraint set (the paper's Z), the catch zone from the supervisor's settings."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from control_nodes.supervisor import SupervisorSettings
+from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, load_tnmpc_config
+from interfaces.plant_params import DEFAULT_PLANT_FILE, PlantParams, load_plant_params
+
+
+@dataclass(frozen=True)
+class RunLimits:
+    plant: PlantParams
+    torque_limit_nm: float
+    arm_rate_limit_rad_s: float
+    catch_angle_rad: float
+
+
+def _node(params: dict, name: str) -> dict:
+    return (params.get(name) or {}).get("ros__parameters") or {}
+
+
+def run_limits(run_dir: Path) -> RunLimits:
+    """The limits of the run in ``run_dir`` (its params.yaml; the defaults where it has none)."""
+    path = Path(run_dir) / "params.yaml"
+    params = yaml.safe_load(path.read_text()) if path.is_file() else {}
+    plant = load_plant_params(_node(params, "plant").get("plant_file", DEFAULT_PLANT_FILE))
+    tnmpc = load_tnmpc_config(plant, _node(params, "tnmpc").get("tnmpc_file",
+                                                                DEFAULT_TNMPC_FILE))
+    fields = {f.name for f in dataclasses.fields(SupervisorSettings)}
+    supervisor = SupervisorSettings(**{k: v for k, v in _node(params, "supervisor").items()
+                                       if k in fields})
+    return RunLimits(plant, plant.torque_limit_nm, float(tnmpc.state_limits[2]),
+                     supervisor.catch_angle_rad)

@@ -1,0 +1,162 @@
+"""The metrics of one run, one function per claim of the paper's section 6: the swing-up (6.1),
+the disturbance response (6.2), tracking (6.3), the constraints, the supervisor's modes, and
+timing. Each takes the run's data, its scenario and its limits and returns a dict."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from interfaces.units import wrap_angle
+from ros_ws.report.extract import RunData
+from ros_ws.report.limits import RunLimits
+
+TRACKING_SETTLE_S = 0.5   # tracking bounds are taken after the start-up transient
+STABILISING = ("stabilize", "fallback")     # modes in which a stabiliser is in charge
+
+
+def _percentile(values, q):
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+def capture_time(run: RunData) -> float | None:
+    """When the supervisor first handed over to the stabiliser."""
+    stabilize = [e for e in run.events if e[1] == "stabilize"]
+    return stabilize[0][0] if stabilize else None
+
+
+def modes_at_samples(run: RunData) -> np.ndarray:
+    """The supervisor's mode in force at each truth sample."""
+    modes = np.empty(len(run.t), dtype=object)
+    mode, k = "swing_up", 0
+    for i, t in enumerate(run.t):
+        while k < len(run.events) and run.events[k][0] <= t:
+            mode = run.events[k][1]
+            k += 1
+        modes[i] = mode
+    return modes
+
+
+def swing_up_metrics(run: RunData, scenario: dict) -> dict:
+    """6.1: time to the first hand-over from a hanging start, and the swing reversals (sign
+    changes of θ̇1) before it."""
+    hanging = abs(abs(wrap_angle(float(scenario["initial_state"][1]))) - math.pi) < 0.5
+    captured = capture_time(run)
+    swings = None
+    if hanging and captured is not None:
+        rate = run.z[run.t <= captured, 3]
+        rate = rate[np.abs(rate) > 1e-3]
+        swings = int(np.count_nonzero(np.diff(np.sign(rate)) != 0))
+    return {"swing_up_time_s": captured if hanging else None, "swings": swings}
+
+
+def _reference(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray | None:
+    if scenario["reference"]["type"] != "arm_oscillation":
+        return None
+    from control_nodes.reference import ArmOscillation
+
+    ref = ArmOscillation(limits.plant, math.radians(scenario["reference"]["amplitude_deg"]),
+                         scenario["reference"]["period_s"])
+    return ref.at(t)[0]
+
+
+def tracking_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
+    """6.3: arm tracking error and the pendulum's excursion after TRACKING_SETTLE_S."""
+    zr = _reference(scenario, limits, run.t)
+    if zr is None:
+        return {"max_abs_tracking_error_deg": None}
+    settled = run.t >= TRACKING_SETTLE_S
+    theta1 = wrap_angle(run.z[:, 1])
+    return {
+        "max_abs_tracking_error_deg": float(
+            np.degrees(np.abs(run.z[settled, 0] - zr[settled, 0]).max())),
+        "max_abs_theta1_deg": float(np.degrees(np.abs(theta1[settled]).max())),
+        "max_abs_dtheta1_deg_s": float(np.degrees(np.abs(run.z[settled, 3]).max())),
+    }
+
+
+def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
+    """6.2: the largest pendulum error and rate from the first push (or the hand-over) on."""
+    pushes = scenario.get("pushes") or []
+    start = pushes[0]["time_s"] if pushes else (capture_time(run) or 0.0)
+    after = run.t >= start
+    e_theta1 = wrap_angle(run.z[:, 1])
+    zr = _reference(scenario, limits, run.t)
+    if zr is not None:
+        e_theta1 = e_theta1 - zr[:, 1]
+    if not after.any():
+        return {"max_abs_e_theta1_rad": None, "max_abs_e_dtheta1_rad_s": None}
+    return {"max_abs_e_theta1_rad": float(np.abs(e_theta1[after]).max()),
+            "max_abs_e_dtheta1_rad_s": float(np.abs(run.z[after, 3]).max())}
+
+
+def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
+    """While a stabiliser is in charge: samples over the arm-rate limit, and the stabiliser's
+    proposals above the actuator's torque limit for periods it was in charge of."""
+    in_stab = np.isin(modes_at_samples(run), STABILISING)
+    rate_violations = int(np.count_nonzero(
+        in_stab & (np.abs(run.z[:, 2]) > limits.arm_rate_limit_rad_s)))
+    stab_times = run.t[in_stab]
+    period = limits.plant.control_period_s
+    over = [t for t, u in run.proposals.get(scenario["stabilizer"], [])
+            if abs(u) > limits.torque_limit_nm + 1e-9
+            and len(stab_times) and np.min(np.abs(stab_times - t - period)) < 1e-6]
+    return {"constraint_violations": rate_violations + len(over),
+            "torque_requests_over_limit": len(over)}
+
+
+def mode_metrics(run: RunData) -> dict:
+    """The supervisor's switches: re-activations of the swing-up after the first capture, safe
+    actions, fallbacks, and whether the run ends stabilised near upright."""
+    captured = capture_time(run)
+    modes = modes_at_samples(run)
+    final_mode = modes[-1] if len(modes) else "swing_up"
+    return {
+        "mode_switches": len(run.events),
+        "swing_up_reactivations": sum(1 for e in run.events if e[1] == "swing_up"
+                                      and captured is not None and e[0] > captured),
+        "safe_actions": sum(1 for e in run.events if e[1] == "safe"),
+        "fallback_switches": sum(1 for e in run.events if e[1] == "fallback"),
+        "recovered": bool(final_mode in STABILISING
+                          and abs(wrap_angle(float(run.z[-1, 1]))) < 0.1),
+    }
+
+
+def timing_metrics(run: RunData, scenario: dict) -> dict:
+    """The stabiliser's solve times, the plant's sensor-to-command latency (its samples
+    published to the command for them arriving, wall clock), missed periods, real-time factor."""
+    solve = run.solve_us.get(scenario["stabilizer"], [])
+    out = {"solve_time_us_p50": _percentile(solve, 50), "solve_time_us_p99": _percentile(solve, 99)}
+    for q in ("50", "99"):
+        value = run.plant.get(f"latency_ms_p{q}")
+        out[f"sensor_to_command_latency_ms_p{q}"] = (float(value) if value not in (None, "nan")
+                                                     else None)
+    return out
+
+
+def fault_counts(run: RunData) -> dict:
+    """What the plant injected or rejected and what the estimator coasted over or rejected."""
+    plant_keys = ("dropped", "corrupted", "blacked_out", "delayed_commands",
+                  "watchdog_zeroed_periods", "rejected_nonfinite", "rejected_stamp_backwards",
+                  "rejected_stamp_future", "lockstep_timeouts")
+    out = {f"plant_{k}": int(run.plant[k]) for k in plant_keys if k in run.plant}
+    for k in ("rejected_nonfinite", "rejected_late", "incomplete_periods", "coasted_periods",
+              "degraded_episodes"):
+        if k in run.estimator:
+            out[f"estimator_{k}"] = int(run.estimator[k])
+    return out
+
+
+def compute_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
+    metrics: dict = {"scenario": scenario.get("name", ""), "stabilizer": scenario["stabilizer"]}
+    metrics.update(swing_up_metrics(run, scenario))
+    metrics.update(tracking_metrics(run, scenario, limits))
+    metrics.update(disturbance_metrics(run, scenario, limits))
+    metrics.update(constraint_metrics(run, scenario, limits))
+    metrics.update(mode_metrics(run))
+    metrics.update(timing_metrics(run, scenario))
+    metrics["faults"] = fault_counts(run)
+    metrics["missed_periods"] = int(run.plant.get("missed_periods", 0))
+    metrics["periods"] = int(run.plant.get("periods", 0))
+    metrics["real_time_factor"] = run.sim_s / run.wall_s if run.wall_s > 0 else None
+    return metrics

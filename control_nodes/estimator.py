@@ -25,16 +25,24 @@ import numpy as np
 from control_nodes.fast_call import BufferedFunction
 from interfaces.plant_model import casadi_bar_point, casadi_rk4
 from interfaces.plant_params import PlantParams
+from interfaces.settings import setting
 from interfaces.units import wrap_angle
 
 
 @dataclass(frozen=True)
 class EstimatorSettings:
-    process_std: tuple[float, float, float, float] = (1e-4, 1e-4, 0.05, 0.1)  # per period
-    initial_std: tuple[float, float, float, float] = (0.05, 0.05, 0.5, 0.5)
-    encoder_rate_std_scale: float = 1.0      # × (Δ / Ts) / √6 for the differenced rates
-    degraded_theta1_std_rad: float = 0.05
-    degraded_rate_std_rad_s: float = 0.5
+    process_std: tuple[float, float, float, float] = setting(
+        (1e-4, 1e-4, 0.05, 0.1), "process noise std per period on [theta0, theta1, dtheta0, "
+        "dtheta1] (rad, rad/s)", lo=0.0, hi=10.0, length=4)
+    initial_std: tuple[float, float, float, float] = setting(
+        (0.05, 0.05, 0.5, 0.5), "initial std of the estimate (rad, rad/s)", lo=0.0, hi=10.0,
+        length=4)
+    encoder_rate_std_scale: float = setting(
+        1.0, "scale of the differenced rates' std, (quantum / Ts) / sqrt(6)", lo=0.0, hi=100.0)
+    degraded_theta1_std_rad: float = setting(
+        0.05, "the estimate is degraded above this std of theta1", lo=1e-6, hi=10.0)
+    degraded_rate_std_rad_s: float = setting(
+        0.5, "... or above this std of dtheta1", lo=1e-6, hi=100.0)
 
 
 @dataclass

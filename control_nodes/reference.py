@@ -22,6 +22,7 @@ import numpy as np
 import scipy.optimize
 
 from interfaces.plant_params import PlantParams
+from interfaces.settings import setting
 
 
 class Reference(ABC):
@@ -110,3 +111,20 @@ class ArmOscillation(Reference):
         u = ((j0 + j1 * s1**2) * ddth0 + mlr * c1 * ddth1 + p.arm.viscous_friction_nms * dth0
              + 2.0 * j1 * s1 * c1 * dth0 * dth1 - mlr * s1 * dth1**2)
         return np.column_stack([th0, th1, dth0, dth1]), u
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """Which reference a stabiliser follows (the scenario chooses)."""
+    reference: str = setting("upright", "upright, or arm_oscillation: theta0_ref = "
+                             "-A cos(2 pi t / T)", choices=("upright", "arm_oscillation"))
+    reference_amplitude_deg: float = setting(30.0, "A, the arm oscillation's amplitude",
+                                             lo=0.0, hi=90.0)
+    reference_period_s: float = setting(4.0, "T, its period (the paper's '2 pi x 60 t' is a "
+                                        "typo)", lo=0.1, hi=600.0)
+
+    def build(self, plant: PlantParams) -> Reference:
+        if self.reference == "upright":
+            return Upright()
+        return ArmOscillation(plant, math.radians(self.reference_amplitude_deg),
+                              self.reference_period_s)

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from interfaces.settings import setting
 from interfaces.units import wrap_angle
 
 
@@ -32,11 +33,17 @@ class Mode(str, Enum):
 
 @dataclass(frozen=True)
 class SupervisorSettings:
-    catch_angle_rad: float = math.pi / 6
-    catch_rate_rad_s: float = 3.0
-    release_angle_rad: float = 0.7
-    saturation_limit_nm: float = 9.9
-    saturation_time_s: float = 0.3
+    catch_angle_rad: float = setting(math.pi / 6, "hand over to the stabiliser within "
+                                     "|theta1| <= this (the paper's zone, pi/6)", lo=0.0, hi=1.5)
+    catch_rate_rad_s: float = setting(3.0, "... and |dtheta1| <= this (the pendulum has "
+                                      "slowed)", lo=0.0, hi=50.0)
+    release_angle_rad: float = setting(0.7, "hand back to the swing-up beyond |theta1| > this "
+                                       "(the hysteresis; at least catch_angle_rad)",
+                                       lo=0.0, hi=3.2)
+    saturation_limit_nm: float = setting(9.9, "a stabiliser proposing |u| >= this is "
+                                         "saturated", lo=0.0, hi=10.0)
+    saturation_time_s: float = setting(0.3, "hand back after saturation for this long",
+                                       lo=0.0, hi=60.0)
 
 
 @dataclass

@@ -6,8 +6,16 @@ from pathlib import Path
 
 from interfaces.config import Section, load_yaml
 from interfaces.paths import PLANT_FILE
+from interfaces.settings import setting
 
 DEFAULT_PLANT_FILE = PLANT_FILE
+
+
+@dataclass(frozen=True)
+class PlantFileSetting:
+    """The parameter every node that models the rig takes: which plant file it reads."""
+    plant_file: str = setting(str(PLANT_FILE), "the rig's parameter file (the single source of "
+                              "truth for the URDF, the models and every controller)")
 
 
 @dataclass(frozen=True)

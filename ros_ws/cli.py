@@ -40,6 +40,24 @@ def _bench(args: argparse.Namespace) -> int:
     return which[args.which].main(args.extra)
 
 
+def _measurements(args: argparse.Namespace) -> int:
+    from ros_ws.bench import measurements
+
+    return measurements.write(Path(args.out), args.only or list(measurements.BENCHMARKS))
+
+
+def _params(args: argparse.Namespace) -> int:
+    from ros_ws.nodes import NODES, parameter_table
+
+    unknown = [n for n in args.names if n not in NODES]
+    if unknown:
+        print(f"furuta params: unknown node '{unknown[0]}' (nodes: {', '.join(NODES)})",
+              file=sys.stderr)
+        return 2
+    print(parameter_table(args.names or None))
+    return 0
+
+
 def _record(args: argparse.Namespace) -> int:
     from ros_ws.bag import recorder
 
@@ -282,6 +300,12 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("run_dir")
     report.set_defaults(func=_report)
 
+    params = sub.add_parser("params", help="every node parameter: default, allowed values, "
+                            "meaning (override them in ros_ws/config/graph.yaml or a scenario)")
+    params.add_argument("names", nargs="*", metavar="NODE",
+                        help=f"these nodes only (default: all of {', '.join(NODES)})")
+    params.set_defaults(func=_params)
+
     node = sub.add_parser("node", help="start one node of the graph (the launcher uses this)")
     node.add_argument("name", choices=sorted(NODES))
     node.set_defaults(func=_node, takes_extra=True)
@@ -291,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("which", nargs="?", default="controllers",
                        choices=("controllers", "graph", "bag", "soak"))
     bench.set_defaults(func=_bench, takes_extra=True)
+
+    measurements = sub.add_parser("measurements", help="run the benchmarks and write their "
+                                  "output with the date and machine to docs/measurements.md")
+    measurements.add_argument("--out", default="docs/measurements.md")
+    measurements.add_argument("--only", nargs="+", choices=("controllers", "bag", "graph"),
+                              default=None, help="these benchmarks only (default: all three)")
+    measurements.set_defaults(func=_measurements)
     plant.set_defaults(takes_extra=True)
     return parser
 

@@ -1,20 +1,50 @@
-"""The graph's node processes by name: ``furuta node NAME --ros-args ...`` starts one."""
+"""Where each node of the contract's node table is implemented: ``furuta node NAME --ros-args
+...`` starts one, ``furuta params`` lists their parameters. Modules are imported only when
+needed (a node process loads its own code only)."""
 from __future__ import annotations
 
+import dataclasses
 import importlib
 
-# name -> (module, entry function taking the ROS arguments); imported only when started
-NODES: dict[str, tuple[str, str]] = {
-    "plant": ("sim_node.ros.plant_node", "main"),
-    "estimator": ("control_nodes.ros.estimator_node", "main"),
-    "swing_up": ("control_nodes.ros.controller_node", "main_swing_up"),
-    "tnmpc": ("control_nodes.ros.controller_node", "main_tnmpc"),
-    "lmpc": ("control_nodes.ros.controller_node", "main_lmpc"),
-    "supervisor": ("control_nodes.ros.supervisor_node", "main"),
-    "recorder": ("ros_ws.bag.recorder", "main"),
+from interfaces import settings
+from interfaces.ros import contract as c
+
+# name -> (module, node class, entry function taking the ROS arguments)
+NODES: dict[str, tuple[str, str, str]] = {
+    "plant": ("sim_node.ros.plant_node", "PlantNode", "main"),
+    "estimator": ("control_nodes.ros.estimator_node", "EstimatorNode", "main"),
+    "swing_up": ("control_nodes.ros.controller_node", "SwingUpNode", "main_swing_up"),
+    "tnmpc": ("control_nodes.ros.controller_node", "TnmpcNode", "main_tnmpc"),
+    "lmpc": ("control_nodes.ros.controller_node", "LmpcNode", "main_lmpc"),
+    "supervisor": ("control_nodes.ros.supervisor_node", "SupervisorNode", "main"),
+    "recorder": ("ros_ws.bag.recorder", "RecorderNode", "main"),
 }
+assert set(NODES) == set(c.NODE_NAMES), "every node of the contract has an implementation"
 
 
 def start_node(name: str, args: list[str]) -> int:
-    module, function = NODES[name]
+    module, _, function = NODES[name]
     return getattr(importlib.import_module(module), function)(args)
+
+
+def node_class(name: str) -> type:
+    module, cls, _ = NODES[name]
+    return getattr(importlib.import_module(module), cls)
+
+
+def parameter_table(names: list[str] | None = None) -> str:
+    """Every parameter of the named nodes (default: all): default, allowed values and what it
+    does, from the settings classes the nodes declare them from."""
+    lines = []
+    for name in names or list(NODES):
+        lines.append(f"{name}:")
+        for cls in node_class(name).PARAMETERS:
+            for f in dataclasses.fields(cls):
+                s = settings.spec(f)
+                allowed = (f"one of {', '.join(repr(x) for x in s['choices'])}" if s["choices"]
+                           else f"[{s['lo']}, {s['hi']}]" if s["lo"] is not None
+                           or s["hi"] is not None else "")
+                from_file = isinstance(f.default, float) and f.default != f.default   # NaN
+                default = "(the plant file's)" if from_file else repr(f.default)
+                lines.append(f"  {f.name} = {default}  {allowed}\n      {s['description']}")
+    return "\n".join(lines)

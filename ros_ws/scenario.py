@@ -172,10 +172,12 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         plant["push_forces_n"] = [float(v) for p in scenario.pushes for v in (0.0, p.force_n, 0.0)]
         plant["push_durations_s"] = [float(p.duration_s) for p in scenario.pushes]
     ref = scenario.reference
-    for name in ("tnmpc", "lmpc"):
-        node(name).update(reference=ref["type"],
-                          reference_amplitude_deg=ref.get("amplitude_deg", 30.0),
-                          reference_period_s=ref.get("period_s", 4.0))
+    reference = {"reference": ref["type"]}
+    if "amplitude_deg" in ref:
+        reference.update(reference_amplitude_deg=ref["amplitude_deg"],
+                         reference_period_s=ref["period_s"])
+    for name in c.STABILIZERS:
+        node(name).update(reference)
     node("supervisor")["stabilizer"] = scenario.stabilizer
     if scenario.fallback:
         node("supervisor")["fallback"] = scenario.fallback

@@ -20,7 +20,7 @@ from ros_ws.bag.reader import BagReader, repair
 from ros_ws.bag.qos import profile_yaml
 from ros_ws.bag.recorder import RecorderNode
 from ros_ws.bag.writer import BagWriter
-from sim_node.ros.plant_node import joint_state_cdr
+from interfaces.ros.node import joint_state_cdr
 
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")

@@ -6,41 +6,69 @@ moment of hand-over is the one it would give from there.
 """
 from __future__ import annotations
 
-import math
 import time
 from abc import ABC, abstractmethod
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 from rclpy.node import Node
 
-from control_nodes.lmpc import DEFAULT_LMPC_FILE, LinearMpc, load_lmpc_design
-from control_nodes.reference import ArmOscillation, Upright
-from interfaces.ros.node import (declare, diagnostics, run_node, subscribe_decoded,
-                                     torque_cdr)
-from interfaces.scheduling import set_fifo
-from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
-from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, TubeNmpc, load_tnmpc_config
+from control_nodes.lmpc import LinearMpc, load_lmpc_design
+from control_nodes.reference import ReferenceSettings
+from control_nodes.swing_up import load_swing_up_laws
+from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from interfaces.paths import LMPC_FILE, SWING_UP_FILE, TNMPC_FILE
+from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
-from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics, run_node,
+                                 subscribe_decoded, torque_cdr)
+from interfaces.scheduling import set_fifo
+from interfaces.settings import setting
 from interfaces.units import wrap_angle
 from interfaces.wire import JointStateData, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
 
 
+@dataclass(frozen=True)
+class StabilizerParameters(PlantFileSetting):
+    active_mode: str = setting("stabilize", "the supervisor's mode in which this stabiliser is "
+                               "in charge", choices=("stabilize", "fallback"))
+
+
+@dataclass(frozen=True)
+class SwingUpParameters(PlantFileSetting):
+    controller: str = setting("fuzzy", "fuzzy (the paper's, energy-guarded), table_only (Table "
+                              "2 alone) or energy", choices=("fuzzy", "energy", "table_only"))
+    swing_up_file: str = setting(str(SWING_UP_FILE), "the swing-up laws' parameter file")
+
+
+@dataclass(frozen=True)
+class TnmpcParameters(StabilizerParameters):
+    tnmpc_file: str = setting(str(TNMPC_FILE), "the T-NMPC's parameter file")
+
+
+@dataclass(frozen=True)
+class LmpcParameters(StabilizerParameters):
+    lmpc_file: str = setting(str(LMPC_FILE), "the LMPC's parameter file")
+
+
 class ControllerNode(Node, ABC):
     """Shared wiring; subclasses build their controller in ``setup()`` and implement
     ``compute(t, z, applied_torque) -> (u, extra, health)``. The topics are created only once
-    the controller is built, so a node that shows up in the graph is ready to answer."""
+    the controller is built, so a node that shows up in the graph is ready to answer.
+    ``PARAMETERS``: the settings classes its parameters are declared from."""
 
     kind = ""
+    PARAMETERS: tuple = ()
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.kind, **kwargs)
-        self.plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
+        self.parameters = declare_settings(self, self.PARAMETERS[0])
+        self.plant = load_plant_params(self.parameters.plant_file)
         self.active = False               # in charge: the supervisor commands this proposal
-        self.in_charge_modes = self.declare_in_charge_modes()
+        self.in_charge_modes = self.in_charge()
         self.realtime_priority = 0        # SCHED_FIFO priority granted (start_spinning), or 0
         self._ranked_active: bool | None = None     # in charge, as its priority says
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
@@ -53,10 +81,10 @@ class ControllerNode(Node, ABC):
         subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
         self.create_subscription(c.MODE.type, c.MODE.name, self._on_mode, c.MODE.qos)
 
-    def declare_in_charge_modes(self) -> tuple[str, ...]:
+    def in_charge(self) -> tuple[str, ...]:
         """The supervisor's modes in which this controller is in charge (a stabiliser: the
         parameter active_mode, stabilize or fallback)."""
-        return (declare(self, "active_mode", "stabilize", choices=("stabilize", "fallback")),)
+        return (self.parameters.active_mode,)
 
     def _on_mode(self, msg) -> None:
         self.active = msg.data in self.in_charge_modes
@@ -98,27 +126,18 @@ class ControllerNode(Node, ABC):
 
 class SwingUpNode(ControllerNode):
     kind = "swing_up"
+    PARAMETERS = (SwingUpParameters, SpinParameters)
 
-    def declare_in_charge_modes(self) -> tuple[str, ...]:
+    def in_charge(self) -> tuple[str, ...]:
         return ("swing_up",)
 
     def setup(self) -> None:
-        which = declare(self, "controller", "fuzzy", choices=("fuzzy", "energy", "table_only"))
-        fuzzy, energy, guarded = load_swing_up_laws(
-            self.plant, declare(self, "swing_up_file", str(DEFAULT_SWING_UP_FILE)))
-        self.law = {"fuzzy": guarded, "energy": energy, "table_only": fuzzy}[which]
+        fuzzy, energy, guarded = load_swing_up_laws(self.plant, self.parameters.swing_up_file)
+        self.law = {"fuzzy": guarded, "energy": energy,
+                    "table_only": fuzzy}[self.parameters.controller]
 
     def compute(self, t, z, applied):
         return self.law.torque(z), (), {}
-
-
-def _reference(node: Node, plant):
-    kind = declare(node, "reference", "upright", choices=("upright", "arm_oscillation"))
-    amplitude = declare(node, "reference_amplitude_deg", 30.0, lo=0.0, hi=90.0)
-    period = declare(node, "reference_period_s", 4.0, lo=0.1, hi=600.0)
-    if kind == "upright":
-        return Upright()
-    return ArmOscillation(plant, math.radians(amplitude), period)
 
 
 def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
@@ -132,10 +151,11 @@ def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
 
 class TnmpcNode(ControllerNode):
     kind = "tnmpc"
+    PARAMETERS = (TnmpcParameters, ReferenceSettings, SpinParameters)
 
     def setup(self) -> None:
-        self.reference = _reference(self, self.plant)
-        config = load_tnmpc_config(self.plant, declare(self, "tnmpc_file", str(DEFAULT_TNMPC_FILE)))
+        self.reference = declare_settings(self, ReferenceSettings).build(self.plant)
+        config = load_tnmpc_config(self.plant, self.parameters.tnmpc_file)
         self.ctrl = TubeNmpc(self.plant, config, self.reference)
         self.get_logger().info(f"T-NMPC ready (code: {self.ctrl.codegen}), tube W_e "
                                f"{np.round(self.ctrl.sets.w_half, 6).tolist()}")
@@ -160,10 +180,11 @@ class TnmpcNode(ControllerNode):
 
 class LmpcNode(ControllerNode):
     kind = "lmpc"
+    PARAMETERS = (LmpcParameters, ReferenceSettings, SpinParameters)
 
     def setup(self) -> None:
-        self.reference = _reference(self, self.plant)
-        design = load_lmpc_design(self.plant, declare(self, "lmpc_file", str(DEFAULT_LMPC_FILE)))
+        self.reference = declare_settings(self, ReferenceSettings).build(self.plant)
+        design = load_lmpc_design(self.plant, self.parameters.lmpc_file)
         self.ctrl = LinearMpc(self.plant, design)
 
     def compute(self, t, z, applied):

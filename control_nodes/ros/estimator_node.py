@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -18,11 +19,12 @@ from rclpy.node import Node
 
 from control_nodes.estimator import EstimatorSettings, StateEstimator
 from control_nodes.period_sync import PeriodSync
-from interfaces.ros.node import (declare, diagnostics, joint_state_cdr, run_node,
-                                     subscribe_decoded)
+from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics,
+                                 joint_state_cdr, run_node, subscribe_decoded)
+from interfaces.settings import setting
 from interfaces.ros import contract as c
 from interfaces.config import ConfigError
-from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.units import ns_from_stamp
 from interfaces.wire import ImuData, JointStateData, decode_clock, decode_imu, decode_joint_state
 
@@ -48,16 +50,23 @@ def encoder_values(msg: JointStateData) -> tuple:
     return (*msg.position, *msg.velocity, *msg.effort)
 
 
+@dataclass(frozen=True)
+class EstimatorNodeParameters(PlantFileSetting):
+    wait_for_sensors_s: float = setting(0.5, "wall clock: the longest wait for a period's "
+                                        "samples", lo=0.0, hi=10.0)
+    clock_grace_s: float = setting(0.005, "wall clock: after /clock passed a period, its "
+                                   "missing samples are lost", lo=0.0, hi=10.0)
+
+
 class EstimatorNode(Node):
+    PARAMETERS = (EstimatorNodeParameters, EstimatorSettings, SpinParameters)
+
     def __init__(self, **kwargs) -> None:
         super().__init__("estimator", **kwargs)
-        plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
-        theta1_std = declare(self, "degraded_theta1_std_rad", 0.05, lo=1e-6, hi=10.0)
-        rate_std = declare(self, "degraded_rate_std_rad_s", 0.5, lo=1e-6, hi=100.0)
-        self.estimator = StateEstimator(plant, EstimatorSettings(
-            degraded_theta1_std_rad=theta1_std, degraded_rate_std_rad_s=rate_std))
-        wait_s = declare(self, "wait_for_sensors_s", 0.5, lo=0.0, hi=10.0)
-        grace_s = declare(self, "clock_grace_s", 0.005, lo=0.0, hi=10.0)
+        node = declare_settings(self, EstimatorNodeParameters)
+        plant = load_plant_params(node.plant_file)
+        self.estimator = StateEstimator(plant, declare_settings(self, EstimatorSettings))
+        wait_s, grace_s = node.wait_for_sensors_s, node.clock_grace_s
         period_ns = round(plant.control_period_s * 1e9)
         rates_ns = {"imu": round(1e9 / plant.imu.rate_hz), "rtk": round(1e9 / plant.rtk.rate_hz),
                     "encoder": round(1e9 / plant.encoder.rate_hz)}

@@ -11,44 +11,53 @@ proposal timed out is not waited for again until it proposes again (a restarted 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from interfaces.ros.node import (declare, diagnostics, run_node, subscribe_decoded,
-                                     torque_cdr)
+from interfaces.config import ConfigError
+from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics, run_node,
+                                 subscribe_decoded, torque_cdr)
+from interfaces.settings import setting
 from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
 from interfaces.ros import contract as c
-from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
 
+@dataclass(frozen=True)
+class SupervisorNodeParameters(PlantFileSetting):
+    stabilizer: str = setting("tnmpc", "the stabiliser in charge after a hand-over",
+                              choices=c.STABILIZERS)
+    fallback: str = setting("", "a second stabiliser, in charge while the first is silent "
+                            "('': none)", choices=("", *c.STABILIZERS))
+    proposal_timeout_s: float = setting(0.5, "wall clock: a proposal later than this after its "
+                                        "estimate is missing", lo=1e-4, hi=60.0)
+    estimate_timeout_s: float = setting(0.5, "wall clock: an estimate later than this after the "
+                                        "plant's clock moved is missing", lo=1e-4, hi=60.0)
+
+
 class SupervisorNode(Node):
+    PARAMETERS = (SupervisorNodeParameters, SupervisorSettings, SpinParameters)
+
     def __init__(self, **kwargs) -> None:
         super().__init__("supervisor", **kwargs)
-        plant = load_plant_params(declare(self, "plant_file", str(DEFAULT_PLANT_FILE)))
-        self.stabilizer = declare(self, "stabilizer", "tnmpc", choices=("tnmpc", "lmpc"))
-        self.fallback = declare(self, "fallback", "", choices=("", "tnmpc", "lmpc")) or None
+        node = declare_settings(self, SupervisorNodeParameters)
+        settings = declare_settings(self, SupervisorSettings)
+        plant = load_plant_params(node.plant_file)
+        self.stabilizer = node.stabilizer
+        self.fallback = node.fallback or None
         if self.fallback == self.stabilizer:
-            from interfaces.config import ConfigError
-
             raise ConfigError("node 'supervisor': parameter 'fallback' must differ from "
                               "'stabilizer'")
-        settings = SupervisorSettings(
-            catch_angle_rad=declare(self, "catch_angle_rad", 0.5235987755982988, lo=0.0, hi=1.5),
-            catch_rate_rad_s=declare(self, "catch_rate_rad_s", 3.0, lo=0.0, hi=50.0),
-            release_angle_rad=declare(self, "release_angle_rad", 0.7, lo=0.0, hi=3.2),
-            saturation_limit_nm=declare(self, "saturation_limit_nm", 9.9, lo=0.0, hi=10.0),
-            saturation_time_s=declare(self, "saturation_time_s", 0.3, lo=0.0, hi=60.0))
         if settings.release_angle_rad < settings.catch_angle_rad:
-            from interfaces.config import ConfigError
-
             raise ConfigError("node 'supervisor': parameter 'release_angle_rad' must be at least "
                               "'catch_angle_rad' (the hysteresis)")
-        self.proposal_timeout_s = declare(self, "proposal_timeout_s", 0.5, lo=1e-4, hi=60.0)
-        self.estimate_timeout_s = declare(self, "estimate_timeout_s", 0.5, lo=1e-4, hi=60.0)
+        self.proposal_timeout_s = node.proposal_timeout_s
+        self.estimate_timeout_s = node.estimate_timeout_s
         self.logic = Supervisor(settings, plant.control_period_s)
         self.torque_limit_nm = plant.torque_limit_nm
         self.period_ns = round(plant.control_period_s * 1e9)

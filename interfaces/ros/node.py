@@ -1,9 +1,10 @@
 """What every graph node shares: checked parameters, stamps, message helpers, a main loop."""
 from __future__ import annotations
 
-import math
+import dataclasses
 import signal
 import sys
+from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -16,6 +17,7 @@ from rclpy.signals import SignalHandlerOptions
 from interfaces.scheduling import MAX_PRIORITY, set_fifo
 from interfaces.ros import contract as c
 from interfaces import wire
+from interfaces import settings
 from interfaces.config import ConfigError
 from interfaces.units import NS_PER_S, ns_from_stamp
 
@@ -28,25 +30,58 @@ def stamp_msg(ns: int) -> Time:
     return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
 
 
-def declare(node: Node, name: str, default: Any, *, lo: float | None = None,
-            hi: float | None = None, choices: Sequence[str] | None = None,
-            length: int | None = None) -> Any:
-    """Declare a parameter and check it; ConfigError names it and the allowed values."""
-    value = node.declare_parameter(name, default).value
-    where = f"node '{node.get_name()}': parameter '{name}'"
-    if choices is not None and value not in choices:
-        raise ConfigError(f"{where} = {value!r} is not one of {', '.join(choices)}")
-    values = list(value) if isinstance(value, (list, tuple)) else [value]
-    if length is not None and len(values) != length:
-        raise ConfigError(f"{where} needs {length} values, got {len(values)}")
-    if lo is not None or hi is not None:
-        for v in values:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or (lo is not None and v < lo) or (hi is not None and v > hi):
-                raise ConfigError(f"{where} = {value!r} is outside the allowed range "
-                                  f"[{lo if lo is not None else '-inf'}, "
-                                  f"{hi if hi is not None else 'inf'}]")
-    return value
+def _descriptor(f: dataclasses.Field, kind: int | None):
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    s = settings.spec(f)
+    desc = ParameterDescriptor(name=f.name, description=s["description"], read_only=True)
+    if kind is not None:
+        desc.type = kind
+    lo, hi = s["lo"], s["hi"]
+    if lo is not None and hi is not None and not isinstance(f.default, (list, tuple)):
+        if isinstance(f.default, bool):
+            pass
+        elif isinstance(f.default, int):
+            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                            to_value=float(hi), step=0.0)]
+    if s["choices"] is not None:
+        desc.additional_constraints = "one of: " + ", ".join(repr(c) for c in s["choices"])
+    return desc
+
+
+def _empty_array_type(f: dataclasses.Field):
+    from rclpy.parameter import Parameter
+
+    element = settings.spec(f)["element"]
+    return {float: Parameter.Type.DOUBLE_ARRAY, int: Parameter.Type.INTEGER_ARRAY,
+            str: Parameter.Type.STRING_ARRAY, bool: Parameter.Type.BOOL_ARRAY}[element]
+
+
+def declare_settings(node: Node, cls, defaults: dict | None = None):
+    """Declare one read-only parameter per field of the settings class ``cls``
+    (interfaces.settings), with the field's default (or ``defaults[name]``, a default that
+    comes from a file, e.g. the plant file's), description and range in its descriptor, and
+    return the instance built from the values; a value outside the field's allowed values is a
+    ConfigError naming the node, the parameter and what is allowed (checked before rclpy's own
+    range check, which would say less)."""
+    defaults = defaults or {}
+    overrides = getattr(node, "_parameter_overrides", {})
+    values = {}
+    for f in dataclasses.fields(cls):
+        where = f"node '{node.get_name()}': parameter '{f.name}'"
+        default = defaults.get(f.name, f.default)
+        if f.name in overrides:
+            settings.check_value(where, f, overrides[f.name].value)
+        empty = isinstance(default, tuple) and not default
+        kind = _empty_array_type(f) if empty else None
+        descriptor = _descriptor(f, kind.value if kind is not None else None)
+        value = node.declare_parameter(f.name, kind if empty else
+                                       (list(default) if isinstance(default, tuple) else default),
+                                       descriptor).value
+        values[f.name] = settings.check_value(where, f, () if value is None else value)
+    return cls(**values)
 
 
 def joint_state_cdr(ns: int, position: Sequence[float], velocity: Sequence[float] = (),
@@ -88,6 +123,14 @@ def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.
     return msg
 
 
+@dataclass(frozen=True)
+class SpinParameters:
+    """What every node of the graph takes besides its own parameters."""
+    realtime_priority: int = settings.setting(
+        0, "SCHED_FIFO priority of every thread of the node (real-time runs); 0: normal "
+        "priority", lo=0, hi=MAX_PRIORITY)
+
+
 def make_executor(context=None):
     """rclpy's EventsExecutor: ~4x less overhead per callback than SingleThreadedExecutor."""
     from rclpy.experimental import EventsExecutor
@@ -119,7 +162,7 @@ def start_spinning(node: Node):
     and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
     for every thread (see interfaces.scheduling); where that is not permitted the node
     says why and runs at normal priority."""
-    priority = declare(node, "realtime_priority", 0, lo=0, hi=MAX_PRIORITY)
+    priority = declare_settings(node, SpinParameters).realtime_priority
     reject_unknown_parameters(node)
     executor = make_executor(node.context)
     executor.add_node(node)

@@ -22,7 +22,10 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from interfaces.config import ConfigError
 from interfaces.ros import contract as c
+from interfaces.ros.node import declare_settings
+from interfaces.settings import setting
 from interfaces.units import NS_PER_S
 from ros_ws.bag.qos import profile_yaml
 from ros_ws.bag.writer import BagError, BagWriter
@@ -70,15 +73,28 @@ def _never_called(_msg) -> None:
     """Subscriptions are read by RecorderNode.poll, not by an executor."""
 
 
+@dataclass(frozen=True)
+class RecorderParameters:
+    output: str = setting("", "the bag directory to create (required)")
+    topics: tuple = setting(tuple(t.name for t in c.ALL_TOPICS), "the contract topics to record "
+                            "(default: all)", element=str)
+    chunk_size_bytes: int = setting(128 * 1024, "MCAP chunk size: at most this much is lost "
+                                    "to a SIGKILL", lo=1024, hi=2**30)
+    compression: str = setting("lz4", "chunk compression", choices=("lz4", "none"))
+    sim_time: bool = setting(False, "log time from /clock (lockstep runs) instead of the wall "
+                             "clock")
+
+
 class RecorderNode(Node):
     """Records the given contract topics (default: all) into ``output``."""
 
+    PARAMETERS = (RecorderParameters,)
+
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
-        output = self.declare_parameter("output", "").value
-        names = list(self.declare_parameter("topics", [t.name for t in c.ALL_TOPICS]).value)
-        chunk = int(self.declare_parameter("chunk_size_bytes", 128 * 1024).value)
-        compression = self.declare_parameter("compression", "lz4").value
+        p = declare_settings(self, RecorderParameters)
+        output, names = p.output, list(p.topics)
+        chunk, compression = p.chunk_size_bytes, p.compression
         if not output:
             raise BagError("recorder: parameter 'output' (the bag directory) is required")
         known = {t.name: t for t in c.ALL_TOPICS}
@@ -86,11 +102,9 @@ class RecorderNode(Node):
         if unknown:
             raise BagError(f"recorder: unknown topics {unknown}; the graph's topics are "
                            f"{sorted(known)}")
-        if chunk < 1024:
-            raise BagError(f"recorder: 'chunk_size_bytes' = {chunk} is below 1024")
         # log time from /clock (sim time) rather than the wall clock; a parameter of its own,
         # since use_sim_time would add a second /clock reader that nobody spins
-        self.sim_time = bool(self.declare_parameter("sim_time", False).value)
+        self.sim_time = p.sim_time
         self.writer = BagWriter(output, chunk_size_bytes=chunk, compression=compression)
         self.counts: dict[str, TopicCounts] = {}
         self._subs = []
@@ -188,7 +202,7 @@ def main(args: list[str] | None = None) -> int:
                   flush=True)
             return 1
         return 0
-    except BagError as exc:
+    except (BagError, ConfigError) as exc:
         print(str(exc), file=sys.stderr, flush=True)
         return 2
     finally:

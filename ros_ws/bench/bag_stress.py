@@ -13,7 +13,8 @@ from rclpy.node import Node
 
 from interfaces.ros import contract as c
 from interfaces.ros_env import configure_environment
-from sim_node.ros.plant_node import imu_cdr, joint_state_cdr, rtk_msg
+from interfaces.ros.node import joint_state_cdr
+from sim_node.ros.messages import imu_cdr, rtk_msg
 from sim_node.sensors import ImuReading, RtkReading
 
 STRESS_TOPICS = (c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)

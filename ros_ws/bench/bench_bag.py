@@ -50,7 +50,7 @@ def _replay_accuracy(tmp: Path) -> float:
     from ros_ws.bag.player import PlayerNode
     from ros_ws.bag.reader import BagReader as Reader
     from ros_ws.bag.writer import BagWriter
-    from sim_node.ros.plant_node import joint_state_cdr
+    from interfaces.ros.node import joint_state_cdr
     import rclpy
 
     writer = BagWriter(tmp / "replay")

@@ -10,29 +10,83 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
-from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 
-from interfaces.ros.node import joint_state_cdr, stamp_msg, subscribe_decoded
+from interfaces.ros.node import (SpinParameters, declare_settings, joint_state_cdr, stamp_msg,
+                                 subscribe_decoded)
+from interfaces.settings import setting
 from interfaces.ros import contract as c
 from interfaces.config import ConfigError
-from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
+from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.units import NS_PER_S
-from interfaces.wire import JointStateData, decode_joint_state, encode_clock, encode_imu
+from interfaces.wire import JointStateData, decode_joint_state, encode_clock
 from sim_node.faults import FaultSettings
 from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
+from sim_node.ros.messages import imu_cdr, rtk_msg
 from sim_node.sensors import EncoderReading, ImuReading, RtkReading
 from sim_node.simulation import PlantSimulation, Sample, TrueState
 
-HANGING_AT_REST = [0.0, math.pi, 0.0, 0.0]
+HANGING_AT_REST = (0.0, math.pi, 0.0, 0.0)
+PUSH_FRAMES = ("world", c.ARM_FRAME)
+
+
+@dataclass(frozen=True)
+class PlantNodeParameters:
+    """The plant node's parameters besides its plant file (PlantFileSetting); the launcher
+    sets them from the scenario."""
+    lockstep: bool = setting(True, "true: wait for each period's command (deterministic); "
+                             "false: step on the wall clock")
+    seed: int = setting(0, "seed of the sensor noise and the injected faults", lo=0,
+                        hi=2**31 - 1)
+    initial_state: tuple = setting(HANGING_AT_REST, "[theta0, theta1, dtheta0, dtheta1] at t "
+                                   "= 0 (rad, rad/s)", lo=-1e3, hi=1e3, length=4)
+    duration_s: float = setting(0.0, "simulated time to run (0: unbounded)", lo=0.0, hi=1e7)
+    autostart: bool = setting(True, "start stepping by itself (false: on the plant/start "
+                              "service)")
+    wait_for_subscribers: int = setting(0, "with autostart: wait until the encoders have this "
+                                        "many readers", lo=0, hi=1000)
+    push_times_s: tuple = setting((), "simulated times of pushes on the tip", lo=0.0)
+    push_forces_n: tuple = setting((), "x, y, z force (N) of each push, in push_frame")
+    push_durations_s: tuple = setting((), "each push's duration (empty: the plant file's)",
+                                      lo=0.0)
+    push_frame: str = setting("world", "the frame the push forces are given in",
+                              choices=PUSH_FRAMES)
+    lockstep_timeout_s: float = setting(
+        math.nan, "wall clock: step anyway when no command came within this (default: the "
+        "plant file's simulation.lockstep_timeout_s)", lo=1e-3, hi=600.0)
+    sensor_drop_fraction: float = setting(0.0, "fault: share of sensor samples lost",
+                                          lo=0.0, hi=1.0)
+    sensor_nan_fraction: float = setting(0.0, "fault: share of sensor samples with NaN fields",
+                                         lo=0.0, hi=1.0)
+    blackout_times_s: tuple = setting((), "fault: start of each sensor blackout", lo=0.0)
+    blackout_durations_s: tuple = setting((), "fault: duration of each sensor blackout",
+                                          lo=0.0)
+    command_delay_s: float = setting(0.0, "fault: delay of every command", lo=0.0, hi=1.0)
+    command_jitter_s: float = setting(0.0, "fault: uniform jitter of that delay (at most the "
+                                      "delay)", lo=0.0, hi=1.0)
+
+    def faults(self) -> FaultSettings:
+        """Injected faults (none by default): see sim_node.faults."""
+        if len(self.blackout_times_s) != len(self.blackout_durations_s):
+            raise ConfigError("parameters 'blackout_times_s' and 'blackout_durations_s' must be "
+                              f"as long as each other: got {len(self.blackout_times_s)} and "
+                              f"{len(self.blackout_durations_s)}")
+        try:
+            return FaultSettings(
+                drop_fraction=self.sensor_drop_fraction, nan_fraction=self.sensor_nan_fraction,
+                blackouts_s=tuple(zip(self.blackout_times_s, self.blackout_durations_s)),
+                delay_s=self.command_delay_s, jitter_s=self.command_jitter_s)
+        except ConfigError as exc:
+            raise ConfigError(f"node 'plant': {exc}") from None
 
 
 def _pushes(times: list[float], forces: list[float], durations: list[float],
@@ -43,8 +97,6 @@ def _pushes(times: list[float], forces: list[float], durations: list[float],
     if durations and len(durations) != len(times):
         raise ConfigError("parameter 'push_durations_s' must be empty or as long as "
                           "'push_times_s'")
-    if frame not in ("world", c.ARM_FRAME):
-        raise ConfigError(f"parameter 'push_frame' = {frame!r} is not one of world, {c.ARM_FRAME}")
     return [Push(t, durations[i] if durations else default_duration_s,
                  (forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]), frame)
             for i, t in enumerate(times)]
@@ -53,29 +105,22 @@ def _pushes(times: list[float], forces: list[float], durations: list[float],
 class PlantNode(Node):
     """Publishes encoders, IMU, RTK, true state and /clock; obeys plant/torque_command only."""
 
+    PARAMETERS = (PlantFileSetting, PlantNodeParameters, SpinParameters)
+
     def __init__(self, *, on_finished: Callable[[], None] | None = None, **kwargs) -> None:
         super().__init__("plant", **kwargs)
-        plant_file = self.declare_parameter("plant_file", str(DEFAULT_PLANT_FILE)).value
-        self.lockstep = bool(self.declare_parameter("lockstep", True).value)
-        seed = int(self.declare_parameter("seed", 0).value)
-        z0 = list(self.declare_parameter("initial_state", HANGING_AT_REST).value)
-        self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
-        self.autostart = bool(self.declare_parameter("autostart", True).value)
-        self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 0).value)
-        times = list(self.declare_parameter("push_times_s", Parameter.Type.DOUBLE_ARRAY).value or [])
-        forces = list(self.declare_parameter("push_forces_n", Parameter.Type.DOUBLE_ARRAY).value or [])
-        durations = list(self.declare_parameter("push_durations_s",
-                                                Parameter.Type.DOUBLE_ARRAY).value or [])
-        push_frame = self.declare_parameter("push_frame", "world").value
-        self.params = load_plant_params(plant_file)
-        self.lockstep_timeout_s = float(self.declare_parameter(
-            "lockstep_timeout_s", self.params.lockstep_timeout_s).value)
-        if len(z0) != 4 or not all(math.isfinite(v) for v in z0):
-            raise ConfigError(f"parameter 'initial_state' must be 4 finite numbers "
-                              f"[theta0, theta1, dtheta0, dtheta1], got {z0}")
+        self.params = load_plant_params(declare_settings(self, PlantFileSetting).plant_file)
+        p = declare_settings(self, PlantNodeParameters,
+                             {"lockstep_timeout_s": self.params.lockstep_timeout_s})
+        self.lockstep, self.duration_s = p.lockstep, p.duration_s
+        self.autostart, self.wait_for_subscribers = p.autostart, p.wait_for_subscribers
+        self.lockstep_timeout_s = p.lockstep_timeout_s
+        seed, z0 = p.seed, list(p.initial_state)
         self.sim = PlantSimulation(self.params, z0, seed,
-                                   _pushes(times, forces, durations, self.params.push_duration_s,
-                                           push_frame), self._fault_settings())
+                                   _pushes(list(p.push_times_s), list(p.push_forces_n),
+                                           list(p.push_durations_s),
+                                           self.params.push_duration_s, p.push_frame),
+                                   p.faults())
         self._on_finished = on_finished
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
@@ -105,26 +150,6 @@ class PlantNode(Node):
             f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
             f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
             f"control, seed {seed}, z0 {z0}, duration {self.duration_s or 'unbounded'} s")
-
-    def _fault_settings(self) -> FaultSettings:
-        """Injected faults (none by default): see sim_node.faults."""
-        def value(name, kind):
-            return self.declare_parameter(name, kind).value
-
-        starts = list(value("blackout_times_s", Parameter.Type.DOUBLE_ARRAY) or [])
-        lengths = list(value("blackout_durations_s", Parameter.Type.DOUBLE_ARRAY) or [])
-        if len(starts) != len(lengths):
-            raise ConfigError("parameters 'blackout_times_s' and 'blackout_durations_s' must be "
-                              f"as long as each other: got {len(starts)} and {len(lengths)}")
-        try:
-            return FaultSettings(
-                drop_fraction=float(self.declare_parameter("sensor_drop_fraction", 0.0).value),
-                nan_fraction=float(self.declare_parameter("sensor_nan_fraction", 0.0).value),
-                blackouts_s=tuple(zip(starts, lengths)),
-                delay_s=float(self.declare_parameter("command_delay_s", 0.0).value),
-                jitter_s=float(self.declare_parameter("command_jitter_s", 0.0).value))
-        except ConfigError as exc:
-            raise ConfigError(f"node 'plant': {exc}") from None
 
     # ---- stepping --------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -302,31 +327,6 @@ class PlantNode(Node):
     def destroy_node(self) -> None:
         self.sim.close()
         super().destroy_node()
-
-
-def _diag3(var: float) -> list[float]:
-    return [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
-
-
-def imu_cdr(stamp: int, r: ImuReading) -> bytes:
-    """A serialised sensor_msgs/Imu (interfaces.wire)."""
-    return encode_imu(stamp, c.IMU_FRAME, r.orientation_xyzw, _diag3(r.orientation_var),
-                      r.angular_velocity_rad_s, _diag3(r.angular_velocity_var),
-                      r.linear_acceleration_m_s2, _diag3(r.linear_acceleration_var))
-
-
-def rtk_msg(stamp: int, r: RtkReading) -> PoseWithCovarianceStamped:
-    msg = PoseWithCovarianceStamped()
-    msg.header.stamp = stamp_msg(stamp)
-    msg.header.frame_id = c.WORLD_FRAME
-    pos = msg.pose.pose.position
-    pos.x, pos.y, pos.z = (float(v) for v in r.position_m)
-    msg.pose.pose.orientation.w = 1.0
-    cov = np.zeros((6, 6))
-    cov[:3, :3] = r.covariance_m2
-    cov[3:, 3:] = np.eye(3) * c.ORIENTATION_UNOBSERVED_VAR
-    msg.pose.covariance = [float(v) for v in cov.ravel()]
-    return msg
 
 
 def main(args: list[str] | None = None) -> int:

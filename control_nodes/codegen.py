@@ -7,7 +7,6 @@ Where no C compiler is found (or it fails) the interpreted functions are used, w
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 import subprocess
 import tempfile
@@ -38,7 +37,8 @@ def compile_functions(functions: list, name: str, cache_dir: Path = CACHE_DIR,
     interpreted = {f.name(): f for f in functions}
     cc = shutil.which(compiler)
     if cc is None:
-        warnings.warn(f"no C compiler '{compiler}' found: the MPC runs interpreted (slower)")
+        warnings.warn(f"no C compiler '{compiler}' found: the MPC runs interpreted (slower)",
+                      stacklevel=2)
         return interpreted, "interpreted"
     source = _source(functions, name)
     key = hashlib.sha256((source + " ".join(CFLAGS) + ca.__version__).encode()).hexdigest()[:16]
@@ -55,7 +55,7 @@ def compile_functions(functions: list, name: str, cache_dir: Path = CACHE_DIR,
                                     capture_output=True, text=True)
             if result.returncode != 0:
                 warnings.warn(f"compiling {name} failed ({result.stderr.strip()[:200]}): "
-                              "the MPC runs interpreted (slower)")
+                              "the MPC runs interpreted (slower)", stacklevel=2)
                 return interpreted, "interpreted"
             shutil.move(str(out), library)  # atomic within one file system, else a copy
     return {n: ca.external(n, str(library)) for n in interpreted}, how

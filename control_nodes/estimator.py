@@ -26,7 +26,6 @@ from control_nodes.fast_call import BufferedFunction
 from interfaces.plant_model import casadi_bar_point, casadi_rk4
 from interfaces.plant_params import PlantParams
 from interfaces.settings import setting
-from interfaces.units import wrap_angle
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ from control_nodes.linear import discretize
 from interfaces.config import Section, load_yaml
 from interfaces.paths import LMPC_FILE
 from interfaces.plant_model import linearize
-from interfaces.units import wrap_angle
 from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
 
 DEFAULT_LMPC_FILE = LMPC_FILE
 

@@ -87,7 +87,8 @@ class EnergySwingUp:
         if abs(drive) < 1e-3:      # hanging still: nothing to pump yet
             tau = self.kick_nm
         else:
-            tau = (self.gain_nm_per_j * (self.energy_ref_j - self.energy(z)) * math.copysign(1.0, drive)
+            tau = (self.gain_nm_per_j * (self.energy_ref_j - self.energy(z))
+                   * math.copysign(1.0, drive)
                    - self.arm_rate_gain_nms * z[2])
         return min(max(tau, -self.torque_limit_nm), self.torque_limit_nm)
 

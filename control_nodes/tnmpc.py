@@ -6,20 +6,36 @@
 * u_co = K(t_k) (ẑ − z̄): the ancillary gain of the LMI (control_nodes.ancillary_gain).
 
 The nominal state evolves by the nominal model, z̄⁺ = F(z̄, ū_0), and is re-centred on the
-estimate (z̄ = ẑ) only when the error leaves the tube's outer box T_N ⊕ D (Mayne et al.). The
-paper's z̄(t_k) = ẑ(t_k) at every step would make u_co vanish identically.
+estimate (z̄ = ẑ) only when the error e = ẑ − z̄ leaves D, the set the tightening covers
+(Mayne et al.). The paper's z̄(t_k) = ẑ(t_k) at every step would make u_co vanish identically.
+
+**Tightening and re-centring, consistent.** Let T_∞ be the tube's limit (the error set the
+ancillary law keeps a W_e-disturbed error in, propagated from {0}), Est the estimate's error box,
+and D = {e : |e_i| ≤ d_i, |κ_j e| ≤ v_j for every grid gain κ_j}, with d the box hull and v_j
+the support along κ_j of T_∞ ⊕ Est, so T_∞ ⊕ Est ⊆ D. The controller re-centres exactly when
+e_k ∉ D, so e_k ∈ D at every sample. The tightening is Z̄_i = Z ⊖ (D ⊕ Est) ⊖ T_i (componentwise
+z_max − d − est − h_i) and Ū_i = U ⊖ V ⊖ K T_i with V = max_j v_j + reserve. Input: u_k = ū_k +
+sat_V(K(θ1) e_k); for e ∈ D and K = (1 − s) κ_j + s κ_{j+1}, |K e| ≤ max(v_j, v_{j+1}) < V, so
+the saturation is inactive on D and |u_k| ≤ |ū_k| + V ≤ u_max at every sample, in D or not.
+State: without a re-centre, z̄_k is the previous plan's stage-1 state, |z̄_k| ≤ z_max − d − est
+− h_1, and the true state z_k = ẑ_k − ε_k (ε_k ∈ Est) has z_k − z̄_k = e_k − ε_k ∈ D ⊕ Est, so
+|z_k| ≤ z_max. This holds with the slack of the soft state constraint at zero and the RTI's
+linearised stage-1 state equal to F(z̄, ū) (both measured and reported); that e stays in D
+without re-centring is not proven (a box-and-gain hull of T_∞ is not invariant): re-centres are
+counted.
 """
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from control_nodes.ancillary_gain import (AncillaryGain, ParameterBox, design_ancillary_gain,
-                                         scaled_plant)
+from control_nodes.ancillary_gain import (AncillaryGain, SchedulingGrid,
+                                         design_ancillary_gain, scaled_plant)
 from control_nodes.codegen import compile_functions
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
@@ -35,14 +51,15 @@ CONSTRAINED_STATES = (2,)   # θ̇0 carries the state constraint (θ0 is a conti
 @dataclass(frozen=True)
 class TnmpcConfig:
     nmpc: NmpcDesign
-    box: ParameterBox
+    grid: SchedulingGrid
     q_lqr: np.ndarray
     r_lqr: np.ndarray
     input_budget_nm: float
+    design_margin: float            # Qd = Q + δ I in the LMI: (15) holds for Q with room δ
     torque_limit_nm: float
     state_limits: np.ndarray        # (4,), inf where unconstrained
     disturbance_half: np.ndarray    # the random part of W_e
-    mismatch_region: tuple[float, float, float]
+    pendulum_rate_bound_rad_s: float   # |θ̇1| of the region W_e's mismatch is taken over
     estimate_half: np.ndarray
     input_reserve_nm: float
 
@@ -82,20 +99,24 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
     )
     limits = np.full(4, np.inf)
     limits[2] = c.positive("arm_rate_limit_rad_s", 1000.0)
-    angle = a.numbers("pendulum_angle_range_rad", 2, 0.0, 1.5)
+    angles = a.raw("pendulum_angle_grid_rad", list)
+    if len(angles) < 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                  and 0.0 <= v <= 1.5 for v in angles) \
+            or any(y <= x for x, y in zip(angles, angles[1:])):
+        raise a.error("pendulum_angle_grid_rad", f"must be at least 2 increasing numbers in "
+                      f"[0, 1.5] rad, got {angles!r}")
     mass = a.numbers("pendulum_mass_scale_range", 2, 0.1, 10.0)
-    for name, (lo, hi) in (("pendulum_angle_range_rad", angle),
-                           ("pendulum_mass_scale_range", mass)):
-        if not lo < hi:
-            raise a.error(name, f"must be an increasing pair, got [{lo}, {hi}]")
+    if not mass[0] < mass[1]:
+        raise a.error("pendulum_mass_scale_range", f"must be an increasing pair, got {mass}")
     config = TnmpcConfig(
-        nmpc=design, box=ParameterBox(tuple(angle), tuple(mass)),
+        nmpc=design, grid=SchedulingGrid(tuple(float(v) for v in angles), tuple(mass)),
         q_lqr=np.diag(a.numbers("q_lqr", 4, 0.0, 1e6)),
         r_lqr=np.array([[a.positive("r_lqr", 1e6)]]),
         input_budget_nm=a.positive("input_budget_nm", torque),
+        design_margin=a.number("design_margin", 0.0, 1.0),
         torque_limit_nm=torque, state_limits=limits,
         disturbance_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
-        mismatch_region=tuple(t.numbers("mismatch_region", 3, 0.0, 1000.0)),
+        pendulum_rate_bound_rad_s=t.positive("pendulum_rate_bound_rad_s", 100.0),
         estimate_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
         input_reserve_nm=t.number("input_reserve_nm", 0.0, torque),
     )
@@ -103,15 +124,51 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
     return config
 
 
+@dataclass(frozen=True)
+class CertifiedRegion:
+    """Where the T-NMPC's certificate and its W_e speak: |θ1| on the scheduling grid, |θ̇0| up
+    to the arm-rate constraint, |θ̇1| up to the configured bound, the mass box."""
+
+    theta1_abs_rad: tuple[float, float]
+    dtheta0_abs_rad_s: tuple[float, float]
+    dtheta1_abs_rad_s: tuple[float, float]
+    mass_scale: tuple[float, float]
+
+    @classmethod
+    def of(cls, config: TnmpcConfig) -> "CertifiedRegion":
+        g = config.grid.pendulum_angle_rad
+        return cls((g[0], g[-1]), (0.0, float(config.state_limits[2])),
+                   (0.0, config.pendulum_rate_bound_rad_s), config.grid.pendulum_mass_scale)
+
+    def admits_catch_zone(self, catch_angle_rad: float, catch_rate_rad_s: float,
+                          release_angle_rad: float) -> str:
+        """'' if a supervisor with this zone hands over and keeps the T-NMPC in charge inside
+        the region only; else why not."""
+        lo, hi = self.theta1_abs_rad
+        if lo > 0.0:
+            return f"the certified |theta1| starts at {lo} rad, not at upright"
+        if release_angle_rad > hi or catch_angle_rad > hi:
+            return (f"the catch angle {catch_angle_rad:.4g} rad and the release angle "
+                    f"{release_angle_rad:.4g} rad must not exceed the certified |theta1| <= "
+                    f"{hi:.4g} rad")
+        if catch_rate_rad_s > self.dtheta1_abs_rad_s[1]:
+            return (f"the catch rate {catch_rate_rad_s:.4g} rad/s exceeds the certified "
+                    f"|dtheta1| <= {self.dtheta1_abs_rad_s[1]:.4g} rad/s")
+        return ""
+
+
 def mismatch_bound(plant: PlantParams, config: TnmpcConfig, points: int = 7) -> np.ndarray:
-    """max |F_true(z, u) − F_nom(z, u)| per component over the region and the mass box."""
+    """max |F_true(z, u) − F_nom(z, u)| per component over the certified region (|θ1|, |θ̇0|,
+    |θ̇1| as CertifiedRegion says) and the mass box, for |u| within the torque limit."""
     from interfaces.plant_model import rk4_step
 
-    th1, dth0, dth1 = config.mismatch_region
+    region = CertifiedRegion.of(config)
+    th1, dth0, dth1 = (region.theta1_abs_rad[1], region.dtheta0_abs_rad_s[1],
+                       region.dtheta1_abs_rad_s[1])
     grid = itertools.product(np.linspace(-th1, th1, points), np.linspace(-dth0, dth0, points),
                              np.linspace(-dth1, dth1, points),
                              np.linspace(-config.torque_limit_nm, config.torque_limit_nm, 5))
-    plants = [scaled_plant(plant, s) for s in config.box.pendulum_mass_scale]
+    plants = [scaled_plant(plant, s) for s in config.grid.pendulum_mass_scale]
     worst = np.zeros(4)
     ts = config.nmpc.sample_time_s
     for a, b, c, u in grid:
@@ -127,25 +184,39 @@ class TubeSets:
     """W_e, D and V as used by the tube (derived at start-up, reported in diagnostics)."""
 
     w_half: np.ndarray
-    d_half: np.ndarray
-    v_nm: float
-    limit_half: np.ndarray        # T_inf, the tube's limit
-    limit_k_nm: float             # max |K e| over T_inf
+    d_half: np.ndarray            # box hull of D = T_∞ ⊕ Est (the re-centre test's box)
+    gain_support_nm: np.ndarray   # v_j = h_D(κ_j) for every grid gain (the test's other rows)
+    v_nm: float                   # V = max_j v_j + reserve
+    limit_half: np.ndarray        # T_∞, the tube's limit (box hull)
+    limit_k_nm: float             # max over applied gains of h_{T_∞}(K)
+
+    def contains(self, error: np.ndarray, grid_gains: np.ndarray) -> bool:
+        """e ∈ D."""
+        return bool(np.all(np.abs(error) <= self.d_half)
+                    and np.all(np.abs(grid_gains @ error) <= self.gain_support_nm))
 
 
 def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: AncillaryGain,
                      steps: int = 600) -> TubeSets:
-    """W_e = W_dist + mismatch; T_inf by propagation; D = T_inf + estimate; V = K T_inf + reserve."""
+    """W_e = W_dist + mismatch; T_∞ by propagation (every cell, its ends and middle);
+    D = T_∞ ⊕ Est as a box and the grid gains' supports; V = max_j h_D(κ_j) + reserve."""
     w = config.disturbance_half + mismatch_bound(plant, config)
     probe = ZonotopeTube(w, np.zeros(4), config.state_limits, config.torque_limit_nm, 0.0)
-    half, k_margin = np.zeros(4), 0.0
-    for theta1 in np.linspace(*config.box.pendulum_angle_rad, 4):
-        gain = ancillary.gain(theta1)
-        bounds = probe.propagate(ancillary.closed_loops(gain), gain, steps)
-        half = np.maximum(half, bounds.half_widths[-1])
-        k_margin = max(k_margin, float(bounds.input_margin_nm[-1]))
-    return TubeSets(w, half + config.estimate_half, k_margin + config.input_reserve_nm,
-                    half, k_margin)
+    grid = ancillary.grid.pendulum_angle_rad
+    half, k_limit = np.zeros(4), 0.0
+    supports = np.zeros(len(grid))
+    for j in range(ancillary.grid.cells):
+        for theta1 in np.linspace(grid[j], grid[j + 1], 3):
+            gain = ancillary.gain(theta1)
+            loops = ancillary.closed_loops(gain, theta1)
+            bounds = probe.propagate(loops, gain, steps)
+            half = np.maximum(half, bounds.half_widths[-1])
+            k_limit = max(k_limit, float(bounds.input_margin_nm[-1]))
+            supports = np.maximum(supports, probe.supports(loops, ancillary.grid_gains, steps))
+    est = config.estimate_half
+    gain_support = supports + np.abs(ancillary.grid_gains) @ est
+    return TubeSets(w, half + est, gain_support,
+                    float(gain_support.max()) + config.input_reserve_nm, half, k_limit)
 
 
 class TubeNmpc:
@@ -161,12 +232,13 @@ class TubeNmpc:
         d = config.nmpc
         self.ts, self.horizon = d.sample_time_s, d.horizon
         self.ancillary: AncillaryGain = design_ancillary_gain(
-            plant, config.box, d.sample_time_s, config.q_lqr, config.r_lqr,
-            config.input_budget_nm)
+            plant, config.grid, d.sample_time_s, config.q_lqr, config.r_lqr,
+            config.input_budget_nm, config.design_margin)
         self.sets = derive_tube_sets(plant, config, self.ancillary)
         self.tightening = tightening
         scale = 1.0 if tightening else 0.0
-        self.tube = ZonotopeTube(scale * self.sets.w_half, scale * self.sets.d_half,
+        self.tube = ZonotopeTube(scale * self.sets.w_half,
+                                 scale * (self.sets.d_half + config.estimate_half),
                                  config.state_limits, config.torque_limit_nm,
                                  scale * self.sets.v_nm)
         functions = build_rti_functions(plant, d)
@@ -178,9 +250,9 @@ class TubeNmpc:
         self.codegen = how
         self.rti = NominalRti(d, functions, functions["tnmpc_feedback_data"])
         self.z_nominal = np.zeros(4)
-        self._e_bound = np.full(4, np.inf)
         self._uref0 = 0.0
         self.recentre_count = 0
+        self.actuator_clips = 0           # the final clip to ±u_max acted (never, by design)
 
     def _feedback_data_function(self, rti_functions: dict):
         """tube(θ1) and the RTI's feedback data in one function: one call per sample."""
@@ -206,7 +278,6 @@ class TubeNmpc:
         self.z_nominal = np.asarray(z_hat, dtype=float).copy()
         zref, uref = self.reference.horizon(t, self.ts, self.horizon)
         self.rti.initialize(self.z_nominal, uref)
-        self._e_bound = np.full(4, np.inf)
         self._prepare_at(zref, uref)
 
     def _prepare_at(self, zref: np.ndarray, uref: np.ndarray) -> None:
@@ -223,7 +294,7 @@ class TubeNmpc:
         start = time.perf_counter()
         z_hat = np.asarray(z_hat, dtype=float)
         error = z_hat - self.z_nominal
-        recentred = bool(np.any(np.abs(error) > self._e_bound))
+        recentred = not self.sets.contains(error, self.ancillary.grid_gains)
         if recentred:
             self.z_nominal = z_hat.copy()
             error = np.zeros(4)
@@ -234,10 +305,14 @@ class TubeNmpc:
         fb()
         u_bar = self.rti.solve()
         gain, half_n = fb.outputs["K"], fb.outputs["half_N"].copy()
-        self._e_bound = (half_n if self.tightening else self.sets.limit_half) + self.sets.d_half
-        u_co = float(gain @ error)
+        v = self.sets.v_nm
+        u_co = min(max(float(gain @ error), -v), v)      # inactive on D (module docstring)
         u_ff = self._uref0
         u = u_bar + u_co
+        limit = self.config.torque_limit_nm
+        if abs(u) > limit:
+            self.actuator_clips += 1
+            u = math.copysign(limit, u)
         self.z_nominal = self.rti.predict(self.z_nominal, u_bar)
         return TnmpcStep(u=u, u_ff=u_ff, u_nm=u_bar - u_ff, u_co=u_co,
                          success=self.rti.success, recentred=recentred,

@@ -68,29 +68,53 @@ class ZonotopeTube:
         input_upper = self.input_limit_nm - self.v_nm - k_margin
         return TubeBounds(half, k_margin, state_upper, input_upper)
 
+    def supports(self, closed_loops: np.ndarray, directions: np.ndarray,
+                 steps: int) -> np.ndarray:
+        """h_{T_steps}(c) = max_l Σ_{m<steps} |cᵀ (A_cl^l)^m| w for each row c of
+        ``directions`` (the support function of the tube along c)."""
+        count, n, _ = closed_loops.shape
+        power = np.broadcast_to(np.eye(n), (count, n, n)).copy()
+        total = np.zeros((count, len(directions)))
+        for _ in range(steps):
+            total += np.abs(directions @ (power * self.w_half)).sum(axis=2)
+            power = closed_loops @ power
+        return total.max(axis=0)
+
 
 def casadi_tube(ancillary, tube: ZonotopeTube, constrained: tuple[int, ...], horizon: int):
     """The same propagation and tightening as a CasADi function of the scheduling state.
 
     tube(θ1) -> K (4), half (4, N+1), k_margin (N+1), u_upper (N), z_upper (ns·N) where
     u_upper_i bounds |ū_i| (uses T_i) and z_upper the constrained |z̄_{i+1}| (uses T_{i+1}),
-    stage-major. K interpolates the vertex gains with the weights AncillaryGain.gain uses.
+    stage-major. K interpolates the grid gains with the weights AncillaryGain.gain uses, and
+    the closed loops are those of the four vertex models of θ1's cell, as in
+    AncillaryGain.closed_loops.
     """
     import casadi as ca
 
-    from control_nodes.ancillary_gain import vertex_weights
+    from control_nodes.ancillary_gain import interpolation_weights
 
+    grid = ancillary.grid.pendulum_angle_rad
     theta1 = ca.SX.sym("theta1")
-    weights = ca.vertcat(*vertex_weights(ancillary.box, ca.fabs(theta1),
-                                         lambda x: ca.fmin(ca.fmax(x, 0.0), 1.0)))
-    gain = ca.mtimes(weights.T, ca.DM(ancillary.vertex_gains))          # 1 × 4
+    x = ca.fmin(ca.fmax(ca.fabs(theta1), grid[0]), grid[-1])
+    weights = ca.vertcat(*interpolation_weights(grid, ca.fabs(theta1), ca.fmin, ca.fmax))
+    gain = ca.mtimes(weights.T, ca.DM(ancillary.grid_gains))          # 1 × 4
+    last = ancillary.grid.cells - 1
+    in_cell = [(x >= grid[j]) * ((x < grid[j + 1]) if j < last else 1)
+               for j in range(ancillary.grid.cells)]
     n = 4
-    closed = [ca.DM(a) + ca.DM(b) @ gain for a, b in ancillary.vertices]
+    closed = []
+    for corner in range(4):        # the order of SchedulingGrid.cell_vertices
+        a = sum(in_cell[j] * ca.DM(ancillary.vertices[2 * j + corner][0])
+                for j in range(ancillary.grid.cells))
+        b = sum(in_cell[j] * ca.DM(ancillary.vertices[2 * j + corner][1])
+                for j in range(ancillary.grid.cells))
+        closed.append(a + b @ gain)
     w = ca.DM(tube.w_half)
-    powers = [ca.DM.eye(n) for _ in closed]
-    hull = [ca.DM.zeros(n) for _ in closed]
+    powers = [ca.SX.eye(n) for _ in closed]
+    hull = [ca.SX.zeros(n) for _ in closed]
     k_support = [0 for _ in closed]
-    half_cols, k_margin = [ca.DM.zeros(n)], [ca.DM(0.0)]
+    half_cols, k_margin = [ca.SX.zeros(n)], [ca.SX(0.0)]
     for _ in range(horizon):
         for l, acl in enumerate(closed):
             mapped = powers[l] @ ca.diag(w)

@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
-
 
 
 class ConfigError(ValueError):
@@ -61,7 +61,7 @@ class Section:
         """Is the (optional) key present?"""
         return key in self._data
 
-    def section(self, key: str) -> "Section":
+    def section(self, key: str) -> Section:
         child = Section(self._raw(key), self._source, f"{self._key(key)}.")
         self._children.append(child)
         return child

@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import os
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
 
@@ -48,7 +48,7 @@ def bags_dir() -> Path:
 
 def run_stamp(now: datetime | None = None) -> str:
     """The UTC time stamp in every run folder's name (``20261215T124349Z``)."""
-    return (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
+    return (now or datetime.now(UTC)).strftime("%Y%m%dT%H%M%SZ")
 
 
 def new_run_dir(name: str) -> Path:

@@ -27,7 +27,8 @@ its friction terms are missing. State z = [θ0, θ1, θ̇0, θ̇1], input u = τ
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -163,6 +164,7 @@ def linearize(p: PlantParams, z0: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
     f = casadi_rhs(p)
     z = ca.SX.sym("z", 4)
     u = ca.SX.sym("u", 1)
-    jac = ca.Function("furuta_jacobians", [z, u], [ca.jacobian(f(z, u), z), ca.jacobian(f(z, u), u)])
+    jac = ca.Function("furuta_jacobians", [z, u],
+                      [ca.jacobian(f(z, u), z), ca.jacobian(f(z, u), u)])
     a, b = jac(np.asarray(z0, dtype=float), u0)
     return np.array(a), np.array(b)

@@ -105,7 +105,7 @@ class PlantParams:
     def physics_steps_per_period(self) -> int:
         return round(self.physics_rate_hz / self.control_rate_hz)
 
-    def with_friction(self, arm_nms: float, pendulum_nms: float) -> "PlantParams":
+    def with_friction(self, arm_nms: float, pendulum_nms: float) -> PlantParams:
         """A copy with other viscous friction coefficients (e.g. zero, for energy checks)."""
         from dataclasses import replace
 

@@ -64,7 +64,8 @@ def describe(pid: int | str = "self") -> str:
             if policy in (os.SCHED_FIFO, os.SCHED_RR):
                 seen[f"{names[policy]} {os.sched_getparam(tid).sched_priority}"] += 1
             else:
-                seen[f"{names.get(policy, policy)} nice {os.getpriority(os.PRIO_PROCESS, tid)}"] += 1
+                seen[f"{names.get(policy, policy)} nice "
+                     f"{os.getpriority(os.PRIO_PROCESS, tid)}"] += 1
         except (ProcessLookupError, PermissionError):
             continue
     if not seen:

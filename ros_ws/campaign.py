@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from interfaces.paths import new_run_dir
@@ -80,13 +80,13 @@ def _parameters() -> str:
             f"T-NMPC: Ts = {t.nmpc.sample_time_s} s, N = {t.nmpc.horizon}, "
             f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal "
             f"{t.nmpc.terminal}, |τ0| ≤ {t.torque_limit_nm} N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, "
-            f"mass box {list(t.box.pendulum_mass_scale)}. LMPC: Ts = {lm.sample_time_s} s, "
+            f"mass box {list(t.grid.pendulum_mass_scale)}. LMPC: Ts = {lm.sample_time_s} s, "
             f"N = {lm.horizon}, Γ = {lm.gamma}. Swing-up: fuzzy (Table 2 completed), |τ0| ≤ 3 N·m.")
 
 
 def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
     lines = ["# Campaign report", "",
-             f"Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} from the bags in this "
+             f"Generated {datetime.now(UTC):%Y-%m-%d %H:%M UTC} from the bags in this "
              "folder (`furuta report` recomputes any row).", "",
              "| claim | paper | this run | |", "|---|---|---|---|"]
     def cell(text) -> str:       # a "|" inside a cell (|θ1|) would split the column

@@ -30,7 +30,8 @@ def run_check(timeout_s: float = 10.0) -> int:
     print(f"pybullet     {_version('pybullet')}")
     print(f"casadi       {casadi.__version__}")
     print(f"numpy        {_version('numpy')}")
-    print(f"discovery    ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}"
+    print(f"discovery    ROS_AUTOMATIC_DISCOVERY_RANGE="
+          f"{os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}"
           f" ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')}")
     context = rclpy.Context()
     try:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from interfaces.config import ConfigError
-from sim_node.sensors import EncoderReading, ImuReading, RtkReading
+from sim_node.sensors import EncoderReading, ImuReading
 
 BAD_VALUES = (math.nan, math.inf, -math.inf)
 

@@ -127,7 +127,8 @@ class ImuModel:
 
     def _walk(self) -> None:
         root_dt = math.sqrt(self.period_s)
-        self.gyro_bias += self.p.gyro_bias_walk_rad_s_sqrt_s * root_dt * self._rng.standard_normal(3)
+        self.gyro_bias += (self.p.gyro_bias_walk_rad_s_sqrt_s * root_dt
+                           * self._rng.standard_normal(3))
         self.accel_bias += (self.p.accel_bias_walk_m_s2_sqrt_s * root_dt
                             * self._rng.standard_normal(3))
         self.elapsed_s += self.period_s

@@ -6,8 +6,8 @@ bit. One call to ``advance_period`` applies the actuator's torque for one contro
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence, Union
 
 import numpy as np
 
@@ -16,8 +16,15 @@ from interfaces.units import NS_PER_S
 from sim_node.actuator import Actuator
 from sim_node.faults import DelayLine, FaultSettings, SensorFaults
 from sim_node.physics import PhysicsState, Push, PybulletPlant
-from sim_node.sensors import (EncoderModel, EncoderReading, ImuModel, ImuReading, RtkModel,
-                              RtkReading)
+from sim_node.sensors import (
+    EncoderModel,
+    EncoderReading,
+    ImuModel,
+    ImuReading,
+    RtkModel,
+    RtkReading,
+)
+
 
 @dataclass
 class TrueState:
@@ -26,7 +33,7 @@ class TrueState:
     effort_nm: np.ndarray
 
 
-Reading = Union[EncoderReading, ImuReading, RtkReading, TrueState]
+Reading = EncoderReading | ImuReading | RtkReading | TrueState
 
 
 @dataclass

@@ -7,9 +7,9 @@ import subprocess
 
 import pytest
 import yaml
+from test_graph import FURUTA, scenario_file
 
 from interfaces.paths import CONFIG_DIR
-from test_graph import FURUTA, scenario_file
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 
@@ -61,8 +61,8 @@ def test_controller_torque_limit_above_the_actuator_is_refused(tmp_path, ros_dom
     scenario = scenario_file(tmp_path, "s", initial_state=UPRIGHT, duration_s=1.0,
                              parameters={"tnmpc": {"tnmpc_file": str(bad)}})
     line = one_error_line(furuta_run(tmp_path, scenario, ros_domain))
-    assert str(bad) in line and "'constraints.torque_limit_nm' = 12.0 is outside the allowed range " \
-        "(0, 10]" in line, line
+    assert str(bad) in line and "'constraints.torque_limit_nm' = 12.0 is outside the allowed " \
+        "range (0, 10]" in line, line
 
 
 @pytest.mark.parametrize("values, expected", [

@@ -10,17 +10,17 @@ import time
 from pathlib import Path
 
 import pytest
+from graph_tools import make_plant, spin_until, start_plant
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from graph_tools import make_plant, spin_until, start_plant
 from interfaces.ros import contract as c
-from ros_ws.bag.reader import BagReader, repair
+from interfaces.ros.node import joint_state_cdr
 from ros_ws.bag.qos import profile_yaml
+from ros_ws.bag.reader import BagReader
 from ros_ws.bag.recorder import RecorderNode
 from ros_ws.bag.writer import BagWriter
-from interfaces.ros.node import joint_state_cdr
 
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.analysis.closed_loop import count_swings, in_zone, simulate_closed_loop
 from control_nodes.analysis.evaluation import push_test, tube_monte_carlo
-from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.analysis.min_time_swing_up import solve_min_time_swing_up
+from control_nodes.ancillary_gain import scaled_plant
+from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation
 from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
@@ -173,7 +173,7 @@ def test_terminal_weight_lqr_needed_at_n20(plant_params):
         c = TubeNmpc(plant_params, replace(cfg, nmpc=replace(cfg.nmpc, terminal=terminal)),
                      compiled=False)
         c.reset(0.0, np.array([0.0, 0.3, 0.0, 0.0]))
-        traj = simulate_closed_loop(lambda t, z: c.step(t, z).u, plant_params,
+        traj = simulate_closed_loop(lambda t, z, c=c: c.step(t, z).u, plant_params,
                                     [0.0, 0.3, 0.0, 0.0], 4.0, 0.01)
         results[terminal] = np.abs(traj.z[-1, 1])
     assert results["lqr"] < 0.01

@@ -5,26 +5,23 @@ that the fault left its trace in the bag (mode, diagnostics, counters).
 """
 from __future__ import annotations
 
-import math
 import os
 import threading
-import time
 
 import numpy as np
-import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from test_graph import scenario_file
 
+from interfaces.ros import contract as c
 from interfaces.ros.node import joint_state_cdr, torque_cdr
 from interfaces.units import ns_from_stamp
-from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader, repair
 from ros_ws.bag.recorder import serialized_stamp_ns
 from ros_ws.launcher import run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
-from test_graph import scenario_file
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 
@@ -111,7 +108,8 @@ class Intruder(Node):
         self.commands = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
         self.sim_ns = 0
         self.create_subscription(c.CLOCK.type, c.CLOCK.name,
-                                 lambda m: setattr(self, "sim_ns", ns_from_stamp(m.clock)), c.CLOCK.qos)
+                                 lambda m: setattr(self, "sim_ns", ns_from_stamp(m.clock)),
+                                 c.CLOCK.qos)
         self.sent = 0
 
     def send(self) -> None:

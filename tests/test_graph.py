@@ -9,15 +9,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
+from graph_tools import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
-from graph_tools import spin_until
 from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader
 from ros_ws.launcher import run
@@ -46,7 +45,8 @@ def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
 def test_swing_up_from_rest_and_balance(tmp_path):
     m = run_scenario(tmp_path, "swing_up", duration_s=6.0)
     print(f"\ngraph swing-up: {m['swing_up_time_s']} s, {m['swings']} reversals, "
-          f"RTF {m['real_time_factor']:.2f}, latency p99 {m['sensor_to_command_latency_ms_p99']:.1f} ms")
+          f"RTF {m['real_time_factor']:.2f}, "
+          f"latency p99 {m['sensor_to_command_latency_ms_p99']:.1f} ms")
     assert m["swing_up_time_s"] is not None and m["swing_up_time_s"] < 3.0
     assert m["recovered"] and m["constraint_violations"] == 0
     assert m["swing_up_reactivations"] == 0 and m["safe_actions"] == 0
@@ -106,7 +106,7 @@ def test_stale_estimate_triggers_the_safe_action(ros_context):
     assert spin_until(executor, lambda: bool(commands), 5.0)
     elapsed = time.monotonic() - start
     assert commands[0].effort[0] == 0.0
-    assert commands[0].header.stamp.sec == 2           # the command for the period the plant waits on
+    assert commands[0].header.stamp.sec == 2  # the command for the period the plant waits on
     assert spin_until(executor, lambda: "safe" in modes, 2.0)
     assert elapsed < 1.0
     sup.destroy_node()
@@ -117,8 +117,8 @@ def test_a_period_waiting_on_a_controller_found_dead_is_decided_at_once(ros_cont
     """Real time: the next period's estimate and proposals are in while the supervisor still
     waits for the dead stabiliser's answer to this one. Once the timeout decides this period
     (on the fallback), the next is decided at once, not after a timeout of its own."""
-    from interfaces.ros.node import joint_state_cdr, torque_cdr
     from control_nodes.ros.supervisor_node import SupervisorNode
+    from interfaces.ros.node import joint_state_cdr, torque_cdr
 
     timeout_s = 0.2
     sup = SupervisorNode(context=ros_context, parameter_overrides=[

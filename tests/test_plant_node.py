@@ -5,18 +5,16 @@ import math
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
+from graph_tools import Collector, run_plant, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from graph_tools import Collector, run_plant, spin_until
 from interfaces.ros import contract as c
-from interfaces.ros.node import stamp_msg
 from interfaces.units import ns_from_stamp
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
@@ -121,7 +119,8 @@ class Commander(Node):
 
 def applied_torques(col):
     """(stamp_s, torque applied over the period ending at that stamp) from the true state."""
-    return [(ns_from_stamp(m.header.stamp) / 1e9, m.effort[0]) for m in col.messages[c.TRUE_STATE.name]]
+    return [(ns_from_stamp(m.header.stamp) / 1e9, m.effort[0])
+            for m in col.messages[c.TRUE_STATE.name]]
 
 
 def test_command_watchdog_zeroes_torque(ros_context, plant_params):

@@ -14,8 +14,8 @@ import textwrap
 
 import pytest
 
-from interfaces.scheduling import describe, set_fifo
 from interfaces.ros.contract import LOOP_NODES
+from interfaces.scheduling import describe, set_fifo
 from ros_ws.scenario import load_scenario, run_parameters
 
 THREADED_SLEEPER = textwrap.dedent("""
@@ -122,8 +122,8 @@ def test_a_node_refuses_a_bad_priority_parameter(ros_context):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from interfaces.ros import node as common
     from interfaces.config import ConfigError
+    from interfaces.ros import node as common
 
     node = Node("rt_probe", context=ros_context,
                 parameter_overrides=[Parameter("realtime_priority", value=150)])
@@ -151,9 +151,10 @@ def test_the_cli_refuses_a_misplaced_or_bad_priority(tmp_path, argv, message):
 def test_the_launcher_records_what_each_node_got(tmp_path):
     """A short real-time run: the loop's nodes at SCHED_FIFO (or the launcher says why not),
     the recorder niced; the pendulum stays up and no period goes without its command."""
+    from test_graph import scenario_file
+
     from ros_ws.launcher import run
     from ros_ws.report import write_report
-    from test_graph import scenario_file
 
     scenario = load_scenario(scenario_file(tmp_path, "rt", initial_state=[0.0, 0.05, 0.0, 0.0],
                                            duration_s=3.0))

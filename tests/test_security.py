@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from graph_tools import make_plant, spin_until
 from rclpy.node import Node
 
-from graph_tools import make_plant, spin_until
-from interfaces.ros import contract as c
 from interfaces.config import ConfigError
+from interfaces.ros import contract as c
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
 from ros_ws.launcher import Graph, Network
 from ros_ws.scenario import load_scenario

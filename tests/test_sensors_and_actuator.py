@@ -10,8 +10,14 @@ import pytest
 from interfaces.plant_model import bar_point_world
 from sim_node.actuator import Actuator
 from sim_node.physics import PybulletPlant
-from sim_node.sensors import (EncoderModel, ImuModel, RtkModel, bar_orientation, imu_kinematics,
-                              quat_multiply)
+from sim_node.sensors import (
+    EncoderModel,
+    ImuModel,
+    RtkModel,
+    bar_orientation,
+    imu_kinematics,
+    quat_multiply,
+)
 
 SAMPLES = 20000
 REL_TOL = 0.10
@@ -31,7 +37,8 @@ def test_encoder_quantisation_and_differenced_velocity(plant_params):
     assert within(errors.std(), res / math.sqrt(12))          # uniform quantisation error
     a = enc.measure(np.array([0.0, 0.0]), 0.0).position_rad
     b = enc.measure(np.array([0.1, -0.2]), 0.0)
-    np.testing.assert_allclose(b.velocity_rad_s, (b.position_rad - a) * plant_params.encoder.rate_hz)
+    np.testing.assert_allclose(b.velocity_rad_s,
+                               (b.position_rad - a) * plant_params.encoder.rate_hz)
 
 
 def test_encoder_effort_noise(plant_params):
@@ -73,7 +80,8 @@ def test_imu_bias_random_walk_and_honest_variance(plant_params):
         reading = imu.measure(np.zeros(4), np.zeros(2))
         biases.append(imu.gyro_bias.copy())
     steps = np.diff(np.array(biases), axis=0)
-    expected = plant_params.imu.gyro_bias_walk_rad_s_sqrt_s * math.sqrt(1 / plant_params.imu.rate_hz)
+    expected = (plant_params.imu.gyro_bias_walk_rad_s_sqrt_s
+                * math.sqrt(1 / plant_params.imu.rate_hz))
     assert within(steps.std(), expected)
     p = plant_params.imu
     elapsed = (SAMPLES - 1) / p.rate_hz

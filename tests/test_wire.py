@@ -9,8 +9,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from interfaces.ros.node import stamp_msg
 from interfaces import wire
+from interfaces.ros.node import stamp_msg
 
 RNG = random.Random(7)
 
@@ -137,9 +137,9 @@ def test_a_node_drops_a_malformed_message_counts_it_and_goes_on(ros_context):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    from interfaces.ros.node import joint_state_cdr
     from control_nodes.ros.controller_node import SwingUpNode
     from interfaces.ros import contract as c
+    from interfaces.ros.node import joint_state_cdr
 
     node = SwingUpNode(context=ros_context)
     probe = Node("probe", context=ros_context)

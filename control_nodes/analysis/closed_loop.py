@@ -7,8 +7,8 @@ disturbance, and pushes on the pendulum tip.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 

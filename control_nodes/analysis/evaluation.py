@@ -5,11 +5,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.analysis.closed_loop import TipPush, Trajectory, simulate_closed_loop
+from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.tnmpc import TubeNmpc
 from interfaces.plant_params import PlantParams
-
 
 VIOLATION_TOLERANCE = 1e-6   # round-off on a bound that is exactly reached is not a violation
 
@@ -48,7 +47,8 @@ def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: 
         before = controller.recentre_count
         traj = simulate_closed_loop(lambda t, z: controller.step(t, z).u, true_plant, z0,
                                     duration_s, controller.ts,
-                                    disturbance=lambda k: noise[k] * cfg.disturbance_half)
+                                    disturbance=lambda k, noise=noise: (
+                                        noise[k] * cfg.disturbance_half))
         worst = {"arm_rate": np.abs(traj.z[:, 2]).max(), "torque": np.abs(traj.u).max()}
         for key, value in worst.items():
             result.worst[key] = max(result.worst[key], float(value))

@@ -21,8 +21,14 @@ from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.paths import LMPC_FILE, SWING_UP_FILE, TNMPC_FILE
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
-from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics, run_node,
-                                 subscribe_decoded, torque_cdr)
+from interfaces.ros.node import (
+    SpinParameters,
+    declare_settings,
+    diagnostics,
+    run_node,
+    subscribe_decoded,
+    torque_cdr,
+)
 from interfaces.scheduling import set_fifo
 from interfaces.settings import setting
 from interfaces.units import wrap_angle

@@ -19,12 +19,18 @@ from rclpy.node import Node
 
 from control_nodes.estimator import EstimatorSettings, StateEstimator
 from control_nodes.period_sync import PeriodSync
-from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics,
-                                 joint_state_cdr, run_node, subscribe_decoded)
-from interfaces.settings import setting
-from interfaces.ros import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import PlantFileSetting, load_plant_params
+from interfaces.ros import contract as c
+from interfaces.ros.node import (
+    SpinParameters,
+    declare_settings,
+    diagnostics,
+    joint_state_cdr,
+    run_node,
+    subscribe_decoded,
+)
+from interfaces.settings import setting
 from interfaces.units import ns_from_stamp
 from interfaces.wire import ImuData, JointStateData, decode_clock, decode_imu, decode_joint_state
 
@@ -89,7 +95,8 @@ class EstimatorNode(Node):
                           lambda m: self._on_sample("encoder", m, encoder_values, m.stamp_ns))
         self.create_subscription(c.RTK.type, c.RTK.name,
                                  lambda m: self._on_sample("rtk", m, rtk_values,
-                                                           ns_from_stamp(m.header.stamp)), c.RTK.qos)
+                                                           ns_from_stamp(m.header.stamp)),
+                                 c.RTK.qos)
         subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
         from rclpy.clock import Clock, ClockType
 

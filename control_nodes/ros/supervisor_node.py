@@ -18,13 +18,19 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from interfaces.config import ConfigError
-from interfaces.ros.node import (SpinParameters, declare_settings, diagnostics, run_node,
-                                 subscribe_decoded, torque_cdr)
-from interfaces.settings import setting
 from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
-from interfaces.ros import contract as c
+from interfaces.config import ConfigError
 from interfaces.plant_params import PlantFileSetting, load_plant_params
+from interfaces.ros import contract as c
+from interfaces.ros.node import (
+    SpinParameters,
+    declare_settings,
+    diagnostics,
+    run_node,
+    subscribe_decoded,
+    torque_cdr,
+)
+from interfaces.settings import setting
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 import dataclasses
 import signal
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import rclpy
 import rclpy.exceptions
@@ -14,12 +15,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from interfaces.scheduling import MAX_PRIORITY, set_fifo
-from interfaces.ros import contract as c
-from interfaces import wire
-from interfaces import settings
+from interfaces import settings, wire
 from interfaces.config import ConfigError
-from interfaces.units import NS_PER_S, ns_from_stamp
+from interfaces.ros import contract as c
+from interfaces.scheduling import MAX_PRIORITY, set_fifo
+from interfaces.units import NS_PER_S
 
 PARAMETER_ERRORS = (rclpy.exceptions.InvalidParameterTypeException,
                     rclpy.exceptions.InvalidParameterValueException,

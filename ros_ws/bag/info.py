@@ -17,7 +17,7 @@ def bag_info(path: str | Path) -> str:
     meta = metadata(reader.path.parent)
     lines = [f"Files:             {reader.path.name}",
              f"Bag size:          {reader.path.stat().st_size / 1024:.1f} KiB",
-             f"Storage id:        mcap",
+             "Storage id:        mcap",
              f"Duration:          {duration_s:.3f} s",
              f"Start:             {first / 1e9:.3f} s",
              f"Messages:          {sum(counts.values())}",

@@ -8,9 +8,9 @@ naming the file and the problem.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 import yaml
 from mcap.exceptions import McapError

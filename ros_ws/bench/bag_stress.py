@@ -12,8 +12,8 @@ import rclpy
 from rclpy.node import Node
 
 from interfaces.ros import contract as c
-from interfaces.ros_env import configure_environment
 from interfaces.ros.node import joint_state_cdr
+from interfaces.ros_env import configure_environment
 from sim_node.ros.messages import imu_cdr, rtk_msg
 from sim_node.sensors import ImuReading, RtkReading
 

@@ -47,11 +47,12 @@ def _throughput(rate: int, tmp: Path) -> tuple[bool, float, int]:
 
 def _replay_accuracy(tmp: Path) -> float:
 
+    import rclpy
+
+    from interfaces.ros.node import joint_state_cdr
     from ros_ws.bag.player import PlayerNode
     from ros_ws.bag.reader import BagReader as Reader
     from ros_ws.bag.writer import BagWriter
-    from interfaces.ros.node import joint_state_cdr
-    import rclpy
 
     writer = BagWriter(tmp / "replay")
     writer.add_topic("/sensors/joint_states", "sensor_msgs/msg/JointState", "")

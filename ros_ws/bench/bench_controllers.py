@@ -5,7 +5,8 @@ For the T-NMPC it times the feedback phase (estimate in, torque out) and the who
 (feedback + preparation); the nominal RTI alone; the LMPC and the fuzzy swing-up; and, in the
 same run on the same states, the same OCP solved fully by IPOPT, warm-started from its previous
 solution, over the very states the T-NMPC's nominal model visited (a second pass, so neither
-solver runs with the other's data in the caches). Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
+solver runs with the other's data in the caches).
+Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
 median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians).
 """
 from __future__ import annotations
@@ -148,7 +149,8 @@ def bench_simple(plant) -> dict:
     lmpc = LinearMpc(plant, load_lmpc_design(plant))
     fuzzy, _ = load_swing_up(plant)
     out = {}
-    for name, fn in (("lmpc", lambda t, z: lmpc.torque(t, z)), ("fuzzy", lambda t, z: fuzzy.torque(z))):
+    for name, fn in (("lmpc", lambda t, z: lmpc.torque(t, z)),
+                     ("fuzzy", lambda t, z: fuzzy.torque(z))):
         times = []
 
         def timed(t, z, fn=fn, times=times):

@@ -16,10 +16,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ros_ws.bench.verdict import verdict
 from ros_ws.launcher import REALTIME_PRIORITY, run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
-from ros_ws.bench.verdict import verdict
 
 
 def _loop_scheduling(run_dir: Path) -> str:

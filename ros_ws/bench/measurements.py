@@ -13,7 +13,7 @@ import platform
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
@@ -50,7 +50,7 @@ def run_benchmark(name: str, extra: list[str]) -> tuple[int, str, float]:
 
 def write(path: Path, benchmarks: list[str]) -> int:
     """Run ``benchmarks`` and write the file; 1 if any missed a target."""
-    now = datetime.now(timezone.utc)
+    now = datetime.now(UTC)
     lines = ["# Measurements", "",
              f"Generated {now:%Y-%m-%d %H:%M} UTC by `furuta measurements` (do not edit: run it "
              "again). Every benchmark exits non-zero when it misses a target.", "",

@@ -19,8 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ros_ws.bench.verdict import verdict
 from interfaces.ros import contract as c
+from interfaces.units import wrap_angle
+from ros_ws.bench.verdict import verdict
 from ros_ws.launcher import run
 from ros_ws.scenario import TipPushSpec, load_scenario
 
@@ -114,8 +115,6 @@ def _safe_actions(bag_dir: Path) -> int:
 
 
 def _final_theta1(bag_dir: Path) -> float:
-    import math
-
     from rclpy.serialization import deserialize_message
 
     from ros_ws.bag.reader import BagReader

@@ -16,19 +16,22 @@ constraints:                        # the original sets Z and U (Table 1 and our
   arm_rate_limit_rad_s: 15.0        # theta0 itself is a continuous joint: Table 1's [-pi, pi]
                                     # is the range it is written in, not a stop
 
-ancillary:                          # the LMI (17)-(18) over the parameter box
-  pendulum_angle_range_rad: [0.0, 0.3]    # |theta1|, scheduling parameter (measured)
+ancillary:                          # the LMI (17)-(18) over the scheduling grid (ancillary_gain)
+  pendulum_angle_grid_rad: [0.0, 0.15, 0.3, 0.45, 0.6, 0.75]   # |theta1| (scheduled, measured):
+                                          # up to past the supervisor's release angle (0.7)
   pendulum_mass_scale_range: [0.97, 1.03] # model mismatch (not measured)
-  q_lqr: [0.01, 0.2, 0.005, 0.005]        # Q_LQR (per sample)
+  q_lqr: [0.01, 0.2, 0.005, 0.005]        # Q of condition (15) (per sample)
   r_lqr: 0.01
   input_budget_nm: 3.0                    # |K e| <= budget on the ellipsoid e'Pe <= 1
+  design_margin: 1.0e-4                   # the LMI uses Q + margin*I: (15) for Q with room
 
 tube:
-  # W_e = the random disturbance below + the model mismatch over the parameter box, computed at
-  # start-up as max |F_true - F_nominal| over the operating region and |u| <= torque limit.
+  # W_e = the random disturbance below + the model mismatch over the certified region (|theta1|
+  # up to the grid's end, |dtheta0| up to the arm-rate constraint, |dtheta1| up to the bound
+  # below) and |u| <= torque limit, computed at start-up.
   disturbance_half_widths: [2.0e-5, 2.0e-5, 2.0e-3, 4.0e-3]
-  mismatch_region: [0.3, 4.0, 3.0]            # |theta1| rad, |dtheta0| rad/s, |dtheta1| rad/s
-  # The tube restarts at {0} every sample (23), so D and V must cover what earlier samples left:
-  # D = T_inf + the estimate's error, V = max |K e| over T_inf + a torque reserve.
+  pendulum_rate_bound_rad_s: 6.0
+  # D = T_inf + the estimate's error (what the error is allowed to be without a re-centre),
+  # V = max |K e| over D + a torque reserve.
   estimate_half_widths: [0.002, 0.002, 0.05, 0.05]
   input_reserve_nm: 0.2

@@ -10,22 +10,26 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from std_srvs.srv import Trigger
-from geometry_msgs.msg import WrenchStamped
 
-from interfaces.ros.node import (SpinParameters, declare_settings, joint_state_cdr, stamp_msg,
-                                 subscribe_decoded)
-from interfaces.settings import setting
-from interfaces.ros import contract as c
 from interfaces.config import ConfigError
 from interfaces.plant_params import PlantFileSetting, load_plant_params
+from interfaces.ros import contract as c
+from interfaces.ros.node import (
+    SpinParameters,
+    declare_settings,
+    joint_state_cdr,
+    stamp_msg,
+    subscribe_decoded,
+)
+from interfaces.settings import setting
 from interfaces.units import NS_PER_S
 from interfaces.wire import JointStateData, decode_joint_state, encode_clock
 from sim_node.faults import FaultSettings
@@ -280,14 +284,15 @@ class PlantNode(Node):
 
     def _publish_diagnostics(self) -> None:
         counters = self.sim.actuator.counters
-        values = {**vars(counters), **vars(self.sim.faults.counters), "sim_time_s": f"{self.sim.now_s:.3f}",
+        values = {**vars(counters), **vars(self.sim.faults.counters),
+                  "sim_time_s": f"{self.sim.now_s:.3f}",
                   "lockstep_timeouts": self.lockstep_timeouts,
                   "real_time_factor": f"{self.real_time_factor:.2f}",
                   "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",
                   "pushes": len(self.sim.pushes), "missed_periods": self.missed_periods,
                   "latency_ms_p50": f"{self.latencies.percentile(50):.3f}",
-                  "latency_ms_p99": f"{self.latencies.percentile(99):.3f}", "periods": self.sim.step_index
-                  // self.sim.steps_per_period}
+                  "latency_ms_p99": f"{self.latencies.percentile(99):.3f}",
+                  "periods": self.sim.step_index // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)
         publishers = self.count_publishers(c.COMMAND.name)

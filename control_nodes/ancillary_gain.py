@@ -230,6 +230,10 @@ def design_ancillary_gain(plant: PlantParams, grid: SchedulingGrid, ts: float, q
             data = np.load(path)
             return AncillaryGain(data["p"], data["gains"], vertices, grid)
     p, gains = solve_lmi(vertices, grid, q, r, input_budget_nm, design_margin)
+    margins = AncillaryGain(p, gains, vertices, grid).vertex_pair_margins(q, r)
+    if margins.min() < 0.0:        # the solver's tolerance ate the design margin
+        raise RuntimeError(f"the ancillary-gain LMI's solution misses (15) by {margins.min():.2e}:"
+                           " raise ancillary.design_margin")
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

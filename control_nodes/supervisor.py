@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 from interfaces.settings import setting
 from interfaces.units import wrap_angle
 
 
-class Mode(str, Enum):
+class Mode(StrEnum):
     SWING_UP = "swing_up"
     STABILIZE = "stabilize"
     FALLBACK = "fallback"

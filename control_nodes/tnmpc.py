@@ -34,8 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from control_nodes.ancillary_gain import (AncillaryGain, SchedulingGrid,
-                                         design_ancillary_gain, scaled_plant)
+from control_nodes.ancillary_gain import (
+    AncillaryGain,
+    SchedulingGrid,
+    design_ancillary_gain,
+    scaled_plant,
+)
 from control_nodes.codegen import compile_functions
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
@@ -135,7 +139,7 @@ class CertifiedRegion:
     mass_scale: tuple[float, float]
 
     @classmethod
-    def of(cls, config: TnmpcConfig) -> "CertifiedRegion":
+    def of(cls, config: TnmpcConfig) -> CertifiedRegion:
         g = config.grid.pendulum_angle_rad
         return cls((g[0], g[-1]), (0.0, float(config.state_limits[2])),
                    (0.0, config.pendulum_rate_bound_rad_s), config.grid.pendulum_mass_scale)

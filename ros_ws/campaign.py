@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import math
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -26,45 +25,85 @@ def _fmt(value, digits: int = 2) -> str:
     return str(value)
 
 
-def _rows(m: dict[str, dict]) -> list[tuple[str, str, str, str]]:
-    """(claim, paper, ours, verdict) per paper claim."""
+MATCHES, ORDERING, BETTER, DIFFERS = "matches", "same ordering", "better than the paper", "differs"
+TNMPC_SCENARIOS = ("swing_up", "swing_up_push_inside", "swing_up_push_outside",
+                   "stabilize_tnmpc", "tracking_tnmpc")
+
+
+def _lower(ours: float | None, paper: float, unit: str, digits: int = 2) -> str:
+    """A metric where less is better: better than the paper, or differs (ours / paper)."""
+    if ours is None:
+        return f"{DIFFERS} (not measured)"
+    return BETTER if ours < paper else f"{DIFFERS} ({_fmt(ours, digits)} / {paper} {unit})"
+
+
+def _ordering(tnmpc: float | None, lmpc: float | None) -> str:
+    if tnmpc is None or lmpc is None:
+        return f"{DIFFERS} (not measured)"
+    return ORDERING if tnmpc < lmpc else f"{DIFFERS} (T-NMPC {_fmt(tnmpc, 3)} ≥ LMPC " \
+        f"{_fmt(lmpc, 3)})"
+
+
+def _bound(value: float | None, bound: float, unit: str) -> str:
+    return f"{MATCHES} (≤ {bound} {unit})" if value is not None and value <= bound else \
+        f"{DIFFERS} ({_fmt(value)} / ≤ {bound} {unit})"
+
+
+def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
+    """(claim, paper, ours, verdict) per paper claim. A verdict is one of: matches (within the
+    tolerance it states), same ordering (T-NMPC vs LMPC as in the paper, absolute values not
+    compared: the paper's push is unknown), better than the paper, differs (ours / paper)."""
     su, pin, pout = m["swing_up"], m["swing_up_push_inside"], m["swing_up_push_outside"]
     tn, lm = m["stabilize_tnmpc"], m["stabilize_lmpc"]
     ttn, tlm = m["tracking_tnmpc"], m["tracking_lmpc"]
-    bound = 0.577
-    rows = [
-        ("6.1 swing-up time from rest", "7.5 s",
-         f"{_fmt(su['swing_up_time_s'])} s ({_fmt((su['swing_up_time_s'] or math.nan) / bound)}x "
-         f"the 0.577 s minimum-time bound)",
-         su["swing_up_time_s"] is not None and su["swing_up_time_s"] < 7.5),
+    tnmpc_violations = {name: m[name]["constraint_violations"] for name in TNMPC_SCENARIOS
+                        if name in m}
+    return [
+        ("6.1 swing-up time from rest (to the first hand-over)", "7.5 s",
+         f"{_fmt(su['swing_up_time_s'])} s", _lower(su["swing_up_time_s"], 7.5, "s")),
         ("6.1 oscillations before capture", "≈ 4", f"{_fmt(su['swings'])} swing reversals",
-         su["swings"] is not None and su["swings"] <= 4),
-        ("6.1 push inside the zone (t = 30 s)", "no swing-up re-activation",
+         _lower(su["swings"], 4, "")),
+        ("6.1 push inside the zone", "no swing-up re-activation",
          f"{pin['swing_up_reactivations']} re-activations, max |θ1| "
          f"{_fmt(pin['max_abs_e_theta1_rad'])} rad",
-         pin["swing_up_reactivations"] == 0 and pin["recovered"]),
+         MATCHES if pin["swing_up_reactivations"] == 0 and pin["recovered"] else DIFFERS),
         ("6.1 push out of the zone", "swing-up re-activates and recovers",
          f"{pout['swing_up_reactivations']} re-activation(s), recovered: "
          f"{_fmt(pout['recovered'])}",
-         pout["swing_up_reactivations"] >= 1 and pout["recovered"]),
-        ("6.2 max |e_θ1| after the push, T-NMPC vs LMPC", "1.10 vs 1.55 rad",
+         MATCHES if pout["swing_up_reactivations"] >= 1 and pout["recovered"] else DIFFERS),
+        (f"6.2 max |e_θ1| after a {push_n} N push, T-NMPC vs LMPC", "1.10 vs 1.55 rad",
          f"{_fmt(tn['max_abs_e_theta1_rad'], 3)} vs {_fmt(lm['max_abs_e_theta1_rad'], 3)} rad",
-         (tn["max_abs_e_theta1_rad"] or 9) < (lm["max_abs_e_theta1_rad"] or 0)),
-        ("6.2 max |e_θ̇1| after the push, T-NMPC vs LMPC", "1.26 vs 1.56 rad/s",
-         f"{_fmt(tn['max_abs_e_dtheta1_rad_s'], 3)} vs {_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s",
-         (tn["max_abs_e_dtheta1_rad_s"] or 9) < (lm["max_abs_e_dtheta1_rad_s"] or 0)),
-        ("6.2 constraints met", "yes",
-         f"violations: T-NMPC {tn['constraint_violations']}, LMPC {lm['constraint_violations']}",
-         tn["constraint_violations"] == 0),
-        ("6.3 T-NMPC tracking: max |θ1| (after 0.5 s)", "≤ 2.5°", f"{_fmt(ttn['max_abs_theta1_deg'])}°",
-         (ttn["max_abs_theta1_deg"] or 99) <= 2.5),
-        ("6.3 T-NMPC tracking: max |θ̇1| (after 0.5 s)", "≈ ≤ 5°/s", f"{_fmt(ttn['max_abs_dtheta1_deg_s'])}°/s",
-         (ttn["max_abs_dtheta1_deg_s"] or 99) <= 5.0),
-        ("6.3 arm tracking error (after 0.5 s), T-NMPC vs LMPC", "LMPC with visible error",
-         f"{_fmt(ttn['max_abs_tracking_error_deg'])}° vs {_fmt(tlm['max_abs_tracking_error_deg'])}°",
-         (ttn["max_abs_tracking_error_deg"] or 99) < (tlm["max_abs_tracking_error_deg"] or 0)),
+         _ordering(tn["max_abs_e_theta1_rad"], lm["max_abs_e_theta1_rad"])),
+        (f"6.2 max |e_θ̇1| after a {push_n} N push, T-NMPC vs LMPC", "1.26 vs 1.56 rad/s",
+         f"{_fmt(tn['max_abs_e_dtheta1_rad_s'], 3)} vs "
+         f"{_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s",
+         _ordering(tn["max_abs_e_dtheta1_rad_s"], lm["max_abs_e_dtheta1_rad_s"])),
+        ("6.2 constraints met (|θ̇0| ≤ limit, torque requests ≤ limit)", "yes",
+         f"T-NMPC: {tn['arm_rate_violations']} arm-rate samples over, "
+         f"{tn['torque_requests_over_limit']} torque requests over; LMPC: "
+         f"{lm['arm_rate_violations']} arm-rate samples over, "
+         f"{lm['torque_requests_over_limit']} torque requests over",
+         MATCHES + " (T-NMPC)" if tn["constraint_violations"] == 0 else DIFFERS),
+        ("T-NMPC constraint violations in every scenario it runs in", "none",
+         ", ".join(f"{k} {v}" for k, v in tnmpc_violations.items()),
+         MATCHES if not any(tnmpc_violations.values()) else DIFFERS),
+        ("6.3 T-NMPC tracking: max |θ1|, whole run", "≤ 2.5°",
+         f"{_fmt(ttn['max_abs_theta1_deg_whole_run'])}°",
+         _bound(ttn["max_abs_theta1_deg_whole_run"], 2.5, "°")),
+        ("6.3 T-NMPC tracking: max |θ1|, after the first 0.5 s", "≤ 2.5°",
+         f"{_fmt(ttn['max_abs_theta1_deg'])}°", _bound(ttn["max_abs_theta1_deg"], 2.5, "°")),
+        ("6.3 T-NMPC tracking: max |θ̇1|, whole run", "≈ ≤ 5°/s",
+         f"{_fmt(ttn['max_abs_dtheta1_deg_s_whole_run'])}°/s",
+         _bound(ttn["max_abs_dtheta1_deg_s_whole_run"], 5.0, "°/s")),
+        ("6.3 T-NMPC tracking: max |θ̇1|, after the first 0.5 s", "≈ ≤ 5°/s",
+         f"{_fmt(ttn['max_abs_dtheta1_deg_s'])}°/s",
+         _bound(ttn["max_abs_dtheta1_deg_s"], 5.0, "°/s")),
+        ("6.3 arm tracking error after the first 0.5 s, T-NMPC vs LMPC",
+         "LMPC with visible error",
+         f"{_fmt(ttn['max_abs_tracking_error_deg'])}° vs "
+         f"{_fmt(tlm['max_abs_tracking_error_deg'])}°",
+         _ordering(ttn["max_abs_tracking_error_deg"], tlm["max_abs_tracking_error_deg"])),
     ]
-    return [(a, b, c_, "reproduced" if ok else "NOT reproduced") for a, b, c_, ok in rows]
 
 
 def _parameters() -> str:
@@ -76,7 +115,9 @@ def _parameters() -> str:
     t = load_tnmpc_config(p)
     lm = load_lmpc_design(p)
     return (f"Plant: Table 1, physics {p.physics_rate_hz:g} Hz, control {p.control_rate_hz:g} Hz, "
-            f"push {p.push_force_n} N × {p.push_duration_s} s on the tip (6.2). "
+            f"6.2 push {p.push_force_n} N × {p.push_duration_s} s on the tip, the same for "
+            f"both stabilisers: half the smaller of their push margins on the model "
+            f"(`furuta margins`), rounded down to 0.1 N. "
             f"T-NMPC: Ts = {t.nmpc.sample_time_s} s, N = {t.nmpc.horizon}, "
             f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal "
             f"{t.nmpc.terminal}, |τ0| ≤ {t.torque_limit_nm} N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, "
@@ -88,11 +129,20 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
     lines = ["# Campaign report", "",
              f"Generated {datetime.now(UTC):%Y-%m-%d %H:%M UTC} from the bags in this "
              "folder (`furuta report` recomputes any row).", "",
-             "| claim | paper | this run | |", "|---|---|---|---|"]
+             "Verdicts: *matches* (within the tolerance stated), *same ordering* (T-NMPC vs "
+             "LMPC as in the paper; the paper's push is not given, so absolute values are not "
+             "compared), *better than the paper*, *differs* (ours / paper).", "",
+             "| claim | paper | this run | verdict |", "|---|---|---|---|"]
     def cell(text) -> str:       # a "|" inside a cell (|θ1|) would split the column
         return str(text).replace("|", "\\|")
 
-    lines += [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {d} |" for a, b, c_, d in _rows(metrics)]
+    pushes = {metrics[k].get("push_force_n") for k in ("stabilize_tnmpc", "stabilize_lmpc")}
+    if len(pushes) != 1:
+        raise ValueError(f"the 6.2 scenarios push differently ({sorted(map(str, pushes))}): "
+                         "the comparison needs the same push")
+    push_n = pushes.pop()
+    lines += [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {cell(d)} |"
+              for a, b, c_, d in _rows(metrics, push_n)]
     rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]
     lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
            if m.get("sensor_to_command_latency_ms_p99")]
@@ -103,8 +153,9 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
               "solve µs p50/p99 | RTF |", "|---|---|---|---|---|---|---|---|"]
     for name, m in metrics.items():
         lines.append(f"| [{name}]({name}/figure.png) | {_fmt(m['swing_up_time_s'])} | "
-                     f"{_fmt(m['max_abs_e_theta1_rad'], 3)} | {_fmt(m['max_abs_e_dtheta1_rad_s'], 3)}"
-                     f" | {m['mode_switches']} | {m['constraint_violations']} | "
+                     f"{_fmt(m['max_abs_e_theta1_rad'], 3)} | "
+                     f"{_fmt(m['max_abs_e_dtheta1_rad_s'], 3)} | {m['mode_switches']} | "
+                     f"{m['constraint_violations']} | "
                      f"{_fmt(m['solve_time_us_p50'], 0)}/{_fmt(m['solve_time_us_p99'], 0)} | "
                      f"{_fmt(m['real_time_factor'])} |")
     path = out / "report.md"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -44,6 +45,25 @@ def _measurements(args: argparse.Namespace) -> int:
     from ros_ws.bench import measurements
 
     return measurements.write(Path(args.out), args.only or list(measurements.BENCHMARKS))
+
+
+def _certify(args: argparse.Namespace) -> int:
+    from interfaces.paths import PLANT_FILE, TNMPC_FILE
+    from ros_ws.certify import certify
+
+    return certify(Path(args.json) if args.json else None,
+                   Path(args.plant_file or PLANT_FILE), Path(args.tnmpc_file or TNMPC_FILE))
+
+
+def _margins(args: argparse.Namespace) -> int:
+    from ros_ws.margins import run_margins
+
+    out = _study_dir(args, "margins")
+    record = run_margins(out, args.max_force, args.step)
+    for name, m in record["stabilizers"].items():
+        print(f"{name}: largest push survived {m['largest_push_survived_n']} N")
+    print(f"{record['rule']}: {record['push_for_6_2_n']} N\nreport: {out / 'margins.json'}")
+    return 0
 
 
 def _params(args: argparse.Namespace) -> int:
@@ -155,6 +175,18 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.studies import monte_carlo
 
+    if args.model:
+        from ros_ws import tube_montecarlo
+
+        if args.runs < 1:
+            raise ConfigError("montecarlo --model: --runs >= 1")
+        out = _study_dir(args, "tube-montecarlo")
+        results = tube_montecarlo.model_monte_carlo(args.runs, args.seed, args.scheduler,
+                                                     workers=max(1, min(args.parallel, os.cpu_count() or 1)))
+        print(tube_montecarlo.write(out, results, args.runs, args.seed))
+        print(f"\nreport: {out / 'tube_montecarlo.md'}")
+        inside = results["1.0"]
+        return 1 if inside["violations"] else 0
     if args.samples < 1 or not 1 <= args.parallel <= 50 or args.duration < 6.0:
         raise ConfigError("montecarlo: --samples >= 1, --parallel in [1, 50], --duration >= 6 s")
     out = _study_dir(args, "montecarlo")
@@ -294,11 +326,34 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--parallel", type=int, default=10, help="graphs at once (default 10)")
     mc.add_argument("--seed", type=int, default=0, help="seed of the pushes (default 0)")
     mc.add_argument("--duration", type=float, default=10.0, help="simulated s per run (10)")
+    mc.add_argument("--model", action="store_true",
+                    help="the tube's Monte Carlo on the model instead (no graph): --runs runs "
+                    "inside W, at 1.5 W and 2 W, on Dask; exit 1 on a violation inside W")
+    mc.add_argument("--runs", type=int, default=1000, help="with --model: runs per level")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="with --model: a Dask scheduler (default: a local cluster of "
+                    "--parallel workers)")
     mc.set_defaults(func=_montecarlo)
 
     report = sub.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
     report.add_argument("run_dir")
     report.set_defaults(func=_report)
+
+    certify = sub.add_parser("certify", help="the T-NMPC's certificate (condition (15) for "
+                             "every applied gain, the region, the catch zone), re-checked; "
+                             "exit 1 if it does not hold")
+    certify.add_argument("--json", default=None, metavar="FILE",
+                         help="write what the certificate rests on (P, vertex models, gains)")
+    certify.add_argument("--plant-file", default=None, help="default: the shipped plant.yaml")
+    certify.add_argument("--tnmpc-file", default=None, help="default: the shipped tnmpc.yaml")
+    certify.set_defaults(func=_certify)
+
+    margins = sub.add_parser("margins", help="push margins of every stabiliser on the model: "
+                             "margins.json and margins.png")
+    margins.add_argument("--out", default=None, help="folder (default bags/margins-<UTC>)")
+    margins.add_argument("--max-force", type=float, default=3.0, help="N (default 3)")
+    margins.add_argument("--step", type=float, default=0.1, help="N (default 0.1)")
+    margins.set_defaults(func=_margins)
 
     params = sub.add_parser("params", help="every node parameter: default, allowed values, "
                             "meaning (override them in ros_ws/config/graph.yaml or a scenario)")

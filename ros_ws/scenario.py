@@ -202,6 +202,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     node("recorder").update(output=str(bag_dir), sim_time=lockstep)
     for name, values in scenario.parameters.items():     # the scenario's own overrides
         node(name).update(values)
+    if "tnmpc_file" in node("tnmpc"):     # the supervisor's zone is checked against its region
+        node("supervisor").setdefault("tnmpc_file", node("tnmpc")["tnmpc_file"])
     return params
 
 

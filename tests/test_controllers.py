@@ -24,10 +24,12 @@ CATCHABLE_RATE_RAD_S = 3.0     # pendulum speed at entry to the zone the stabili
 
 @pytest.fixture(scope="module")
 def true_plant(plant_params):
-    """Model mismatch: +3 % pendulum mass (edge of the assumed box), +20 % friction."""
+    """Model mismatch: the pendulum mass at the upper edge of the T-NMPC's assumed box, +20 %
+    friction (outside what W_e accounts for)."""
     p = plant_params
+    heaviest = load_tnmpc_config(p).grid.pendulum_mass_scale[1]
     return scaled_plant(p.with_friction(1.2 * p.arm.viscous_friction_nms,
-                                        1.2 * p.pendulum.viscous_friction_nms), 1.03)
+                                        1.2 * p.pendulum.viscous_friction_nms), heaviest)
 
 
 @pytest.fixture(scope="module")
@@ -130,15 +132,12 @@ def test_tracking_reference_is_dynamically_feasible(plant_params):
     assert np.abs(u).max() > 0.01                           # and u_ff is not the trivial 0
 
 
-def test_lmi_lyapunov_decrease_at_every_vertex(tnmpc):
-    cfg = tnmpc.config
-    margins = tnmpc.ancillary.lyapunov_margins(cfg.q_lqr, cfg.r_lqr)
-    scale = np.abs(np.linalg.eigvalsh(tnmpc.ancillary.p)).max()
-    print(f"\nLMI: P - Acl'P Acl - Q - k'Rk min eigenvalue per vertex, relative to |P|: "
-          f"{margins / scale}")
-    assert np.all(margins >= -1e-7 * scale)
-    for gain, (a, b) in zip(tnmpc.ancillary.vertex_gains, tnmpc.ancillary.vertices):
-        assert np.abs(np.linalg.eigvals(a + b @ gain[None, :])).max() < 1.0
+def test_every_applied_gain_is_stable_at_its_cells_vertices(tnmpc):
+    """Beyond (15) (tests/test_certificate.py): each applied closed loop is Schur stable."""
+    for theta1 in np.linspace(0.0, tnmpc.ancillary.grid.pendulum_angle_rad[-1], 31):
+        gain = tnmpc.ancillary.gain(theta1)
+        for acl in tnmpc.ancillary.closed_loops(gain, theta1):
+            assert np.abs(np.linalg.eigvals(acl)).max() < 1.0
 
 
 def test_compiled_tube_matches_the_numpy_zonotopes(tnmpc):
@@ -146,9 +145,10 @@ def test_compiled_tube_matches_the_numpy_zonotopes(tnmpc):
 
     d = tnmpc.config.nmpc
     fn = casadi_tube(tnmpc.ancillary, tnmpc.tube, d.constrained_states, d.horizon)
-    for theta1 in (0.0, 0.12, -0.25):
+    for theta1 in (0.0, 0.12, -0.25, 0.3, 0.52, -0.7, 0.9):
         gain = tnmpc.ancillary.gain(theta1)
-        ref = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain), gain, d.horizon)
+        ref = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain, theta1), gain,
+                                   d.horizon)
         k, half, k_margin, u_upper, _ = fn(theta1)
         np.testing.assert_allclose(np.array(k).ravel(), gain, rtol=1e-12)
         np.testing.assert_allclose(np.array(half).T, ref.half_widths, rtol=1e-9, atol=1e-12)
@@ -157,7 +157,7 @@ def test_compiled_tube_matches_the_numpy_zonotopes(tnmpc):
 
 def test_tube_grows_from_zero_and_stays_bounded(tnmpc):
     gain = tnmpc.ancillary.gain(0.0)
-    bounds = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain), gain, 400)
+    bounds = tnmpc.tube.propagate(tnmpc.ancillary.closed_loops(gain, 0.0), gain, 400)
     half = bounds.half_widths
     assert np.all(half[0] == 0.0) and np.all(np.diff(half, axis=0) >= -1e-15)
     assert np.all(np.isfinite(half[-1])) and half[-1][2] < 10.0
@@ -225,9 +225,19 @@ def test_tube_monte_carlo_keeps_the_constraints(tnmpc, plant_params):
     runs = 200
     result = tube_monte_carlo(tnmpc, plant_params, runs, seed=2026)
     print(f"\ntube Monte Carlo: {result.runs} runs, {result.violations} with a constraint "
-          f"violated, {result.active} with the torque bound active, worst {result.worst}")
+          f"violated, {result.active} with the tightened torque bound reached, "
+          f"{result.recentres} re-centres, worst {result.worst}")
     assert result.runs == runs and result.violations == 0
     assert result.active >= runs // 4          # the bounds were really in play
+
+
+def test_a_run_of_the_monte_carlo_is_a_function_of_its_seed_and_index(tnmpc, plant_params):
+    """Whichever worker runs it, in whatever order (the distributed study relies on this)."""
+    from control_nodes.analysis.evaluation import tube_run
+
+    a = tube_run(tnmpc, plant_params, 7, 5)
+    tube_run(tnmpc, plant_params, 7, 2)
+    assert tube_run(tnmpc, plant_params, 7, 5) == a
 
 
 def test_without_tightening_the_same_runs_violate(plant_params):

@@ -6,7 +6,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from control_nodes.analysis.closed_loop import TipPush, Trajectory, simulate_closed_loop
-from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.tnmpc import TubeNmpc
 from interfaces.plant_params import PlantParams
 
@@ -16,48 +15,66 @@ VIOLATION_TOLERANCE = 1e-6   # round-off on a bound that is exactly reached is n
 @dataclass
 class MonteCarloResult:
     runs: int = 0
-    violations: int = 0                     # runs with any state or input outside Z, U
-    active: int = 0                         # runs where the torque came within 20 % of its bound
+    violations: int = 0        # runs with a state outside Z or a torque request outside U
+    active: int = 0            # runs in which the tightened torque bound was reached
     worst: dict = field(default_factory=lambda: {"arm_rate": 0.0, "torque": 0.0})
     recentres: int = 0
+    qp_failures: int = 0
+
+    def add(self, other: MonteCarloResult) -> MonteCarloResult:
+        worst = {k: max(self.worst[k], other.worst[k]) for k in self.worst}
+        return MonteCarloResult(self.runs + other.runs, self.violations + other.violations,
+                                self.active + other.active, worst,
+                                self.recentres + other.recentres,
+                                self.qp_failures + other.qp_failures)
+
+
+def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
+             w_scale: float = 1.0, duration_s: float = 3.0) -> MonteCarloResult:
+    """Run ``index`` of the seeded tube Monte Carlo: a function of (seed, index, w_scale) only,
+    so it gives the same result on whichever machine or worker runs it.
+
+    The plant is the nominal model and the disturbance an additive w_k in ``w_scale`` · W_e,
+    the tube's whole disturbance set (its random part and the model mismatch over the region):
+    at a vertex of that box every step in the even runs, uniform inside it in the odd ones.
+    With ``w_scale`` ≤ 1 this is exactly what the tube is designed for. Initial states tip the
+    pendulum far enough that the torque bound is reached.
+    """
+    cfg = controller.config
+    rng = np.random.default_rng([seed, index])
+    noise = rng.uniform(-1.0, 1.0, (int(round(duration_s / controller.ts)) + 1, 4))
+    if index % 2 == 0:
+        noise = np.sign(noise)
+    z0 = rng.uniform([-0.5, -0.25, -2.0, -0.5], [0.5, 0.25, 2.0, 0.5])
+    controller.reset(0.0, z0)
+    recentres, clips = controller.recentre_count, controller.actuator_clips
+    reached, failed = [], []
+
+    def law(t, z):
+        out = controller.step(t, z)
+        reached.append(abs(out.u_ff + out.u_nm) >= 0.99 * out.input_upper_nm)
+        failed.append(not out.success)
+        return out.u
+
+    w_half = controller.sets.w_half * w_scale
+    traj = simulate_closed_loop(law, plant, z0, duration_s, controller.ts,
+                                disturbance=lambda k: noise[k] * w_half)
+    worst = {"arm_rate": float(np.abs(traj.z[:, 2]).max()),
+             "torque": float(np.abs(traj.u).max())}
+    violated = (worst["arm_rate"] > cfg.state_limits[2] + VIOLATION_TOLERANCE
+                or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE
+                or controller.actuator_clips > clips)     # asked beyond U, clipped
+    return MonteCarloResult(1, int(violated), int(any(reached)), worst,
+                            controller.recentre_count - recentres, int(sum(failed)))
 
 
 def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: int,
-                     duration_s: float = 3.0) -> MonteCarloResult:
-    """Seeded runs with W_e disturbances (half of them at box vertices) and mass mismatch.
-
-    Every fourth run puts the mass at a vertex of its box (alternating ends); the others draw it
-    inside. Initial states lie where the polytopic error model holds (moderate arm rates) and
-    tip the pendulum far enough that the torque bound is active.
-    """
-    cfg = controller.config
-    rng = np.random.default_rng(seed)
-    lo, hi = cfg.box.pendulum_mass_scale
-    limits = cfg.state_limits
+                     duration_s: float = 3.0, w_scale: float = 1.0,
+                     first: int = 0) -> MonteCarloResult:
+    """Runs first .. first + runs − 1 of the seeded tube Monte Carlo (tube_run), summed."""
     result = MonteCarloResult()
-    for run in range(runs):
-        scale = (lo if (run // 4) % 2 else hi) if run % 4 == 0 else rng.uniform(lo, hi)
-        true_plant = scaled_plant(plant, scale)
-        at_vertices = run % 2 == 0
-        noise = rng.uniform(-1.0, 1.0, (int(round(duration_s / controller.ts)) + 1, 4))
-        if at_vertices:
-            noise = np.sign(noise)
-        z0 = rng.uniform([-0.5, -0.25, -2.0, -0.5], [0.5, 0.25, 2.0, 0.5])
-        controller.reset(0.0, z0)
-        before = controller.recentre_count
-        traj = simulate_closed_loop(lambda t, z: controller.step(t, z).u, true_plant, z0,
-                                    duration_s, controller.ts,
-                                    disturbance=lambda k, noise=noise: (
-                                        noise[k] * cfg.disturbance_half))
-        worst = {"arm_rate": np.abs(traj.z[:, 2]).max(), "torque": np.abs(traj.u).max()}
-        for key, value in worst.items():
-            result.worst[key] = max(result.worst[key], float(value))
-        violated = (worst["arm_rate"] > limits[2] + VIOLATION_TOLERANCE
-                    or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE)
-        result.violations += int(violated)
-        result.active += int(worst["torque"] > 0.8 * cfg.torque_limit_nm)
-        result.recentres += controller.recentre_count - before
-        result.runs += 1
+    for index in range(first, first + runs):
+        result = result.add(tube_run(controller, plant, seed, index, w_scale, duration_s))
     return result
 
 

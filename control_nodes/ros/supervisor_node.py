@@ -2,7 +2,8 @@
 
 For each estimate (stamp t_k) it waits for the swing-up's, the stabiliser's (and the fallback
 stabiliser's, if one is configured) proposals stamped t_k, decides with control_nodes.supervisor
-and publishes the command stamped t_k. Its watchdog (one-shot wall-clock timers, armed only while something is due): a proposal that has
+and publishes the command stamped t_k. Its watchdog (one-shot wall-clock timers, armed only
+while something is due): a proposal that has
 not come within proposal_timeout_s, or an estimate that has not come within estimate_timeout_s
 after the plant's clock moved to t_k, leads to a decision without it (the fallback, or the safe
 action: zero torque for t_k), logged on supervisor/events and the mode. A controller whose
@@ -19,7 +20,9 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
+from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
 from interfaces.config import ConfigError
+from interfaces.paths import TNMPC_FILE
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import (
@@ -44,6 +47,8 @@ class SupervisorNodeParameters(PlantFileSetting):
                                         "estimate is missing", lo=1e-4, hi=60.0)
     estimate_timeout_s: float = setting(0.5, "wall clock: an estimate later than this after the "
                                         "plant's clock moved is missing", lo=1e-4, hi=60.0)
+    tnmpc_file: str = setting(str(TNMPC_FILE), "the T-NMPC's parameter file: the catch zone and "
+                              "the release angle must lie in the region its certificate covers")
 
 
 class SupervisorNode(Node):
@@ -62,6 +67,12 @@ class SupervisorNode(Node):
         if settings.release_angle_rad < settings.catch_angle_rad:
             raise ConfigError("node 'supervisor': parameter 'release_angle_rad' must be at least "
                               "'catch_angle_rad' (the hysteresis)")
+        region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
+        outside = region.admits_catch_zone(settings.catch_angle_rad, settings.catch_rate_rad_s,
+                                           settings.release_angle_rad)
+        if outside:
+            raise ConfigError(f"node 'supervisor': {outside} ({node.tnmpc_file}: widen the "
+                              "certificate's region first)")
         self.proposal_timeout_s = node.proposal_timeout_s
         self.estimate_timeout_s = node.estimate_timeout_s
         self.logic = Supervisor(settings, plant.control_period_s)

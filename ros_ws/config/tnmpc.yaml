@@ -19,10 +19,10 @@ constraints:                        # the original sets Z and U (Table 1 and our
 ancillary:                          # the LMI (17)-(18) over the scheduling grid (ancillary_gain)
   pendulum_angle_grid_rad: [0.0, 0.15, 0.3, 0.45, 0.6, 0.75]   # |theta1| (scheduled, measured):
                                           # up to past the supervisor's release angle (0.7)
-  pendulum_mass_scale_range: [0.97, 1.03] # model mismatch (not measured)
+  pendulum_mass_scale_range: [0.985, 1.015]   # model mismatch (not measured)
   q_lqr: [0.01, 0.2, 0.005, 0.005]        # Q of condition (15) (per sample)
   r_lqr: 0.01
-  input_budget_nm: 3.0                    # |K e| <= budget on the ellipsoid e'Pe <= 1
+  input_budget_nm: 2.0                    # |K e| <= budget on the ellipsoid e'Pe <= 1
   design_margin: 1.0e-4                   # the LMI uses Q + margin*I: (15) for Q with room
 
 tube:

@@ -61,17 +61,21 @@ def _reference(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray |
 
 
 def tracking_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
-    """6.3: arm tracking error and the pendulum's excursion after TRACKING_SETTLE_S."""
+    """6.3: arm tracking error and the pendulum's excursion after TRACKING_SETTLE_S (the start
+    onto the moving reference) and over the whole run."""
     zr = _reference(scenario, limits, run.t)
     if zr is None:
         return {"max_abs_tracking_error_deg": None}
     settled = run.t >= TRACKING_SETTLE_S
     theta1 = wrap_angle(run.z[:, 1])
+    error = np.abs(run.z[:, 0] - zr[:, 0])
     return {
-        "max_abs_tracking_error_deg": float(
-            np.degrees(np.abs(run.z[settled, 0] - zr[settled, 0]).max())),
+        "max_abs_tracking_error_deg": float(np.degrees(error[settled].max())),
         "max_abs_theta1_deg": float(np.degrees(np.abs(theta1[settled]).max())),
         "max_abs_dtheta1_deg_s": float(np.degrees(np.abs(run.z[settled, 3]).max())),
+        "max_abs_tracking_error_deg_whole_run": float(np.degrees(error.max())),
+        "max_abs_theta1_deg_whole_run": float(np.degrees(np.abs(theta1).max())),
+        "max_abs_dtheta1_deg_s_whole_run": float(np.degrees(np.abs(run.z[:, 3]).max())),
     }
 
 
@@ -84,10 +88,11 @@ def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict
     zr = _reference(scenario, limits, run.t)
     if zr is not None:
         e_theta1 = e_theta1 - zr[:, 1]
+    push = {"push_force_n": float(pushes[0]["force_n"]) if pushes else None}
     if not after.any():
-        return {"max_abs_e_theta1_rad": None, "max_abs_e_dtheta1_rad_s": None}
+        return {"max_abs_e_theta1_rad": None, "max_abs_e_dtheta1_rad_s": None, **push}
     return {"max_abs_e_theta1_rad": float(np.abs(e_theta1[after]).max()),
-            "max_abs_e_dtheta1_rad_s": float(np.abs(run.z[after, 3]).max())}
+            "max_abs_e_dtheta1_rad_s": float(np.abs(run.z[after, 3]).max()), **push}
 
 
 def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
@@ -102,7 +107,7 @@ def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
             if abs(u) > limits.torque_limit_nm + 1e-9
             and len(stab_times) and np.min(np.abs(stab_times - t - period)) < 1e-6]
     return {"constraint_violations": rate_violations + len(over),
-            "torque_requests_over_limit": len(over)}
+            "arm_rate_violations": rate_violations, "torque_requests_over_limit": len(over)}
 
 
 def mode_metrics(run: RunData) -> dict:

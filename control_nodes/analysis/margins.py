@@ -1,0 +1,109 @@
+"""Push margins on the model: for each stabiliser, pushes on the tip from 0.1 N upwards in both
+directions and at several phases of the arm's motion, with the same measurement noise for all;
+the largest push every direction and phase survives.
+
+A run survives when the bar ends upright and at rest (|θ1|, |θ̇1| small at the end) without the
+pendulum leaving the release angle (beyond it the supervisor would hand back to the swing-up).
+Violations count the samples with |θ̇0| above the arm-rate limit and the torque requests above
+the actuator limit. Every run is a function of its arguments and the seed.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from control_nodes.analysis.closed_loop import TipPush, simulate_closed_loop
+from control_nodes.reference import ArmOscillation, Reference, Upright
+from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
+
+PUSH_AT_S = 3.0
+RUN_S = 7.0
+SETTLED_THETA1_RAD = 0.05
+SETTLED_RATE_RAD_S = 0.5
+
+
+@dataclass(frozen=True)
+class PushOutcome:
+    force_n: float
+    phase: float          # fraction of the reference's period at which the push starts
+    max_abs_e_theta1_rad: float
+    max_abs_e_dtheta1_rad_s: float
+    violations: int
+    survived: bool
+
+
+# a stabiliser: reset(t, z) at the start, then torque(t, z) every period
+@dataclass
+class Stabiliser:
+    name: str
+    reset: Callable[[float, np.ndarray], None]
+    torque: Callable[[float, np.ndarray], float]
+    ts: float
+
+
+def push_run(stab: Stabiliser, plant: PlantParams, reference: Reference, force_n: float,
+             phase: float, period_s: float, noise_half: np.ndarray, release_rad: float,
+             arm_rate_limit: float, seed: int) -> PushOutcome:
+    rng = np.random.default_rng([seed, int(round(1000 * abs(force_n))), int(force_n < 0),
+                                 int(round(1000 * phase))])
+    start = PUSH_AT_S + phase * period_s
+    z0 = reference.at(np.array([0.0]))[0][0]
+    stab.reset(0.0, z0)
+    asked = []
+
+    def law(t, z):
+        u = stab.torque(t, z + rng.uniform(-1.0, 1.0, 4) * noise_half)
+        asked.append(u)
+        return u
+
+    traj = simulate_closed_loop(law, plant, z0, start + RUN_S, stab.ts,
+                                pushes=[TipPush(start, plant.push_duration_s, force_n)])
+    after = traj.t >= start
+    zr = reference.at(traj.t)[0]
+    e = traj.z - zr
+    e[:, 1] = wrap_angle(e[:, 1])
+    final = np.abs(e[-1])
+    survived = bool(np.abs(e[after, 1]).max() <= release_rad
+                    and final[1] <= SETTLED_THETA1_RAD and final[3] <= SETTLED_RATE_RAD_S)
+    violations = int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
+                     + np.count_nonzero(np.abs(np.array(asked)) > plant.torque_limit_nm + 1e-9))
+    return PushOutcome(force_n, phase, float(np.abs(e[after, 1]).max()),
+                       float(np.abs(e[after, 3]).max()), violations, survived)
+
+
+def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3.0,
+                 step_n: float = 0.1, phases=(0.0, 0.25, 0.5, 0.75),
+                 noise_half: np.ndarray, release_rad: float, arm_rate_limit: float,
+                 seed: int = 0, tracking: bool = True) -> dict:
+    """{"largest_push_survived_n", "curve": [...]} for one stabiliser. Forces go up until a
+    force fails in some direction or phase (and one step beyond, for the curve)."""
+    reference = ArmOscillation(plant) if tracking else Upright()
+    period = getattr(reference, "period_s", 4.0)
+    curve, largest = [], 0.0
+    for k in range(1, int(round(max_force_n / step_n)) + 1):
+        magnitude = round(k * step_n, 6)
+        runs = [push_run(stab, plant, reference, sign * magnitude, phase, period, noise_half,
+                         release_rad, arm_rate_limit, seed)
+                for sign in (1.0, -1.0) for phase in (phases if tracking else (0.0,))]
+        worst = {"force_n": magnitude,
+                 "max_abs_e_theta1_rad": max(r.max_abs_e_theta1_rad for r in runs),
+                 "max_abs_e_dtheta1_rad_s": max(r.max_abs_e_dtheta1_rad_s for r in runs),
+                 "violations": sum(r.violations for r in runs),
+                 "survived": all(r.survived for r in runs),
+                 "runs": [asdict(r) for r in runs]}
+        curve.append(worst)
+        if not worst["survived"]:
+            break
+        largest = magnitude
+    return {"largest_push_survived_n": largest, "curve": curve}
+
+
+def push_at_fraction(margins: dict, fraction: float) -> float:
+    """The push the 6.2 comparison uses: ``fraction`` of the smaller of the stabilisers'
+    largest survived pushes (a rule that favours neither), rounded down to 0.1 N."""
+    smaller = min(m["largest_push_survived_n"] for m in margins.values())
+    return math.floor(10 * fraction * smaller + 1e-9) / 10

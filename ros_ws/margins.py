@@ -1,0 +1,74 @@
+"""``furuta margins --out DIR``: push margins of every stabiliser on the model (no graph),
+margins.json and a figure (control_nodes.analysis.margins)."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from control_nodes.analysis.margins import Stabiliser, margin_curve, push_at_fraction
+from control_nodes.lmpc import LinearMpc, load_lmpc_design
+from control_nodes.reference import ArmOscillation
+from control_nodes.supervisor import SupervisorSettings
+from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from interfaces.plant_params import load_plant_params
+
+PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
+
+
+def stabilisers(plant) -> dict[str, Stabiliser]:
+    reference = ArmOscillation(plant)
+    tnmpc = TubeNmpc(plant, load_tnmpc_config(plant), reference)
+    lmpc = LinearMpc(plant, load_lmpc_design(plant))
+    ref0 = lambda t: float(reference.at(np.array([t]))[0][0, 0])   # noqa: E731
+    return {
+        "tnmpc": Stabiliser("tnmpc", tnmpc.reset, lambda t, z: tnmpc.step(t, z).u, tnmpc.ts),
+        "lmpc": Stabiliser("lmpc", lambda t, z: lmpc.reset(),
+                           lambda t, z: lmpc.torque(t, z, ref0(t)), plant.control_period_s),
+    }
+
+
+def plot(margins: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, m in margins.items():
+        f = [p["force_n"] for p in m["curve"]]
+        ax.plot(f, [p["max_abs_e_theta1_rad"] for p in m["curve"]], "o-",
+                label=f"{name} (survives up to {m['largest_push_survived_n']} N)")
+    ax.set_xlabel("push on the tip (N), worst of both directions and all phases")
+    ax.set_ylabel("max |e_θ1| after the push (rad)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dict:
+    plant = load_plant_params()
+    config = load_tnmpc_config(plant)
+    release = SupervisorSettings().release_angle_rad
+    noise = config.estimate_half
+    result = {}
+    for name, stab in stabilisers(plant).items():
+        start = time.monotonic()
+        result[name] = margin_curve(stab, plant, max_force_n=max_force_n, step_n=step_n,
+                                    noise_half=noise, release_rad=release,
+                                    arm_rate_limit=float(config.state_limits[2]))
+        print(f"{name}: survives pushes up to {result[name]['largest_push_survived_n']} N "
+              f"({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
+    record = {"stabilizers": result,
+              "rule": f"6.2 push = {PUSH_FRACTION} x the smaller largest-survived push",
+              "push_for_6_2_n": push_at_fraction(result, PUSH_FRACTION),
+              "noise_half_widths": noise.tolist(), "release_angle_rad": release}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "margins.json").write_text(json.dumps(record, indent=1))
+    plot(result, out / "margins.png")
+    return record

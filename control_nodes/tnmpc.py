@@ -47,6 +47,7 @@ from control_nodes.tube import ZonotopeTube, casadi_tube
 from interfaces.config import Section, load_yaml
 from interfaces.paths import TNMPC_FILE
 from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
 
 DEFAULT_TNMPC_FILE = TNMPC_FILE
 CONSTRAINED_STATES = (2,)   # θ̇0 carries the state constraint (θ0 is a continuous joint)
@@ -76,7 +77,8 @@ class TnmpcStep:
     u_ff: float
     u_nm: float
     u_co: float
-    success: bool
+    success: bool                   # this sample's QP gave a feasible step
+    plan_ok: bool                   # ... or the shifted plan of the last solved QP still covers it
     recentred: bool
     input_upper_nm: float           # tightened |ū_0| bound
     tube_half_widths: np.ndarray    # outer box T_N
@@ -257,6 +259,7 @@ class TubeNmpc:
         self._uref0 = 0.0
         self.recentre_count = 0
         self.actuator_clips = 0           # the final clip to ±u_max acted (never, by design)
+        self.failed_in_a_row = 0          # QPs failed since the last solved one (see feedback)
 
     def _feedback_data_function(self, rti_functions: dict):
         """tube(θ1) and the RTI's feedback data in one function: one call per sample."""
@@ -282,7 +285,25 @@ class TubeNmpc:
         self.z_nominal = np.asarray(z_hat, dtype=float).copy()
         zref, uref = self.reference.horizon(t, self.ts, self.horizon)
         self.rti.initialize(self.z_nominal, uref)
+        self.failed_in_a_row = 0
         self._prepare_at(zref, uref)
+
+    def shadow(self, t: float, z_hat: np.ndarray) -> TnmpcStep:
+        """While another controller is in charge: iterate on the live estimate (z̄ = ẑ, the
+        RTI guess kept and shifted as usual), so that at a hand-over the plan is warm and the
+        first torque is not one Gauss–Newton step from a rollout. Call ``prepare`` after it, as
+        after ``feedback``. Far from the region (|θ1| beyond the certified grid) the guess is
+        useless: restart it from the reference instead."""
+        z_hat = np.asarray(z_hat, dtype=float)
+        if abs(wrap_angle(z_hat[1])) > self.ancillary.grid.pendulum_angle_rad[-1]:
+            self.reset(t, z_hat)
+        self.z_nominal = z_hat.copy()
+        return self.feedback(t, z_hat)
+
+    def planned_inputs(self) -> np.ndarray:
+        """ū_0 … ū_{N−1} of the plan the last feedback solved (before the shift)."""
+        step = self.rti.qp.outputs["x"][:self.horizon] if self.rti.success else 0.0
+        return np.asarray(self.rti.u + step, dtype=float).copy()
 
     def _prepare_at(self, zref: np.ndarray, uref: np.ndarray) -> None:
         self._uref0 = float(uref[0])
@@ -294,7 +315,14 @@ class TubeNmpc:
         self._prepare_at(*self.reference.horizon(t_next, self.ts, self.horizon))
 
     def feedback(self, t: float, z_hat: np.ndarray) -> TnmpcStep:
-        """Feedback phase: u for the estimate ẑ at time t (prepare must have run for t)."""
+        """Feedback phase: u for the estimate ẑ at time t (prepare must have run for t).
+
+        A QP whose result is not a feasible step (NominalRti checks it: the solver's status
+        is not exposed through CasADi's buffered call) leaves the guess, the previous plan
+        shifted by one sample, in force: ū_0 is that plan's input (within the bounds), and the
+        tube keeps its guarantee for the N samples the last solved plan covers. ``plan_ok``
+        turns false only after N failures in a row: then the stabiliser reports itself failed
+        and the supervisor hands back."""
         start = time.perf_counter()
         z_hat = np.asarray(z_hat, dtype=float)
         error = z_hat - self.z_nominal
@@ -318,8 +346,10 @@ class TubeNmpc:
             self.actuator_clips += 1
             u = math.copysign(limit, u)
         self.z_nominal = self.rti.predict(self.z_nominal, u_bar)
+        self.failed_in_a_row = 0 if self.rti.success else self.failed_in_a_row + 1
         return TnmpcStep(u=u, u_ff=u_ff, u_nm=u_bar - u_ff, u_co=u_co,
-                         success=self.rti.success, recentred=recentred,
+                         success=self.rti.success,
+                         plan_ok=self.failed_in_a_row < self.horizon, recentred=recentred,
                          input_upper_nm=float(fb.outputs["u_upper0"][0]),
                          tube_half_widths=half_n,
                          feedback_us=(time.perf_counter() - start) * 1e6,

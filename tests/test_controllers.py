@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from control_nodes.analysis.closed_loop import count_swings, in_zone, simulate_closed_loop
+from control_nodes.analysis.closed_loop import TipPush, count_swings, in_zone, simulate_closed_loop
 from control_nodes.analysis.evaluation import push_test, tube_monte_carlo
 from control_nodes.analysis.min_time_swing_up import solve_min_time_swing_up
 from control_nodes.ancillary_gain import scaled_plant
@@ -17,6 +17,7 @@ from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.config import ConfigError
 from interfaces.plant_model import rhs
+from interfaces.units import wrap_angle as wrap
 
 HANGING = [0.0, math.pi, 0.0, 0.0]
 CATCHABLE_RATE_RAD_S = 3.0     # pendulum speed at entry to the zone the stabiliser can catch
@@ -244,3 +245,86 @@ def test_without_tightening_the_same_runs_violate(plant_params):
     c = TubeNmpc(plant_params, load_tnmpc_config(plant_params), tightening=False)
     result = tube_monte_carlo(c, plant_params, 40, seed=1)
     assert result.violations > 0
+
+
+def test_a_failed_qp_keeps_the_bar_up_with_the_shifted_plan(plant_params, monkeypatch):
+    """Five QPs in a row fail (injected) right after a push: the shifted plan of the last
+    solved QP carries the controller through, it never reports itself failed, and the bar stays
+    up."""
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    solved = c.rti._qp_ok
+    failing = {"from": 3.05, "count": 5}
+    calls = {"t": 0.0}
+
+    def qp_ok(y, tol=1e-6):
+        if failing["from"] <= calls["t"] < failing["from"] + failing["count"] * c.ts - 1e-9:
+            return False
+        return solved(y, tol)
+
+    monkeypatch.setattr(c.rti, "_qp_ok", qp_ok)
+    steps = []
+
+    def law(t, z):
+        calls["t"] = t
+        out = c.step(t, z)
+        steps.append(out)
+        return out.u
+
+    c.reset(0.0, np.zeros(4))
+    traj = simulate_closed_loop(law, plant_params, [0.0] * 4, 6.0, c.ts,
+                                pushes=[TipPush(3.0, 0.1, plant_params.push_force_n)])
+    assert sum(not s.success for s in steps) == failing["count"]
+    assert all(s.plan_ok for s in steps)
+    assert np.abs(traj.z[:, 1]).max() < 0.3 and np.abs(traj.z[-1]).max() < 0.01
+    assert np.abs(traj.u).max() <= plant_params.torque_limit_nm
+
+
+def _converged_plan(plant_params, t: float, z: np.ndarray, iterations: int = 80) -> float:
+    """The NMPC's own answer at z: RTI iterated to its fixed point at a state held still
+    (the upright reference does not change with time, so every shifted problem is the same)."""
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    c.reset(t, z)
+    for _ in range(iterations):
+        c.shadow(t, z)
+        plan = c.planned_inputs()
+        c.prepare(t)
+    return plan
+
+
+def test_the_first_torque_after_a_hand_over_comes_from_a_warm_plan(plant_params):
+    """Shadow mode: while the fuzzy swing-up is in charge the T-NMPC iterates on the live state,
+    so the plan of its first step after the hand-over (torques over the horizon) is within
+    0.5 N*m of the NMPC's converged plan there; restarted from a rollout (as before shadow
+    mode) it is further off. (The first torque alone sits at its tightened bound here.)"""
+    from control_nodes.supervisor import SupervisorSettings
+    from control_nodes.swing_up import load_swing_up_laws
+
+    zone = SupervisorSettings()
+    _, _, fuzzy = load_swing_up_laws(plant_params)
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    c.reset(0.0, np.array(HANGING))
+
+    def law(t, z):
+        c.shadow(t, z)
+        c.prepare(t + c.ts)
+        return fuzzy.torque(z)
+
+    def caught(t, z):
+        return abs(wrap(z[1])) <= zone.catch_angle_rad and abs(z[3]) <= zone.catch_rate_rad_s
+
+    traj = simulate_closed_loop(law, plant_params, HANGING, 15.0, c.ts, stop=caught)
+    t_h, z_h = traj.t[-1], traj.z[-1].copy()
+    z_h[1] = wrap(z_h[1])
+    assert caught(t_h, z_h)
+    c.feedback(t_h, z_h)
+    warm = c.planned_inputs()
+    cold_ctrl = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    cold_ctrl.reset(t_h, z_h)
+    cold_ctrl.feedback(t_h, z_h)
+    cold = cold_ctrl.planned_inputs()
+    converged = _converged_plan(plant_params, t_h, z_h)
+    off_warm, off_cold = np.abs(warm - converged).max(), np.abs(cold - converged).max()
+    print(f"\nhand-over at t = {t_h:.2f} s, z = {np.round(z_h, 3)}: first plan off the "
+          f"converged one by {off_warm:.3f} N*m warm, {off_cold:.3f} N*m cold")
+    assert off_warm <= 0.5
+    assert off_warm < off_cold

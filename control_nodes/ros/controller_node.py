@@ -1,8 +1,8 @@
 """Controller nodes: swing-up, T-NMPC and LMPC, each answering every estimate with a proposal.
 
-A stabiliser that is not the supervisor's active controller restarts itself from each estimate
-(the T-NMPC: z̄ = ẑ; the LMPC: from the applied torque), so the proposal it publishes at the
-moment of hand-over is the one it would give from there.
+A stabiliser that is not the supervisor's active controller follows each estimate (the T-NMPC
+in shadow mode: z̄ = ẑ with its plan kept warm; the LMPC: from the applied torque), so the
+proposal it publishes at the moment of hand-over is the one it would give from there.
 """
 from __future__ import annotations
 
@@ -169,15 +169,14 @@ class TnmpcNode(ControllerNode):
 
     def compute(self, t, z, applied):
         z, _ = arm_branch(self.reference, t, z)
-        if not self.active:
-            self.ctrl.reset(t, z)
-        out = self.ctrl.feedback(t, z)
+        out = self.ctrl.feedback(t, z) if self.active else self.ctrl.shadow(t, z)
         health = {"qp_status": out.qp_status, "recentres": self.ctrl.recentre_count,
                   "tube_half_widths": " ".join(f"{v:.4g}" for v in out.tube_half_widths),
                   "input_upper_nm": f"{out.input_upper_nm:.4f}",
                   "arm_rate_upper_rad_s": f"{self.arm_rate_upper:.3f}",
-                  "ok": out.success}
-        return out.u, (out.u_ff, out.u_nm, out.u_co, 1.0 if out.success else 0.0), health
+                  "ok": out.plan_ok, "qp_failed_in_a_row": self.ctrl.failed_in_a_row,
+                  "actuator_clips": self.ctrl.actuator_clips}
+        return out.u, (out.u_ff, out.u_nm, out.u_co, 1.0 if out.plan_ok else 0.0), health
 
     def prepare_next(self, t):
         """RTI's preparation phase: linearise and condense for t + Ts."""

@@ -60,6 +60,26 @@ def _reference(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray |
     return ref.at(t)[0]
 
 
+HANDOVER_WINDOW_S = 0.5
+
+
+def handover_metrics(run: RunData) -> dict:
+    """The first hand-over to a stabiliser: the command's jump across it, and the peak |θ1| and
+    |torque| in the HANDOVER_WINDOW_S after it."""
+    captured = capture_time(run)
+    keys = ("handover_torque_jump_nm", "handover_peak_theta1_rad", "handover_peak_torque_nm")
+    if captured is None or not len(run.cmd_t):
+        return dict.fromkeys(keys)
+    k = int(np.searchsorted(run.cmd_t, captured - 1e-9))
+    if k == 0 or k >= len(run.cmd_t):
+        return dict.fromkeys(keys)
+    window = (run.t >= captured) & (run.t <= captured + HANDOVER_WINDOW_S)
+    commands = (run.cmd_t >= captured) & (run.cmd_t <= captured + HANDOVER_WINDOW_S)
+    return {"handover_torque_jump_nm": float(abs(run.cmd[k] - run.cmd[k - 1])),
+            "handover_peak_theta1_rad": float(np.abs(wrap_angle(run.z[window, 1])).max()),
+            "handover_peak_torque_nm": float(np.abs(run.cmd[commands]).max())}
+
+
 def tracking_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
     """6.3: arm tracking error and the pendulum's excursion after TRACKING_SETTLE_S (the start
     onto the moving reference) and over the whole run."""
@@ -155,6 +175,7 @@ def fault_counts(run: RunData) -> dict:
 def compute_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
     metrics: dict = {"scenario": scenario.get("name", ""), "stabilizer": scenario["stabilizer"]}
     metrics.update(swing_up_metrics(run, scenario))
+    metrics.update(handover_metrics(run))
     metrics.update(tracking_metrics(run, scenario, limits))
     metrics.update(disturbance_metrics(run, scenario, limits))
     metrics.update(constraint_metrics(run, scenario, limits))

@@ -29,6 +29,7 @@ SCENARIO_DIR = _data_dir("scenarios")
 PLANT_FILE = CONFIG_DIR / "plant.yaml"
 TNMPC_FILE = CONFIG_DIR / "tnmpc.yaml"
 LMPC_FILE = CONFIG_DIR / "lmpc.yaml"
+LMPC_TWO_OUTPUT_FILE = CONFIG_DIR / "lmpc_two_output.yaml"   # a labelled extra
 SWING_UP_FILE = CONFIG_DIR / "swing_up.yaml"
 GRAPH_FILE = CONFIG_DIR / "graph.yaml"
 

@@ -61,8 +61,41 @@ def _margins(args: argparse.Namespace) -> int:
     out = _study_dir(args, "margins")
     record = run_margins(out, args.max_force, args.step)
     for name, m in record["stabilizers"].items():
-        print(f"{name}: largest push survived {m['largest_push_survived_n']} N")
+        print(f"{name}: largest push survived {m['largest_push_survived_n']} N, within "
+              f"constraints {m['largest_push_within_constraints_n']} N")
     print(f"{record['rule']}: {record['push_for_6_2_n']} N\nreport: {out / 'margins.json'}")
+    return 0
+
+
+def _lmpc_design(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from control_nodes.lmpc import (
+        cascade_closed_loop,
+        cascade_spectral_radius,
+        lmpc_gains,
+        load_lmpc_design,
+    )
+    from interfaces.plant_params import load_plant_params
+
+    plant = load_plant_params()
+    d = load_lmpc_design(plant)
+    gains = lmpc_gains(plant, d)
+    print(f"{d.structure} LMPC: Ts = {d.sample_time_s} s, N = {d.horizon}, Gamma = {d.gamma}, "
+          f"K_p = {d.arm_gain_nm_per_rad}, K_d = {d.arm_damping_nms}")
+    print(f"K2 = {np.round(gains.k2, 4).tolist()}")
+    if d.structure != "cascade":
+        print(f"|eig| = {np.round(np.sort(np.abs(gains.closed_loop_eigenvalues())), 4)}")
+        return 0
+    eig = np.linalg.eigvals(cascade_closed_loop(gains, d.arm_gain_nm_per_rad, d.arm_damping_nms))
+    print(f"closed loop |eig| = {np.round(np.sort(np.abs(eig)), 4).tolist()}")
+    inner = np.linalg.eigvals(cascade_closed_loop(gains, 0.0, 0.0))
+    print(f"inner loop alone |eig| = {np.round(np.sort(np.abs(inner)), 4).tolist()}")
+    sweep = [(kp, cascade_spectral_radius(gains, kp, 0.0)) for kp in
+             np.concatenate([-np.logspace(-3, 1, 9), np.logspace(-3, 1, 9)])]
+    best = min(sweep, key=lambda x: x[1])
+    print(f"proportional arm loop only: smallest spectral radius {best[1]:.5f} (K_p = "
+          f"{best[0]:.3g}): not stable")
     return 0
 
 
@@ -354,6 +387,11 @@ def build_parser() -> argparse.ArgumentParser:
     margins.add_argument("--max-force", type=float, default=3.0, help="N (default 3)")
     margins.add_argument("--step", type=float, default=0.1, help="N (default 0.1)")
     margins.set_defaults(func=_margins)
+
+    lmpc_design = sub.add_parser("lmpc-design", help="the cascade LMPC's closed-loop "
+                                 "eigenvalues at its sample time, and why its arm loop has a "
+                                 "derivative term")
+    lmpc_design.set_defaults(func=_lmpc_design)
 
     params = sub.add_parser("params", help="every node parameter: default, allowed values, "
                             "meaning (override them in ros_ws/config/graph.yaml or a scenario)")

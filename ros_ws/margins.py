@@ -11,6 +11,7 @@ import numpy as np
 
 from control_nodes.analysis.margins import Stabiliser, margin_curve, push_at_fraction
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
+from control_nodes.lqr import Lqr
 from control_nodes.reference import ArmOscillation
 from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
@@ -20,14 +21,20 @@ PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
 
 
 def stabilisers(plant) -> dict[str, Stabiliser]:
+    """The T-NMPC, the paper's cascade LMPC and an LQR, all at the T-NMPC's sample time and on
+    the same reference."""
     reference = ArmOscillation(plant)
-    tnmpc = TubeNmpc(plant, load_tnmpc_config(plant), reference)
+    config = load_tnmpc_config(plant)
+    tnmpc = TubeNmpc(plant, config, reference)
     lmpc = LinearMpc(plant, load_lmpc_design(plant))
-    ref0 = lambda t: float(reference.at(np.array([t]))[0][0, 0])   # noqa: E731
+    d = config.nmpc
+    lqr = Lqr(plant, d.sample_time_s, np.diag(d.state_weights), d.input_weight,
+              config.torque_limit_nm, reference)
     return {
         "tnmpc": Stabiliser("tnmpc", tnmpc.reset, lambda t, z: tnmpc.step(t, z).u, tnmpc.ts),
         "lmpc": Stabiliser("lmpc", lambda t, z: lmpc.reset(),
-                           lambda t, z: lmpc.torque(t, z, ref0(t)), plant.control_period_s),
+                           lambda t, z: lmpc.torque(t, z, reference), lmpc.design.sample_time_s),
+        "lqr": Stabiliser("lqr", lqr.reset, lqr.torque, lqr.ts),
     }
 
 
@@ -40,9 +47,14 @@ def plot(margins: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, m in margins.items():
         f = [p["force_n"] for p in m["curve"]]
-        ax.plot(f, [p["max_abs_e_theta1_rad"] for p in m["curve"]], "o-",
-                label=f"{name} (survives up to {m['largest_push_survived_n']} N)")
-    ax.set_xlabel("push on the tip (N), worst of both directions and all phases")
+        e = [p["max_abs_e_theta1_rad"] for p in m["curve"]]
+        line, = ax.plot(f, e, "-", label=f"{name}: survives {m['largest_push_survived_n']} N, "
+                        f"within constraints {m['largest_push_within_constraints_n']} N")
+        for x, y, p in zip(f, e, m["curve"]):
+            ax.plot(x, y, "o", color=line.get_color(),
+                    mfc=line.get_color() if p["violations"] == 0 else "none")
+    ax.set_xlabel("push on the tip (N), worst of both directions and all phases; "
+                  "hollow: a constraint violated")
     ax.set_ylabel("max |e_θ1| after the push (rad)")
     ax.grid(alpha=0.3)
     ax.legend()
@@ -65,7 +77,8 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
         print(f"{name}: survives pushes up to {result[name]['largest_push_survived_n']} N "
               f"({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
     record = {"stabilizers": result,
-              "rule": f"6.2 push = {PUSH_FRACTION} x the smaller largest-survived push",
+              "rule": f"6.2 push = {PUSH_FRACTION} x the smaller of the T-NMPC's and the "
+                      "LMPC's largest survived push, rounded down to 0.1 N",
               "push_for_6_2_n": push_at_fraction(result, PUSH_FRACTION),
               "noise_half_widths": noise.tolist(), "release_angle_rad": release}
     out.mkdir(parents=True, exist_ok=True)

@@ -79,11 +79,13 @@ def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3
                  step_n: float = 0.1, phases=(0.0, 0.25, 0.5, 0.75),
                  noise_half: np.ndarray, release_rad: float, arm_rate_limit: float,
                  seed: int = 0, tracking: bool = True) -> dict:
-    """{"largest_push_survived_n", "curve": [...]} for one stabiliser. Forces go up until a
-    force fails in some direction or phase (and one step beyond, for the curve)."""
+    """{"largest_push_survived_n", "largest_push_within_constraints_n", "curve": [...]} for
+    one stabiliser. Forces go up until a force fails in some direction or phase (that force is
+    the curve's last point). Within constraints: survived with no violation at that force and
+    every smaller one."""
     reference = ArmOscillation(plant) if tracking else Upright()
     period = getattr(reference, "period_s", 4.0)
-    curve, largest = [], 0.0
+    curve, largest, clean = [], 0.0, 0.0
     for k in range(1, int(round(max_force_n / step_n)) + 1):
         magnitude = round(k * step_n, 6)
         runs = [push_run(stab, plant, reference, sign * magnitude, phase, period, noise_half,
@@ -99,11 +101,15 @@ def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3
         if not worst["survived"]:
             break
         largest = magnitude
-    return {"largest_push_survived_n": largest, "curve": curve}
+        if worst["violations"] == 0 and clean == round(magnitude - step_n, 6):
+            clean = magnitude
+    return {"largest_push_survived_n": largest, "largest_push_within_constraints_n": clean,
+            "curve": curve}
 
 
-def push_at_fraction(margins: dict, fraction: float) -> float:
-    """The push the 6.2 comparison uses: ``fraction`` of the smaller of the stabilisers'
-    largest survived pushes (a rule that favours neither), rounded down to 0.1 N."""
-    smaller = min(m["largest_push_survived_n"] for m in margins.values())
+def push_at_fraction(margins: dict, fraction: float, compared=("tnmpc", "lmpc")) -> float:
+    """The push the 6.2 comparison uses: ``fraction`` of the smaller of the compared
+    stabilisers' largest survived pushes (a rule that favours neither), rounded down to
+    0.1 N."""
+    smaller = min(margins[name]["largest_push_survived_n"] for name in compared)
     return math.floor(10 * fraction * smaller + 1e-9) / 10

@@ -193,10 +193,10 @@ class LmpcNode(ControllerNode):
         self.ctrl = LinearMpc(self.plant, design)
 
     def compute(self, t, z, applied):
-        z, ref0 = arm_branch(self.reference, t, z)
+        z, _ = arm_branch(self.reference, t, z)
         if not self.active:
             self.ctrl.reset(applied)
-        u = self.ctrl.torque(t, z, ref0)
+        u = self.ctrl.torque(t, z, self.reference)
         return u, (), {"saturated": self.ctrl.saturated}
 
 

@@ -1,18 +1,25 @@
-# Linear MPC baseline (paper section 4.4): unconstrained incremental MPC, explicit gains (29)-(33).
-# Read by control_nodes.lmpc.
+# The linear MPC baseline as the paper builds it (section 4.4, Fig. 8): a cascade of an
+# unconstrained incremental MPC on the pendulum (augmented model (28), explicit gains (29)-(33),
+# output y = theta1) and a loop on the arm, at the T-NMPC's sample time. Read by
+# control_nodes.lmpc. `furuta lmpc-design` prints the eigenvalues behind the choices below.
 #
-# N = 10 and Gamma = 0.8 are the paper's. The paper gives no sample time: with N = 10 at
-# Ts = 10 ms the horizon (0.1 s) is shorter than the unstable time constant (1/5.39 s) and the
-# unconstrained, terminal-cost-free law is unstable (spectral radius 1.05); from Ts ~ 40 ms it
-# is stable. Of the stable designs tried (Ts 30-80 ms, arm weight 0.1-1, rad or deg), Ts = 40 ms
-# with these weights is the one that both recovers from theta1 = 0.3 rad and rides out the
-# push test; the LMPC runs at 40 ms and holds its torque between samples.
-# Outputs y = [theta0, theta1] as in the paper's (25), in degrees (the paper's gains are of that
-# size), weighted so the pendulum angle counts more than the arm's.
+# N = 10 and Gamma = 0.8 are the paper's and are kept. The paper's arm loop is proportional;
+# with y = theta1 the inner loop leaves two eigenvalues at 1 (the arm angle and the torque
+# integrator, which Theta1(s)'s zero at s = 0 hides from the MPC), and no proportional gain
+# moves both inside the unit circle. A derivative term is the smallest addition that does:
+# u = u_mpc + K_p (theta0_ref - theta0) + K_d (dtheta0_ref - dtheta0). K_p and K_d were chosen
+# by this rule: of the stabilising pairs on the grid K_p in {-1, -2, -3, -4, -6, -8},
+# K_d in {-0.3, -0.6, -0.8, -1, -1.5}, the one that survives the largest push at rest on the
+# model (as the T-NMPC's weights were tuned on its closed loop).
+# The two-output variant of earlier builds (y = [theta0, theta1], Ts = 40 ms) is
+# lmpc_two_output.yaml, a labelled extra.
 lmpc:
-  sample_time_s: 0.04
+  structure: cascade
+  sample_time_s: 0.01
   horizon: 10
   gamma: 0.8
   output_units: deg
-  output_weights: [0.3, 1.0]
+  output_weights: [0.0, 1.0]      # the cascade's MPC sees theta1 only
+  arm_gain_nm_per_rad: -1.0
+  arm_damping_nms: -0.3
   torque_limit_nm: 10.0

@@ -54,5 +54,5 @@ sensors:
 
 disturbance:
   push_duration_s: 0.1            # default duration of a push on the pendulum tip
-  push_force_n: 0.3               # the 6.2 push: half the smaller of the two stabilisers' push
+  push_force_n: 0.6               # the 6.2 push: half the smaller of the two stabilisers' push
                                   # margins (`furuta margins`), rounded down to 0.1 N

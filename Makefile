@@ -21,6 +21,7 @@ demo: $(STAMP)
 	$(BIN)/furuta campaign
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -18,7 +18,8 @@ def _plant(args: argparse.Namespace) -> int:
                 "-p", f"seed:={args.seed}",
                 "-p", f"lockstep:={'false' if args.realtime else 'true'}"]
     if args.initial_state is not None:
-        ros_args += ["-p", "initial_state:=[" + ",".join(f"{v!r}" for v in args.initial_state) + "]"]
+        state = ",".join(f"{v!r}" for v in args.initial_state)
+        ros_args += ["-p", f"initial_state:=[{state}]"]
     if args.plant_file:
         ros_args += ["-p", f"plant_file:={args.plant_file}"]
     if args.wait_for_subscribers:
@@ -214,8 +215,9 @@ def _montecarlo(args: argparse.Namespace) -> int:
         if args.runs < 1:
             raise ConfigError("montecarlo --model: --runs >= 1")
         out = _study_dir(args, "tube-montecarlo")
+        workers = max(1, min(args.parallel, os.cpu_count() or 1))
         results = tube_montecarlo.model_monte_carlo(args.runs, args.seed, args.scheduler,
-                                                     workers=max(1, min(args.parallel, os.cpu_count() or 1)))
+                                                     workers=workers)
         print(tube_montecarlo.write(out, results, args.runs, args.seed))
         print(f"\nreport: {out / 'tube_montecarlo.md'}")
         inside = results["1.0"]
@@ -361,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--duration", type=float, default=10.0, help="simulated s per run (10)")
     mc.add_argument("--model", action="store_true",
                     help="the tube's Monte Carlo on the model instead (no graph): --runs runs "
-                    "inside W, at 1.5 W and 2 W, on Dask; exit 1 on a violation inside W")
+                    "inside W, at 1.5, 2 and 4 W, on Dask; exit 1 on a violation inside W")
     mc.add_argument("--runs", type=int, default=1000, help="with --model: runs per level")
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="with --model: a Dask scheduler (default: a local cluster of "

@@ -9,10 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from control_nodes.analysis.margins import Stabiliser, margin_curve, push_at_fraction
+from control_nodes.analysis.margins import (
+    Stabiliser,
+    margin_curve,
+    mismatch_sweep,
+    push_at_fraction,
+)
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.lqr import Lqr
-from control_nodes.reference import ArmOscillation
+from control_nodes.reference import ArmOscillation, Reference, Upright
 from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.plant_params import load_plant_params
@@ -20,10 +25,9 @@ from interfaces.plant_params import load_plant_params
 PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
 
 
-def stabilisers(plant) -> dict[str, Stabiliser]:
+def stabilisers(plant, reference: Reference) -> dict[str, Stabiliser]:
     """The T-NMPC, the paper's cascade LMPC and an LQR, all at the T-NMPC's sample time and on
     the same reference."""
-    reference = ArmOscillation(plant)
     config = load_tnmpc_config(plant)
     tnmpc = TubeNmpc(plant, config, reference)
     lmpc = LinearMpc(plant, load_lmpc_design(plant))
@@ -69,19 +73,66 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
     release = SupervisorSettings().release_angle_rad
     noise = config.estimate_half
     result = {}
-    for name, stab in stabilisers(plant).items():
+    for name, stab in stabilisers(plant, ArmOscillation(plant)).items():
         start = time.monotonic()
         result[name] = margin_curve(stab, plant, max_force_n=max_force_n, step_n=step_n,
                                     noise_half=noise, release_rad=release,
                                     arm_rate_limit=float(config.state_limits[2]))
         print(f"{name}: survives pushes up to {result[name]['largest_push_survived_n']} N "
               f"({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
-    record = {"stabilizers": result,
+    push = push_at_fraction(result, PUSH_FRACTION)
+    mismatch = {name: mismatch_sweep(stab, plant, push, float(config.state_limits[2]), release)
+                for name, stab in stabilisers(plant, Upright()).items()}
+    record = {"stabilizers": result, "mismatch": {"push_n": push, "cases": mismatch},
               "rule": f"6.2 push = {PUSH_FRACTION} x the smaller of the T-NMPC's and the "
                       "LMPC's largest survived push, rounded down to 0.1 N",
-              "push_for_6_2_n": push_at_fraction(result, PUSH_FRACTION),
+              "push_for_6_2_n": push,
               "noise_half_widths": noise.tolist(), "release_angle_rad": release}
     out.mkdir(parents=True, exist_ok=True)
     (out / "margins.json").write_text(json.dumps(record, indent=1))
     plot(result, out / "margins.png")
+    (out / "mismatch.md").write_text(mismatch_table(mismatch, push) + "\n")
+    plot_mismatch(mismatch, out / "mismatch.png")
     return record
+
+
+def mismatch_table(mismatch: dict, push_n: float) -> str:
+    names = list(mismatch)
+    lines = [f"The 6.2 push ({push_n} N, both directions) under model mismatch: kept the bar / "
+             "samples or requests over a constraint", "",
+             "| case | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for i, row in enumerate(mismatch[names[0]]):
+        cells = []
+        for name in names:
+            r = mismatch[name][i]
+            cells.append(f"{'yes' if r['kept_the_bar'] else 'NO'} / {r['violations']}")
+        lines.append(f"| {row['case']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def plot_mismatch(mismatch: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(mismatch)
+    cases = [r["case"] for r in mismatch[names[0]]]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    width = 0.8 / len(names)
+    for k, name in enumerate(names):
+        values = [r["max_abs_theta1_rad"] for r in mismatch[name]]
+        bars = ax.bar(np.arange(len(cases)) + k * width, values, width, label=name)
+        for bar, r in zip(bars, mismatch[name]):
+            if not r["kept_the_bar"] or r["violations"]:
+                bar.set_hatch("//")
+    ax.set_xticks(np.arange(len(cases)) + 0.4 - width / 2, cases, rotation=35, ha="right",
+                  fontsize=8)
+    ax.set_ylabel("max |θ1| (rad)")
+    ax.set_yscale("log")
+    ax.set_title("6.2 push under mismatch (hatched: bar lost or a constraint violated)",
+                 fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

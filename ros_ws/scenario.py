@@ -80,7 +80,8 @@ def resolve(name_or_path: str) -> Path:
         return path
     path = SCENARIO_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
-        raise ConfigError(f"unknown scenario '{name_or_path}' (known: {', '.join(scenario_names())})")
+        known = ", ".join(scenario_names())
+        raise ConfigError(f"unknown scenario '{name_or_path}' (known: {known})")
     return path
 
 

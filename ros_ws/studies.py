@@ -13,7 +13,6 @@ import dataclasses
 import json
 import multiprocessing
 import random
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 import yaml
 
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
+from ros_ws import progress
 from ros_ws.scenario import FaultSpec, TipPushSpec, load_scenario
 
 DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
@@ -66,9 +66,7 @@ def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             done += 1
-            sys.stderr.write(f"\r  {done} / {len(jobs)} runs done")
-            sys.stderr.flush()
-    sys.stderr.write("\n")
+            progress.show(f"{done} / {len(jobs)} runs done", last=done == len(jobs))
     return results
 
 

@@ -11,11 +11,11 @@ allowed), 1.5 W, 2 W and 4 W (violations expected, counted).
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 from control_nodes.analysis.evaluation import MonteCarloResult, tube_monte_carlo
+from ros_ws import progress
 
 W_SCALES = (1.0, 1.5, 2.0, 4.0)
 _CONTROLLER = {}
@@ -59,12 +59,8 @@ def model_monte_carlo(runs: int, seed: int = 0, scheduler: str | None = None,
         for future in as_completed(futures):
             totals[futures[future]] = totals[futures[future]].add(future.result())
             done += 1
-            if sys.stderr.isatty():
-                sys.stderr.write(f"\r  {done}/{len(futures)} chunks "
-                                 f"({time.monotonic() - start:.0f} s)")
-                sys.stderr.flush()
-        if sys.stderr.isatty():
-            sys.stderr.write("\n")
+            progress.show(f"{done}/{len(futures)} chunks ({time.monotonic() - start:.0f} s)",
+                          last=done == len(futures))
     finally:
         client.close()
         if cluster is not None:

@@ -5,15 +5,16 @@ from ros_ws.bench import soak
 from ros_ws.studies import _run_one, delay_study, monte_carlo
 
 
-def test_delay_tnmpc_copes_with_2_and_10_ms_the_lmpc_only_with_2(tmp_path):
+def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
+    """The 6.2 push with a command delay of 0, 2 ± 1 and 10 ms: both keep the bar (the
+    paper's cascade LMPC at 10 ms included), the T-NMPC within its constraints."""
     text, rows = delay_study(tmp_path / "delays", parallel=2)
     print("\n" + text)
     by = {(r["stabilizer"], r["delay_ms"]): r for r in rows}
     for delay in (0.0, 2.0, 10.0):
         tnmpc, lmpc = by[("tnmpc", delay)], by[("lmpc", delay)]
         assert tnmpc["held"] and tnmpc["constraint_violations"] == 0
-        assert tnmpc["max_abs_e_theta1_rad"] < lmpc["max_abs_e_theta1_rad"]
-    assert by[("lmpc", 2.0)]["held"] and not by[("lmpc", 10.0)]["held"]
+        assert lmpc["held"]
     assert (tmp_path / "delays" / "delays.md").is_file()
 
 

@@ -43,19 +43,29 @@ def simulate_closed_loop(controller: Controller, plant: PlantParams, z0: Sequenc
                          duration_s: float, ts: float, *, substeps: int = 10,
                          pushes: Sequence[TipPush] = (),
                          disturbance: Callable[[int], np.ndarray] | None = None,
-                         stop: Callable[[float, np.ndarray], bool] | None = None) -> Trajectory:
-    """Run ``controller(t, z)`` at period ts on the plant; returns the sampled trajectory."""
+                         stop: Callable[[float, np.ndarray], bool] | None = None,
+                         command_delay_s: float = 0.0) -> Trajectory:
+    """Run ``controller(t, z)`` at period ts on the plant; returns the sampled trajectory.
+
+    command_delay_s: the torque computed from the state at t_k acts from t_k + delay (on the
+    substep grid); until then the previous torque acts."""
     steps = int(round(duration_s / ts))
     h = ts / substeps
     z = np.asarray(z0, dtype=float).copy()
     ts_, zs, us, applied = [0.0], [z.copy()], [], []
+    pending: list[tuple[float, float]] = []        # (acts from, torque)
+    acting = 0.0
     for k in range(steps):
         t = k * ts
         u = float(controller(t, z))
         tau = min(max(u if math.isfinite(u) else 0.0, -plant.torque_limit_nm),
                   plant.torque_limit_nm)
+        pending.append((t + command_delay_s, tau))
         for j in range(substeps):
             tj = t + j * h
+            while pending and pending[0][0] <= tj + 1e-12:
+                acting = pending.pop(0)[1]
+            tau = acting
             force = sum(p.force_n for p in pushes if p.active(tj))
             q_ext = (0.0, 0.0)
             if force:

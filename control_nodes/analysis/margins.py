@@ -113,3 +113,58 @@ def push_at_fraction(margins: dict, fraction: float, compared=("tnmpc", "lmpc"))
     0.1 N."""
     smaller = min(margins[name]["largest_push_survived_n"] for name in compared)
     return math.floor(10 * fraction * smaller + 1e-9) / 10
+
+
+MISMATCH_CASES = (
+    ("nominal", {}),
+    ("pendulum mass x0.8", {"mass": 0.8}), ("pendulum mass x1.2", {"mass": 1.2}),
+    ("pendulum inertia x0.8", {"inertia": 0.8}), ("pendulum inertia x1.2", {"inertia": 1.2}),
+    ("arm friction x0.5", {"friction": 0.5}), ("arm friction x2", {"friction": 2.0}),
+    ("command delay 5 ms", {"delay_s": 0.005}), ("command delay 10 ms", {"delay_s": 0.010}),
+    ("command delay 20 ms", {"delay_s": 0.020}),
+)
+
+
+def mismatched_plant(plant: PlantParams, case: dict) -> PlantParams:
+    """The plant the stabilisers (designed on ``plant``) meet in one mismatch case."""
+    from dataclasses import replace
+
+    p = plant
+    pendulum = replace(p.pendulum, mass_kg=p.pendulum.mass_kg * case.get("mass", 1.0),
+                       inertia_kg_m2=p.pendulum.inertia_kg_m2 * case.get("inertia", 1.0))
+    p = replace(p, pendulum=pendulum)
+    return p.with_friction(p.arm.viscous_friction_nms * case.get("friction", 1.0),
+                           p.pendulum.viscous_friction_nms)
+
+
+def mismatch_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
+                   arm_rate_limit: float, release_rad: float) -> list[dict]:
+    """The 6.2 push (both directions, at rest) under each mismatch case: kept the bar (ended
+    upright and at rest without passing the release angle) and the violations."""
+    out = []
+    for label, case in MISMATCH_CASES:
+        true = mismatched_plant(plant, case)
+        kept, violations, worst = True, 0, 0.0
+        for sign in (1.0, -1.0):
+            stab.reset(0.0, np.zeros(4))
+            asked: list[float] = []
+
+            def law(t, z, asked=asked):
+                u = stab.torque(t, z)
+                asked.append(u)
+                return u
+
+            traj = simulate_closed_loop(law, true, np.zeros(4), PUSH_AT_S + RUN_S, stab.ts,
+                                        pushes=[TipPush(PUSH_AT_S, plant.push_duration_s,
+                                                        sign * force_n)],
+                                        command_delay_s=case.get("delay_s", 0.0))
+            theta1 = np.abs(wrap_angle(traj.z[:, 1]))
+            worst = max(worst, float(theta1.max()))
+            kept &= bool(theta1.max() <= release_rad and theta1[-1] <= SETTLED_THETA1_RAD
+                         and abs(traj.z[-1, 3]) <= SETTLED_RATE_RAD_S)
+            violations += int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
+                              + np.count_nonzero(np.abs(np.array(asked))
+                                                 > plant.torque_limit_nm + 1e-9))
+        out.append({"case": label, "kept_the_bar": kept, "violations": violations,
+                    "max_abs_theta1_rad": worst})
+    return out

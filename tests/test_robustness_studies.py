@@ -1,0 +1,41 @@
+"""The robustness studies on the model: the tube Monte Carlo on a Dask LocalCluster (the path a
+user with a cluster takes), and the push margins."""
+from __future__ import annotations
+
+import numpy as np
+
+from control_nodes.analysis.evaluation import tube_monte_carlo
+from control_nodes.analysis.margins import margin_curve, push_at_fraction
+from control_nodes.lqr import Lqr
+from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+
+
+def test_the_dask_monte_carlo_matches_the_serial_runs(plant_params):
+    """Two workers on a LocalCluster, runs in chunks: every run is a function of its seed and
+    index, so the distributed totals equal the serial ones, and inside W nothing is violated."""
+    from ros_ws.tube_montecarlo import model_monte_carlo
+
+    results = model_monte_carlo(8, seed=11, w_scales=(1.0, 2.0), chunk=3, workers=2)
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    for scale in (1.0, 2.0):
+        serial = tube_monte_carlo(c, plant_params, 8, 11, w_scale=scale)
+        assert results[str(scale)] == vars(serial)
+    assert results["1.0"]["runs"] == 8 and results["1.0"]["violations"] == 0
+
+
+def test_margins_curve_and_the_push_rule(plant_params):
+    cfg = load_tnmpc_config(plant_params)
+    d = cfg.nmpc
+    lqr = Lqr(plant_params, d.sample_time_s, np.diag(d.state_weights), d.input_weight,
+              cfg.torque_limit_nm)
+    from control_nodes.analysis.margins import Stabiliser
+
+    stab = Stabiliser("lqr", lqr.reset, lqr.torque, lqr.ts)
+    m = margin_curve(stab, plant_params, max_force_n=0.4, step_n=0.2,
+                     noise_half=cfg.estimate_half, release_rad=0.7,
+                     arm_rate_limit=float(cfg.state_limits[2]), tracking=False)
+    assert [p["force_n"] for p in m["curve"]] == [0.2, 0.4]
+    assert all(p["survived"] for p in m["curve"]) and m["largest_push_survived_n"] == 0.4
+    assert len(m["curve"][0]["runs"]) == 2                 # both directions
+    margins = {"tnmpc": {"largest_push_survived_n": 1.2}, "lmpc": {"largest_push_survived_n": 1.3}}
+    assert push_at_fraction(margins, 0.5) == 0.6

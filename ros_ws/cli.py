@@ -45,7 +45,11 @@ def _bench(args: argparse.Namespace) -> int:
 def _measurements(args: argparse.Namespace) -> int:
     from ros_ws.bench import measurements
 
-    return measurements.write(Path(args.out), args.only or list(measurements.BENCHMARKS))
+    if args.runs < 1:
+        print("furuta measurements: --runs must be at least 1", file=sys.stderr)
+        return 2
+    return measurements.write(Path(args.out), args.only or list(measurements.BENCHMARKS),
+                              args.runs)
 
 
 def _certify(args: argparse.Namespace) -> int:
@@ -416,6 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     measurements.add_argument("--out", default="docs/measurements.md")
     measurements.add_argument("--only", nargs="+", choices=("controllers", "bag", "graph"),
                               default=None, help="these benchmarks only (default: all three)")
+    measurements.add_argument("--runs", type=int, default=3,
+                              help="runs of each benchmark (default 3: the spread is reported)")
     measurements.set_defaults(func=_measurements)
     plant.set_defaults(takes_extra=True)
     return parser

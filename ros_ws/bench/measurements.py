@@ -48,8 +48,9 @@ def run_benchmark(name: str, extra: list[str]) -> tuple[int, str, float]:
     return done.returncode, done.stdout.strip(), time.monotonic() - start
 
 
-def write(path: Path, benchmarks: list[str]) -> int:
-    """Run ``benchmarks`` and write the file; 1 if any missed a target."""
+def write(path: Path, benchmarks: list[str], runs: int = 3) -> int:
+    """Run each of ``benchmarks`` ``runs`` times (the spread, not the best run) and write the
+    file; 1 if any run missed a target."""
     now = datetime.now(UTC)
     lines = ["# Measurements", "",
              f"Generated {now:%Y-%m-%d %H:%M} UTC by `furuta measurements` (do not edit: run it "
@@ -57,12 +58,13 @@ def write(path: Path, benchmarks: list[str]) -> int:
              "## Machine", "", *machine(), ""]
     status = 0
     for name in benchmarks:
-        print(f"furuta bench {name} ...", file=sys.stderr, flush=True)
-        code, out, wall = run_benchmark(name, [])
-        status = status or int(code != 0)
-        verdict = "all targets met" if code == 0 else f"exit {code}: a target was missed"
-        lines += [f"## `furuta bench {name}`", "", f"{wall:.0f} s wall; {verdict}.", "",
-                  out, ""]
+        lines += [f"## `furuta bench {name}`", ""]
+        for run in range(1, runs + 1):
+            print(f"furuta bench {name} ({run}/{runs}) ...", file=sys.stderr, flush=True)
+            code, out, wall = run_benchmark(name, [])
+            status = status or int(code != 0)
+            verdict = "all targets met" if code == 0 else f"exit {code}: a target was missed"
+            lines += [f"### run {run} of {runs}: {wall:.0f} s wall; {verdict}", "", out, ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")

@@ -12,8 +12,9 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -22,8 +23,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -32,8 +34,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -42,8 +45,9 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseWithCovarianceStamped
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 61
@@ -52,8 +56,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -62,8 +67,9 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 0
@@ -72,8 +78,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -82,8 +89,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 8
@@ -92,8 +100,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -102,8 +111,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 60
@@ -112,8 +122,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -122,8 +133,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 601
@@ -132,8 +144,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 0
@@ -142,8 +155,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 60
@@ -152,8 +166,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 60
@@ -162,8 +177,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 0
@@ -171,9 +187,10 @@ rosbag2_bagfile_information:
       name: /supervisor/mode
       type: std_msgs/msg/String
       serialization_format: cdr
-      offered_qos_profiles: "- history: 1\n  depth: 1\n  reliability: 1\n  durability:\
-        \ 1\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+      offered_qos_profiles: "- history: 1\n  depth: 100\n  reliability: 1\n  durability:\
+        \ 1\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 2
@@ -182,8 +199,9 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
       offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability:\
-        \ 2\n  deadline: &id001\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\
-        \ *id001\n  liveliness: 1\n  liveliness_lease_duration: *id001\n  avoid_ros_namespace_conventions:\
+        \ 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n\
+        \    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions:\
         \ false\n"
       type_description_hash: ''
     message_count: 1

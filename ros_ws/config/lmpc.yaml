@@ -11,8 +11,8 @@
 # by this rule: of the stabilising pairs on the grid K_p in {-1, -2, -3, -4, -6, -8},
 # K_d in {-0.3, -0.6, -0.8, -1, -1.5}, the one that survives the largest push at rest on the
 # model (as the T-NMPC's weights were tuned on its closed loop).
-# The two-output variant of earlier builds (y = [theta0, theta1], Ts = 40 ms) is
-# lmpc_two_output.yaml, a labelled extra.
+# The two-output variant (y = [theta0, theta1], Ts = 40 ms) is lmpc_two_output.yaml, a
+# labelled extra.
 lmpc:
   structure: cascade
   sample_time_s: 0.01

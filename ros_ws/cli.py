@@ -61,8 +61,11 @@ def _certify(args: argparse.Namespace) -> int:
 
 
 def _margins(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
     from ros_ws.margins import run_margins
 
+    if not (0.0 < args.step <= args.max_force <= 100.0):
+        raise ConfigError("margins: need 0 < --step <= --max-force <= 100 N")
     out = _study_dir(args, "margins")
     record = run_margins(out, args.max_force, args.step)
     for name, m in record["stabilizers"].items():

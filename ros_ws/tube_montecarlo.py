@@ -15,9 +15,11 @@ import time
 from pathlib import Path
 
 from control_nodes.analysis.evaluation import MonteCarloResult, tube_monte_carlo
+from interfaces.config import ConfigError
 from ros_ws import progress
 
 W_SCALES = (1.0, 1.5, 2.0, 4.0)
+SCHEDULER_TIMEOUT_S = 10.0
 _CONTROLLER = {}
 
 
@@ -46,7 +48,13 @@ def model_monte_carlo(runs: int, seed: int = 0, scheduler: str | None = None,
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1")
-    client = Client(scheduler or cluster)
+    try:
+        client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ConfigError(f"montecarlo --model: no Dask scheduler answers at {scheduler!r} "
+                          f"within {SCHEDULER_TIMEOUT_S:g} s ({type(exc).__name__})") from None
     try:
         futures = {}
         for scale in w_scales:

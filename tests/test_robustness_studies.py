@@ -39,3 +39,17 @@ def test_margins_curve_and_the_push_rule(plant_params):
     assert len(m["curve"][0]["runs"]) == 2                 # both directions
     margins = {"tnmpc": {"largest_push_survived_n": 1.2}, "lmpc": {"largest_push_survived_n": 1.3}}
     assert push_at_fraction(margins, 0.5) == 0.6
+
+
+def test_bad_study_arguments_get_one_clear_line():
+    import subprocess
+    import sys
+
+    for args, expected in ((["margins", "--step", "0"], "need 0 < --step"),
+                           (["montecarlo", "--model", "--runs", "0"], "--runs >= 1"),
+                           (["montecarlo", "--model", "--runs", "2", "--scheduler",
+                             "tcp://127.0.0.1:1"], "no Dask scheduler answers at")):
+        done = subprocess.run([sys.executable, "-m", "ros_ws.cli", *args], capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 1 and expected in done.stderr, done.stderr
+        assert "Traceback" not in done.stderr

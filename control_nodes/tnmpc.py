@@ -19,10 +19,10 @@ sat_V(K(θ1) e_k); for e ∈ D and K = (1 − s) κ_j + s κ_{j+1}, |K e| ≤ ma
 the saturation is inactive on D and |u_k| ≤ |ū_k| + V ≤ u_max at every sample, in D or not.
 State: without a re-centre, z̄_k is the previous plan's stage-1 state, |z̄_k| ≤ z_max − d − est
 − h_1, and the true state z_k = ẑ_k − ε_k (ε_k ∈ Est) has z_k − z̄_k = e_k − ε_k ∈ D ⊕ Est, so
-|z_k| ≤ z_max. This holds with the slack of the soft state constraint at zero and the RTI's
-linearised stage-1 state equal to F(z̄, ū) (both measured and reported); that e stays in D
-without re-centring is not proven (a box-and-gain hull of T_∞ is not invariant): re-centres are
-counted.
+|z_k| ≤ z_max. This assumes the slack of the soft state constraint at zero, the RTI's
+linearised stage-1 state equal to F(z̄, ū) and the estimate's error within Est (none of them
+checked online); that e stays in D without re-centring is not proven (a box-and-gain hull of
+T_∞ is not invariant): re-centres are counted.
 """
 from __future__ import annotations
 

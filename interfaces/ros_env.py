@@ -24,6 +24,18 @@ def configure_environment(env: dict | None = None) -> dict:
     return env
 
 
+# Domain ids whose Fast DDS ports stay clear of Linux's ephemeral range (ROS 2 docs).
+VALID_DOMAIN_IDS = ((0, 101), (215, 232))
+
+
+def check_domain_id(domain_id: int) -> int:
+    """``domain_id`` if ROS 2 can use it on Linux, else ValueError saying what can."""
+    if not any(lo <= domain_id <= hi for lo, hi in VALID_DOMAIN_IDS):
+        raise ValueError(f"ROS domain id {domain_id} is outside 0-101 and 215-232 (the ids "
+                         "whose ports stay clear of Linux's ephemeral range)")
+    return domain_id
+
+
 def private_domain_id(rng: random.Random | None = None) -> int:
     """A domain id for a graph of its own (random, so parallel runs rarely meet)."""
     rng = rng or random.SystemRandom()

@@ -177,12 +177,33 @@ def _run(args: argparse.Namespace) -> int:
         print("furuta run: --rt-priority applies to --realtime runs (a lockstep run is a "
               "simulation and runs at normal priority)", file=sys.stderr)
         return 2
+    from interfaces.config import ConfigError
+    from interfaces.ros_env import check_domain_id, private_domain_id
+
     scenario = load_scenario(args.scenario, seed=args.seed)
+    network = _network(args)
+    env = dict(os.environ)
+    shell = env.get("ROS_DOMAIN_ID", "").strip()
+    if args.domain is not None:
+        domain = args.domain
+    elif shell:
+        if not shell.isdigit():
+            raise ConfigError(f"ROS_DOMAIN_ID={shell!r} in the environment is not a domain id")
+        domain = int(shell)
+    else:
+        domain = private_domain_id()
+    try:
+        check_domain_id(domain)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    env["ROS_DOMAIN_ID"] = str(domain)
     print(f"{scenario.name}: {scenario.description}", flush=True)
+    print(f"graph on ROS domain {domain}; to attach: ROS_DOMAIN_ID={domain} "
+          f"ROS_AUTOMATIC_DISCOVERY_RANGE={network.discovery_range} <command>", flush=True)
     try:
         priority = REALTIME_PRIORITY if args.rt_priority is None else args.rt_priority
-        result = run(scenario, args.out, realtime=args.realtime, network=_network(args),
-                     realtime_priority=priority)
+        result = run(scenario, args.out, realtime=args.realtime, network=network,
+                     realtime_priority=priority, env=env)
     except LaunchError as exc:
         print(f"furuta run: {exc}", file=sys.stderr)
         return 1
@@ -341,6 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "CAP_SYS_NICE or 'ulimit -r', else the nodes say so and run at normal "
                      "priority)")
     run.add_argument("--seed", type=int, default=None, help="noise seed (default: scenario's)")
+    run.add_argument("--domain", type=int, default=None, metavar="N",
+                     help="ROS_DOMAIN_ID of the graph (default: the shell's, else a random "
+                     "private one); printed with the line to attach another tool")
     run.add_argument("--no-report", action="store_true", help="skip metrics and figures")
     run.add_argument("--discovery-range", default="LOCALHOST",
                      choices=("LOCALHOST", "SUBNET", "SYSTEM_DEFAULT", "OFF"),

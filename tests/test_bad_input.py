@@ -109,3 +109,22 @@ def test_missing_key_and_unknown_scenario_name(tmp_path, ros_domain):
     assert "missing key 'stabilizer'" in one_error_line(furuta_run(tmp_path, str(path), ros_domain))
     line = one_error_line(furuta_run(tmp_path, "no_such_scenario", ros_domain))
     assert "unknown scenario 'no_such_scenario' (known: " in line
+
+
+def test_run_prints_its_domain_and_refuses_a_bad_one(tmp_path, ros_domain):
+    """A run says which domain its graph is on and how to attach; a domain ROS 2 cannot use
+    is one clear line before anything starts."""
+    scenario = scenario_file(tmp_path, "s", initial_state=UPRIGHT, duration_s=0.5)
+    done = subprocess.run([FURUTA, "run", scenario, "--out", str(tmp_path / "ok"), "--domain",
+                           str(ros_domain), "--no-report"], capture_output=True, text=True,
+                          timeout=180)
+    assert done.returncode == 0, done.stderr
+    assert (f"graph on ROS domain {ros_domain}; to attach: ROS_DOMAIN_ID={ros_domain} "
+            "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST") in done.stdout
+    assert "\r" not in done.stderr                     # no progress bar off a terminal
+    for bad in ("150", "-1"):
+        line = one_error_line(subprocess.run(
+            [FURUTA, "run", scenario, "--out", str(tmp_path / "bad"), "--domain", bad],
+            capture_output=True, text=True, timeout=60))
+        assert "outside 0-101 and 215-232" in line, line
+    assert not (tmp_path / "bad").exists()

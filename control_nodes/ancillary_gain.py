@@ -82,6 +82,12 @@ class SchedulingGrid:
         """Indices (into vertices()) of the four vertex models of cell j."""
         return [2 * j, 2 * j + 1, 2 * j + 2, 2 * j + 3]
 
+    def certified_pairs(self) -> list[tuple[int, int]]:
+        """(grid gain, vertex model) of every pair the LMI certifies: each cell's two gains
+        with each of its four vertex models (pairs shared by neighbouring cells once)."""
+        return sorted({(g, v) for j in range(self.cells) for g in (j, j + 1)
+                       for v in self.cell_vertices(j)})
+
     def cell(self, abs_theta1: float) -> tuple[int, float]:
         """(cell index, s in [0, 1]) of |θ1| (clipped to the grid)."""
         g = self.pendulum_angle_rad
@@ -155,18 +161,11 @@ class AncillaryGain:
         """A^l + B^l K for the vertex models of θ1's cell, (4, 4, 4)."""
         return np.array([a + b @ gain[None, :] for a, b in self.cell_models(theta1)])
 
-    def certified_pairs(self):
-        """(cell, gain, vertex model index) of every pair the LMI certifies."""
-        for j in range(self.grid.cells):
-            for g in (j, j + 1):
-                for v in self.grid.cell_vertices(j):
-                    yield j, g, v
-
     def vertex_pair_margins(self, q: np.ndarray, r: np.ndarray) -> np.ndarray:
         """Condition (15)'s margin for every certified (gain, vertex model) pair."""
         return np.array([condition_15_margin(self.p, *self.vertices[v], self.grid_gains[g], q,
                                              float(r[0, 0]))
-                         for _, g, v in self.certified_pairs()])
+                         for g, v in self.grid.certified_pairs()])
 
 
 def _cache_key(vertices, grid: SchedulingGrid, q, r, input_budget_nm, margin) -> str:
@@ -191,9 +190,7 @@ def solve_lmi(vertices, grid: SchedulingGrid, q: np.ndarray, r: np.ndarray,
     q_half = np.linalg.cholesky(q + design_margin * np.eye(n)).T
     r_half = np.sqrt(r)
     constraints = [w >> 1e-9 * np.eye(n)]
-    pairs = {(g, v) for j in range(grid.cells) for g in (j, j + 1)
-             for v in grid.cell_vertices(j)}
-    for g, v in sorted(pairs):
+    for g, v in grid.certified_pairs():
         a, b = vertices[v]
         y = ys[g]
         acl = a @ w + b @ y

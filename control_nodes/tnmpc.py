@@ -194,7 +194,6 @@ class TubeSets:
     gain_support_nm: np.ndarray   # v_j = h_D(κ_j) for every grid gain (the test's other rows)
     v_nm: float                   # V = max_j v_j + reserve
     limit_half: np.ndarray        # T_∞, the tube's limit (box hull)
-    limit_k_nm: float             # max over applied gains of h_{T_∞}(K)
 
     def contains(self, error: np.ndarray, grid_gains: np.ndarray) -> bool:
         """e ∈ D."""
@@ -209,7 +208,7 @@ def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: Ancilla
     w = config.disturbance_half + mismatch_bound(plant, config)
     probe = ZonotopeTube(w, np.zeros(4), config.state_limits, config.torque_limit_nm, 0.0)
     grid = ancillary.grid.pendulum_angle_rad
-    half, k_limit = np.zeros(4), 0.0
+    half = np.zeros(4)
     supports = np.zeros(len(grid))
     for j in range(ancillary.grid.cells):
         for theta1 in np.linspace(grid[j], grid[j + 1], 3):
@@ -217,12 +216,11 @@ def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: Ancilla
             loops = ancillary.closed_loops(gain, theta1)
             bounds = probe.propagate(loops, gain, steps)
             half = np.maximum(half, bounds.half_widths[-1])
-            k_limit = max(k_limit, float(bounds.input_margin_nm[-1]))
             supports = np.maximum(supports, probe.supports(loops, ancillary.grid_gains, steps))
     est = config.estimate_half
     gain_support = supports + np.abs(ancillary.grid_gains) @ est
     return TubeSets(w, half + est, gain_support,
-                    float(gain_support.max()) + config.input_reserve_nm, half, k_limit)
+                    float(gain_support.max()) + config.input_reserve_nm, half)
 
 
 class TubeNmpc:

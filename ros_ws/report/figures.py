@@ -11,7 +11,7 @@ import numpy as np
 from interfaces.units import wrap_angle
 from ros_ws.report.extract import RunData
 from ros_ws.report.limits import RunLimits
-from ros_ws.report.metrics import _reference
+from ros_ws.report.metrics import reference_states
 
 MODE_SHADES = {"stabilize": "0.9", "fallback": "#dde8ff", "safe": "#fdd"}
 
@@ -38,7 +38,7 @@ def plot_run(run: RunData, scenario: dict, limits: RunLimits, path: Path) -> Pat
     fig, axes = plt.subplots(5, 1, figsize=(9, 10), sharex=True)
     t = run.t
     axes[0].plot(t, np.degrees(run.z[:, 0]), label=r"$\theta_0$")
-    zr = _reference(scenario, limits, t)
+    zr = reference_states(scenario, limits, t)
     if zr is not None:
         axes[0].plot(t, np.degrees(zr[:, 0]), "k--", lw=1, label="reference")
     axes[0].set_ylabel("arm angle (deg)")

@@ -50,7 +50,8 @@ def swing_up_metrics(run: RunData, scenario: dict) -> dict:
     return {"swing_up_time_s": captured if hanging else None, "swings": swings}
 
 
-def _reference(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray | None:
+def reference_states(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray | None:
+    """z_ref(t) of the run's arm-oscillation reference (None for an upright run)."""
     if scenario["reference"]["type"] != "arm_oscillation":
         return None
     from control_nodes.reference import ArmOscillation
@@ -83,7 +84,7 @@ def handover_metrics(run: RunData) -> dict:
 def tracking_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
     """6.3: arm tracking error and the pendulum's excursion after TRACKING_SETTLE_S (the start
     onto the moving reference) and over the whole run."""
-    zr = _reference(scenario, limits, run.t)
+    zr = reference_states(scenario, limits, run.t)
     if zr is None:
         return {"max_abs_tracking_error_deg": None}
     settled = run.t >= TRACKING_SETTLE_S
@@ -105,7 +106,7 @@ def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict
     start = pushes[0]["time_s"] if pushes else (capture_time(run) or 0.0)
     after = run.t >= start
     e_theta1 = wrap_angle(run.z[:, 1])
-    zr = _reference(scenario, limits, run.t)
+    zr = reference_states(scenario, limits, run.t)
     if zr is not None:
         e_theta1 = e_theta1 - zr[:, 1]
     push = {"push_force_n": float(pushes[0]["force_n"]) if pushes else None}

@@ -84,8 +84,12 @@ class ControllerNode(Node, ABC):
                                          c.PROPOSALS[self.kind].qos)
         diag = c.CONTROLLER_DIAGNOSTICS[self.kind]
         self.diag = self.create_publisher(diag.type, diag.name, diag.qos)
-        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
+        # the mode first: an executor takes ready subscriptions in the order they were made, so
+        # a mode and the estimate it was published before, both waiting, are taken in that
+        # order (lockstep runs repeat exactly only so, also on a machine too busy to wake the
+        # node between the two)
         self.create_subscription(c.MODE.type, c.MODE.name, self._on_mode, c.MODE.qos)
+        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
 
     def in_charge(self) -> tuple[str, ...]:
         """The supervisor's modes in which this controller is in charge (a stabiliser: the

@@ -2,7 +2,8 @@
 
     min  Σ_{i<N} ‖z̄_i − z_ref,i‖²_Q + ‖ū_i − u_ref,i‖²_R + ‖z̄_N − z_ref,N‖²_P
     s.t. z̄_0 = z̄(t_k),  z̄_{i+1} = F(z̄_i, ū_i)  (RK4, multiple shooting),
-         |ū_i| ≤ ū_max,i,  |S z̄_{i+1}| ≤ z̄_max,i + s  (tube-tightened; one slack s ≥ 0)
+         |ū_i| ≤ ū_max,i,  |S z̄_{i+1}| ≤ z̄_max,i + s  (tube-tightened),
+         |H (z̄_N − z_ref,N)| ≤ h + s  (terminal set Z̄_N; one slack s ≥ 0 for all state rows)
 
 One Gauss–Newton SQP iteration per sample (the cost is quadratic, so its Hessian is exact; the
 dynamics' second derivatives are dropped). Multiple shooting with gaps c_i = F(x_i, u_i) −
@@ -46,16 +47,26 @@ class NmpcDesign:
     slack_weight_linear: float
     slack_weight_quadratic: float
     qp_solver: str = "daqp"
+    terminal_rows: tuple[tuple[float, ...], ...] = ()   # H of Z̄_N (none: no terminal set)
+    terminal_bounds: tuple[float, ...] = ()             # h
+
+    @property
+    def constraint_rows(self) -> int:
+        """Soft state rows of the QP: the constrained states at stages 1..N, then Z̄_N."""
+        return len(self.constrained_states) * self.horizon + len(self.terminal_rows)
+
+
+def terminal_lqr(plant: PlantParams, design: NmpcDesign) -> tuple[np.ndarray, np.ndarray]:
+    """(P, K): the discrete LQR at upright for the stage weights, u = −K z, cost-to-go zᵀPz."""
+    a, b = linearize(plant)
+    ad, bd = discretize(a, b, design.sample_time_s)
+    return dlqr(ad, bd, np.diag(design.state_weights), np.array([[design.input_weight]]))
 
 
 def terminal_weight(plant: PlantParams, design: NmpcDesign) -> np.ndarray:
-    q = np.diag(design.state_weights)
     if design.terminal == "stage":
-        return q
-    a, b = linearize(plant)
-    ad, bd = discretize(a, b, design.sample_time_s)
-    p, _ = dlqr(ad, bd, q, np.array([[design.input_weight]]))
-    return p
+        return np.diag(design.state_weights)
+    return terminal_lqr(plant, design)[0]
 
 
 def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
@@ -89,33 +100,39 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     phi, gamma = ca.jacobian(dx_all, dx0), ca.jacobian(dx_all, du)
     gvec = ca.substitute(dx_all, deltas, no_delta)
     rows = [(i + 1) * n + s for i in range(horizon) for s in design.constrained_states]
-    c_rows = gamma[rows, :]
-    ones = ca.DM.ones(ns * horizon)
+    last = list(range(horizon * n, (horizon + 1) * n))
+    h_term = ca.DM(np.array(design.terminal_rows, dtype=float).reshape(-1, n))
+    c_rows = ca.vertcat(gamma[rows, :], h_term @ gamma[last, :])
+    guess = ca.reshape(x, n * (horizon + 1), 1) + gvec    # the predicted z̄ for no step
+    pred0 = ca.vertcat(guess[rows], h_term @ (guess[last] - zref[:, horizon]))
+    pred_x = ca.vertcat(phi[rows, :], h_term @ phi[last, :])
+    ones = ca.DM.ones(design.constraint_rows)
     hess = ca.blockcat([[ca.hessian(cost, du)[0], ca.DM.zeros(horizon, 1)],
                         [ca.DM.zeros(1, horizon), ca.DM(design.slack_weight_quadratic)]])
     a_qp = ca.vertcat(ca.horzcat(c_rows, -ones), ca.horzcat(c_rows, ones))
-    x_flat = ca.reshape(x, n * (horizon + 1), 1)
     prepare = ca.Function(
         "rti_prepare", [x, u, zref, uref],
         [ca.densify(e) for e in
          (hess, a_qp, ca.substitute(grad, deltas, no_delta), ca.jacobian(grad, dx0),
-          (x_flat + gvec)[rows], phi[rows, :], phi, gamma, gvec)],
+          pred0, pred_x, phi, gamma, gvec)],
         ["x", "u", "zref", "uref"], ["H", "A", "g0", "Gx", "c0", "Cx", "Phi", "Gamma", "gvec"])
 
     # feedback data: gradient and bounds for the nominal state z0 and the tightened bounds
     g0, gx = ca.SX.sym("g0", horizon), ca.SX.sym("Gx", horizon, n)
-    c0, cx = ca.SX.sym("c0", ns * horizon), ca.SX.sym("Cx", ns * horizon, n)
+    nc = design.constraint_rows
+    c0, cx = ca.SX.sym("c0", nc), ca.SX.sym("Cx", nc, n)
     x0, z0 = ca.SX.sym("x0", n), ca.SX.sym("z0", n)
     u_upper = ca.SX.sym("u_upper", horizon)
     z_upper = ca.SX.sym("z_upper", ns * horizon)    # stage-major: [i=1: s..., i=2: s..., ...]
     d0 = z0 - x0
     pred = c0 + cx @ d0
-    big = INF * ca.DM.ones(ns * horizon)
+    big = INF * ca.DM.ones(nc)
+    upper = ca.vertcat(z_upper, ca.DM(np.array(design.terminal_bounds, dtype=float)))
     feedback_data = ca.Function(
         "rti_feedback_data", [g0, gx, c0, cx, x0, u, z0, u_upper, z_upper],
         [ca.densify(e) for e in
          (ca.vertcat(g0 + gx @ d0, design.slack_weight_linear),
-          ca.vertcat(-big, -z_upper - pred), ca.vertcat(z_upper - pred, big),
+          ca.vertcat(-big, -upper - pred), ca.vertcat(upper - pred, big),
           ca.vertcat(-u_upper - u, 0.0), ca.vertcat(u_upper - u, INF), d0)],
         ["g0", "Gx", "c0", "Cx", "x0", "u", "z0", "u_upper", "z_upper"],
         ["g", "lba", "uba", "lbx", "ubx", "dx0"])
@@ -141,7 +158,7 @@ def make_qp(design: NmpcDesign):
     import casadi as ca
 
     nvar = design.horizon + 1
-    ncon = 2 * len(design.constrained_states) * design.horizon
+    ncon = 2 * design.constraint_rows
     options = {"error_on_fail": False}
     if design.qp_solver == "qrqp":
         options.update(print_iter=False, print_header=False)

@@ -23,13 +23,22 @@ State: without a re-centre, z̄_k is the previous plan's stage-1 state, |z̄_k| 
 linearised stage-1 state equal to F(z̄, ū) and the estimate's error within Est (none of them
 checked online); that e stays in D without re-centring is not proven (a box-and-gain hull of
 T_∞ is not invariant): re-centres are counted.
+
+**Constraints and terminal ingredients.** Z constrains |θ̇0| (the arm-rate limit) and the
+pendulum to the certified region, |θ1| ≤ the grid's last angle and |θ̇1| ≤ the rate bound W_e's
+mismatch is taken over, so a state that meets Z is one the certificate and W_e speak for; θ0 is
+a continuous joint. The terminal cost is the LQR cost-to-go P̄_N, the terminal set Z̄_N the
+maximal output-admissible set of that LQR law within the T_∞-tightened constraints
+(control_nodes.terminal_set): invariant and admissible on the linearisation. Recursive
+feasibility (the slack stays at zero once a QP needed none) is not proven for the nonlinear
+model: the Monte Carlo measures it (control_nodes.analysis.evaluation).
 """
 from __future__ import annotations
 
 import itertools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,16 +50,21 @@ from control_nodes.ancillary_gain import (
     scaled_plant,
 )
 from control_nodes.codegen import compile_functions
+from control_nodes.linear import discretize
 from control_nodes.reference import Reference, Upright
-from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
+from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions, terminal_lqr
+from control_nodes.terminal_set import TerminalSet, maximal_admissible_set
 from control_nodes.tube import ZonotopeTube, casadi_tube
 from interfaces.config import Section, load_yaml
 from interfaces.paths import TNMPC_FILE
+from interfaces.plant_model import linearize
 from interfaces.plant_params import PlantParams
 from interfaces.units import wrap_angle
 
 DEFAULT_TNMPC_FILE = TNMPC_FILE
-CONSTRAINED_STATES = (2,)   # θ̇0 carries the state constraint (θ0 is a continuous joint)
+# θ1, θ̇0 and θ̇1 carry state constraints; θ0 is a continuous joint (no stop: Table 1's
+# [−π, π] is the range angles are written in)
+CONSTRAINED_STATES = (1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -62,7 +76,8 @@ class TnmpcConfig:
     input_budget_nm: float
     design_margin: float            # Qd = Q + δ I in the LMI: (15) holds for Q with room δ
     torque_limit_nm: float
-    state_limits: np.ndarray        # (4,), inf where unconstrained
+    state_limits: np.ndarray        # (4,), inf where unconstrained: Z
+    terminal_set: bool              # Z̄_N (control_nodes.terminal_set), or only the weight
     disturbance_half: np.ndarray    # the random part of W_e
     pendulum_rate_bound_rad_s: float   # |θ̇1| of the region W_e's mismatch is taken over
     estimate_half: np.ndarray
@@ -105,6 +120,7 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
     )
     limits = np.full(4, np.inf)
     limits[2] = c.positive("arm_rate_limit_rad_s", 1000.0)
+    terminal_set = n.choice("terminal_set", ("maximal_admissible", "none"))
     angles = a.raw("pendulum_angle_grid_rad", list)
     if len(angles) < 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                   and 0.0 <= v <= 1.5 for v in angles) \
@@ -114,15 +130,18 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
     mass = a.numbers("pendulum_mass_scale_range", 2, 0.1, 10.0)
     if not mass[0] < mass[1]:
         raise a.error("pendulum_mass_scale_range", f"must be an increasing pair, got {mass}")
+    rate_bound = t.positive("pendulum_rate_bound_rad_s", 100.0)
+    # the pendulum's constraints are the certified region: the grid's |θ1| and W_e's |θ̇1|
+    limits[1], limits[3] = float(angles[-1]), rate_bound
     config = TnmpcConfig(
         nmpc=design, grid=SchedulingGrid(tuple(float(v) for v in angles), tuple(mass)),
         q_lqr=np.diag(a.numbers("q_lqr", 4, 0.0, 1e6)),
         r_lqr=np.array([[a.positive("r_lqr", 1e6)]]),
         input_budget_nm=a.positive("input_budget_nm", torque),
         design_margin=a.number("design_margin", 0.0, 1.0),
-        torque_limit_nm=torque, state_limits=limits,
+        torque_limit_nm=torque, state_limits=limits, terminal_set=terminal_set != "none",
         disturbance_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
-        pendulum_rate_bound_rad_s=t.positive("pendulum_rate_bound_rad_s", 100.0),
+        pendulum_rate_bound_rad_s=rate_bound,
         estimate_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
         input_reserve_nm=t.number("input_reserve_nm", 0.0, torque),
     )
@@ -194,6 +213,7 @@ class TubeSets:
     gain_support_nm: np.ndarray   # v_j = h_D(κ_j) for every grid gain (the test's other rows)
     v_nm: float                   # V = max_j v_j + reserve
     limit_half: np.ndarray        # T_∞, the tube's limit (box hull)
+    limit_input_margin_nm: float  # max over the grid of the support of K T_∞
 
     def contains(self, error: np.ndarray, grid_gains: np.ndarray) -> bool:
         """e ∈ D."""
@@ -210,17 +230,38 @@ def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: Ancilla
     grid = ancillary.grid.pendulum_angle_rad
     half = np.zeros(4)
     supports = np.zeros(len(grid))
+    k_margin = 0.0
     for j in range(ancillary.grid.cells):
         for theta1 in np.linspace(grid[j], grid[j + 1], 3):
             gain = ancillary.gain(theta1)
             loops = ancillary.closed_loops(gain, theta1)
             bounds = probe.propagate(loops, gain, steps)
             half = np.maximum(half, bounds.half_widths[-1])
+            k_margin = max(k_margin, float(bounds.input_margin_nm[-1]))
             supports = np.maximum(supports, probe.supports(loops, ancillary.grid_gains, steps))
     est = config.estimate_half
     gain_support = supports + np.abs(ancillary.grid_gains) @ est
     return TubeSets(w, half + est, gain_support,
-                    float(gain_support.max()) + config.input_reserve_nm, half)
+                    float(gain_support.max()) + config.input_reserve_nm, half, k_margin)
+
+
+def derive_terminal_set(plant: PlantParams, config: TnmpcConfig, sets: TubeSets
+                        ) -> TerminalSet:
+    """Z̄_N = O_∞ of the terminal LQR law (the one whose cost-to-go is P̄_N) on the upright
+    linearisation, for the constrained states and the input, each tightened as the last
+    stage's would be with the tube at its limit: z_max − (d + est) − T_∞ and
+    u_max − V − h_{K T_∞}. A terminal state in it keeps the terminal law's trajectory inside
+    every later stage's tightened constraints (on the linearisation; the nonlinear model is
+    checked by the Monte Carlo)."""
+    d = config.nmpc
+    _, k_lqr = terminal_lqr(plant, d)
+    a, b = linearize(plant)
+    ad, bd = discretize(a, b, d.sample_time_s)
+    states = list(d.constrained_states)
+    z_bound = (config.state_limits - sets.d_half - config.estimate_half - sets.limit_half)[states]
+    u_bound = config.torque_limit_nm - sets.v_nm - sets.limit_input_margin_nm
+    rows = np.vstack([np.eye(4)[states], k_lqr])
+    return maximal_admissible_set(ad - bd @ k_lqr, rows, np.append(z_bound, u_bound))
 
 
 class TubeNmpc:
@@ -239,6 +280,12 @@ class TubeNmpc:
             plant, config.grid, d.sample_time_s, config.q_lqr, config.r_lqr,
             config.input_budget_nm, config.design_margin)
         self.sets = derive_tube_sets(plant, config, self.ancillary)
+        self.terminal_set = derive_terminal_set(plant, config, self.sets) \
+            if config.terminal_set and tightening else None
+        if self.terminal_set is not None:
+            d = replace(d, terminal_rows=tuple(map(tuple, self.terminal_set.rows)),
+                        terminal_bounds=tuple(self.terminal_set.bounds))
+        self.design = d
         self.tightening = tightening
         scale = 1.0 if tightening else 0.0
         self.tube = ZonotopeTube(scale * self.sets.w_half,
@@ -258,12 +305,14 @@ class TubeNmpc:
         self.recentre_count = 0
         self.actuator_clips = 0           # the final clip to ±u_max acted (never, by design)
         self.failed_in_a_row = 0          # QPs failed since the last solved one (see feedback)
+        self._restart_guess = False       # the next prepare rolls the guess out from z̄ afresh
+        self.guess_restarts = 0
 
     def _feedback_data_function(self, rti_functions: dict):
         """tube(θ1) and the RTI's feedback data in one function: one call per sample."""
         import casadi as ca
 
-        d = self.config.nmpc
+        d = self.design
         tube_fn = casadi_tube(self.ancillary, self.tube, d.constrained_states, d.horizon)
         data_fn = rti_functions["rti_feedback_data"]
         syms = [ca.SX.sym(name, data_fn.sparsity_in(i)) for i, name in
@@ -308,9 +357,17 @@ class TubeNmpc:
         self.rti.prepare(zref, uref)
 
     def prepare(self, t_next: float) -> None:
-        """Preparation phase for the sample at t_next (after this sample's feedback)."""
+        """Preparation phase for the sample at t_next (after this sample's feedback). A guess
+        that no longer describes the nominal state (its QP failed just after a re-centre, so
+        the shifted plan starts elsewhere; or it is not finite) is rolled out afresh from z̄
+        under the reference's feedforward, as at a reset: Gauss–Newton steps along a plan for
+        another state can diverge."""
         self.rti.update()
-        self._prepare_at(*self.reference.horizon(t_next, self.ts, self.horizon))
+        zref, uref = self.reference.horizon(t_next, self.ts, self.horizon)
+        if self._restart_guess or not np.all(np.isfinite(self.rti.x)):
+            self.rti.initialize(self.z_nominal, uref)
+            self.guess_restarts += 1
+        self._prepare_at(zref, uref)
 
     def feedback(self, t: float, z_hat: np.ndarray) -> TnmpcStep:
         """Feedback phase: u for the estimate ẑ at time t (prepare must have run for t).
@@ -345,6 +402,7 @@ class TubeNmpc:
             u = math.copysign(limit, u)
         self.z_nominal = self.rti.predict(self.z_nominal, u_bar)
         self.failed_in_a_row = 0 if self.rti.success else self.failed_in_a_row + 1
+        self._restart_guess = recentred and not self.rti.success
         return TnmpcStep(u=u, u_ff=u_ff, u_nm=u_bar - u_ff, u_co=u_co,
                          success=self.rti.success,
                          plan_ok=self.failed_in_a_row < self.horizon, recentred=recentred,

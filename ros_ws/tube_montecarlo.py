@@ -79,13 +79,21 @@ def model_monte_carlo(runs: int, seed: int = 0, scheduler: str | None = None,
 def write(out: Path, results: dict, runs: int, seed: int) -> str:
     lines = [f"Tube Monte Carlo on the model: {runs} runs per disturbance level, seed {seed}",
              "", "| disturbance | runs | runs with a violation | tightened bound reached | "
-             "re-centres | QP failures | worst |arm rate| rad/s | worst |torque| N·m |",
-             "|---|---|---|---|---|---|---|---|"]
+             "re-centres | QP failures | feasible at start | of those, slack needed later | "
+             "worst \\|θ1\\| rad | worst \\|θ̇0\\| rad/s | worst \\|θ̇1\\| rad/s | "
+             "worst \\|τ\\| N·m |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scale, r in results.items():
         label = "inside W" if float(scale) == 1.0 else f"{scale} × W"
+        w = r["worst"]
         lines.append(f"| {label} | {r['runs']} | {r['violations']} | {r['active']} | "
-                     f"{r['recentres']} | {r['qp_failures']} | {r['worst']['arm_rate']:.2f} | "
-                     f"{r['worst']['torque']:.2f} |")
+                     f"{r['recentres']} | {r['qp_failures']} | {r['feasible_at_start']} | "
+                     f"{r['feasibility_lost']} | {w['theta1']:.3f} | {w['arm_rate']:.2f} | "
+                     f"{w['pendulum_rate']:.2f} | {w['torque']:.2f} |")
+    lines += ["", "Z: |θ1| ≤ the certified grid's end, |θ̇0| ≤ the arm-rate limit, |θ̇1| ≤ the "
+              "tube's pendulum-rate bound, |τ| ≤ the torque limit (tnmpc.yaml). Recursive "
+              "feasibility is measured: a run whose first QP needs no slack, and whose later QPs "
+              "never do, stayed feasible with the terminal set Z̄_N throughout."]
     text = "\n".join(lines)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tube_montecarlo.json").write_text(json.dumps(

@@ -1,6 +1,7 @@
 """The controllers on the model, without a graph (paper sections 3–4, 6 on the model)."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -164,21 +165,24 @@ def test_tube_grows_from_zero_and_stays_bounded(tnmpc):
     assert np.all(np.isfinite(half[-1])) and half[-1][2] < 10.0
 
 
-def test_terminal_weight_lqr_needed_at_n20(plant_params):
-    """With P = Q the nominal NMPC does not stabilise from 0.3 rad at N = 20; with LQR it does."""
+def test_terminal_ingredients_stabilise_at_n20(plant_params):
+    """From 0.3 rad at N = 20, without a terminal set: P = Q does not stabilise, the LQR
+    cost-to-go does. With the terminal set Z̄_N either weight does (the set is what makes the
+    horizon long enough)."""
     from dataclasses import replace
 
     cfg = load_tnmpc_config(plant_params)
     results = {}
-    for terminal in ("stage", "lqr"):
-        c = TubeNmpc(plant_params, replace(cfg, nmpc=replace(cfg.nmpc, terminal=terminal)),
-                     compiled=False)
+    for terminal, terminal_set in itertools.product(("stage", "lqr"), (False, True)):
+        c = TubeNmpc(plant_params, replace(cfg, nmpc=replace(cfg.nmpc, terminal=terminal),
+                                           terminal_set=terminal_set), compiled=False)
         c.reset(0.0, np.array([0.0, 0.3, 0.0, 0.0]))
         traj = simulate_closed_loop(lambda t, z, c=c: c.step(t, z).u, plant_params,
                                     [0.0, 0.3, 0.0, 0.0], 4.0, 0.01)
-        results[terminal] = np.abs(traj.z[-1, 1])
-    assert results["lqr"] < 0.01
-    assert results["stage"] > 0.3
+        results[terminal, terminal_set] = np.abs(traj.z[-1, 1])
+    assert results["stage", False] > 0.3
+    assert results["lqr", False] < 0.01
+    assert results["stage", True] < 0.01 and results["lqr", True] < 0.01
 
 
 # ---- closed loop with model mismatch -------------------------------------------------------
@@ -251,6 +255,43 @@ def test_tube_monte_carlo_keeps_the_constraints(tnmpc, plant_params):
           f"{result.recentres} re-centres, worst {result.worst}")
     assert result.runs == runs and result.violations == 0
     assert result.active >= runs // 4          # the bounds were really in play
+    # recursive feasibility with the terminal set, measured: most runs start feasible (the
+    # others start where Z̄_N is out of reach in N steps) and none of those needs the slack later
+    assert result.feasible_at_start >= 0.8 * runs and result.feasibility_lost == 0
+
+
+def test_the_terminal_set_is_invariant_and_admissible_under_the_terminal_law(tnmpc,
+                                                                            plant_params):
+    """Z̄_N's defining property, checked far beyond the step at which the algorithm stopped
+    looking: from points on its boundary (every direction's farthest point, found by LP), the
+    terminal LQR law on the linearisation stays in Z̄_N and inside the T_∞-tightened bounds
+    for 2000 steps."""
+    from scipy.optimize import linprog
+
+    from control_nodes.linear import discretize
+    from control_nodes.rti import terminal_lqr
+    from interfaces.plant_model import linearize
+
+    terminal = tnmpc.terminal_set
+    assert terminal is not None and 0 < terminal.determined_at_step < 1000
+    _, k = terminal_lqr(plant_params, tnmpc.design)
+    ad, bd = discretize(*linearize(plant_params), tnmpc.ts)
+    a_cl = ad - bd @ k
+    cfg, sets = tnmpc.config, tnmpc.sets
+    states = list(tnmpc.design.constrained_states)
+    z_bound = (cfg.state_limits - sets.d_half - cfg.estimate_half - sets.limit_half)[states]
+    u_bound = cfg.torque_limit_nm - sets.v_nm - sets.limit_input_margin_nm
+    h, b = terminal.rows, terminal.bounds
+    rng = np.random.default_rng(3)
+    for direction in rng.normal(size=(40, 4)):
+        res = linprog(-direction, A_ub=np.vstack([h, -h]), b_ub=np.concatenate([b, b]),
+                      bounds=[(None, None)] * 4, method="highs")
+        x = res.x
+        for _ in range(2000):
+            assert terminal.contains(x, tol=1e-7)
+            assert np.all(np.abs(x[states]) <= z_bound + 1e-7)
+            assert abs(float((k @ x)[0])) <= u_bound + 1e-7
+            x = a_cl @ x
 
 
 def test_a_run_of_the_monte_carlo_is_a_function_of_its_seed_and_index(tnmpc, plant_params):

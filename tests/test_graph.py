@@ -37,9 +37,16 @@ def scenario_file(tmp_path: Path, name: str, **fields) -> str:
 
 
 def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
+    """One graph run and its metrics. Every T-NMPC run here (the campaign's T-NMPC scenarios,
+    shortened) checks that the T-NMPC's torque never needed its final clip to the actuator
+    limit (its own count, from its diagnostics in the bag): u = ū + sat_V(K e) stayed inside
+    the limit by the tube's budget, as the certificate says, in every scenario."""
     scenario = load_scenario(scenario_file(tmp_path, name, **fields))
     result = run(scenario, tmp_path / f"run_{name}", progress=False)
-    return write_report(result.out_dir)
+    metrics = write_report(result.out_dir)
+    if scenario.stabilizer == "tnmpc":
+        assert metrics["tnmpc_actuator_clips"] == 0, metrics
+    return metrics
 
 
 def test_swing_up_from_rest_and_balance(tmp_path):

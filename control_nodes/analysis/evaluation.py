@@ -10,6 +10,8 @@ from control_nodes.tnmpc import TubeNmpc
 from interfaces.plant_params import PlantParams
 
 VIOLATION_TOLERANCE = 1e-6   # round-off on a bound that is exactly reached is not a violation
+SLACK_TOLERANCE = 1e-6       # a slack below this is the QP's round-off, not a softened row
+WORST_KEYS = ("theta1", "arm_rate", "pendulum_rate", "torque")
 
 
 @dataclass
@@ -17,16 +19,22 @@ class MonteCarloResult:
     runs: int = 0
     violations: int = 0        # runs with a state outside Z or a torque request outside U
     active: int = 0            # runs in which the tightened torque bound was reached
-    worst: dict = field(default_factory=lambda: {"arm_rate": 0.0, "torque": 0.0})
+    worst: dict = field(default_factory=lambda: dict.fromkeys(WORST_KEYS, 0.0))
     recentres: int = 0
     qp_failures: int = 0
+    # recursive feasibility: runs whose first QP was feasible with its slack at zero, and of
+    # those the runs in which a later QP needed the slack (a softened state or terminal row)
+    feasible_at_start: int = 0
+    feasibility_lost: int = 0
 
     def add(self, other: MonteCarloResult) -> MonteCarloResult:
         worst = {k: max(self.worst[k], other.worst[k]) for k in self.worst}
         return MonteCarloResult(self.runs + other.runs, self.violations + other.violations,
                                 self.active + other.active, worst,
                                 self.recentres + other.recentres,
-                                self.qp_failures + other.qp_failures)
+                                self.qp_failures + other.qp_failures,
+                                self.feasible_at_start + other.feasible_at_start,
+                                self.feasibility_lost + other.feasibility_lost)
 
 
 def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
@@ -48,24 +56,28 @@ def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
     z0 = rng.uniform([-0.5, -0.25, -2.0, -0.5], [0.5, 0.25, 2.0, 0.5])
     controller.reset(0.0, z0)
     recentres, clips = controller.recentre_count, controller.actuator_clips
-    reached, failed = [], []
+    reached, failed, softened = [], [], []
 
     def law(t, z):
         out = controller.step(t, z)
         reached.append(abs(out.u_ff + out.u_nm) >= 0.99 * out.input_upper_nm)
         failed.append(not out.success)
+        softened.append(not out.success or out.slack > SLACK_TOLERANCE)
         return out.u
 
     w_half = controller.sets.w_half * w_scale
     traj = simulate_closed_loop(law, plant, z0, duration_s, controller.ts,
                                 disturbance=lambda k: noise[k] * w_half)
-    worst = {"arm_rate": float(np.abs(traj.z[:, 2]).max()),
-             "torque": float(np.abs(traj.u).max())}
-    violated = (worst["arm_rate"] > cfg.state_limits[2] + VIOLATION_TOLERANCE
+    worst_state = np.abs(traj.z).max(axis=0)
+    worst = dict(zip(WORST_KEYS, (*map(float, worst_state[1:]), float(np.abs(traj.u).max()))))
+    limits = cfg.state_limits
+    violated = (np.any(worst_state > limits + VIOLATION_TOLERANCE)
                 or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE
                 or controller.actuator_clips > clips)     # asked beyond U, clipped
+    feasible = not softened[0]
     return MonteCarloResult(1, int(violated), int(any(reached)), worst,
-                            controller.recentre_count - recentres, int(sum(failed)))
+                            controller.recentre_count - recentres, int(sum(failed)),
+                            int(feasible), int(feasible and any(softened[1:])))
 
 
 def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: int,

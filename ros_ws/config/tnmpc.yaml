@@ -7,6 +7,8 @@ nmpc:
   state_weights: [5.0, 200.0, 0.5, 5.0]   # Q on [theta0, theta1, dtheta0, dtheta1]
   input_weight: 0.01                # R
   terminal_weight: lqr              # lqr (discrete Riccati at upright) or stage (P = Q)
+  terminal_set: maximal_admissible  # Z̄_N: O_inf of the LQR law in the T_inf-tightened
+                                    # constraints (control_nodes.terminal_set), or none
   qp_solver: daqp                   # daqp or qrqp (CasADi conic plugins)
   slack_weight_linear: 1000.0       # exact penalty on the state-constraint slack
   slack_weight_quadratic: 10000.0
@@ -15,6 +17,8 @@ constraints:                        # the original sets Z and U (Table 1 and our
   torque_limit_nm: 10.0
   arm_rate_limit_rad_s: 15.0        # theta0 itself is a continuous joint: Table 1's [-pi, pi]
                                     # is the range it is written in, not a stop
+  # |theta1| and |dtheta1| are constrained to the certified region: the grid's last angle and
+  # the tube's pendulum_rate_bound_rad_s (inside Table 1's [-pi, pi])
 
 ancillary:                          # the LMI (17)-(18) over the scheduling grid (ancillary_gain)
   pendulum_angle_grid_rad: [0.0, 0.15, 0.3, 0.45, 0.6, 0.75]   # |theta1| (scheduled, measured):

@@ -29,6 +29,7 @@ class RunData:
     tube_u_upper: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
     plant: dict = field(default_factory=dict)        # the plant's last diagnostics
+    controllers: dict = field(default_factory=dict)  # each controller's last diagnostics
     estimator: dict = field(default_factory=dict)    # the estimator's last, + degraded_episodes
     wall_s: float = 0.0
     sim_s: float = 0.0
@@ -58,6 +59,7 @@ class _Collector:
         self.clock_wall: list[tuple[int, int]] = []
         self.proposals: dict[str, list[tuple[float, float]]] = {}
         self.plant: dict = {}
+        self.controllers: dict[str, dict] = {}
         self.estimator: dict = {}
         self.handlers = {
             c.TRUE_STATE: self.on_truth, c.JOINT_STATES: self.on_encoders,
@@ -108,6 +110,7 @@ class _Collector:
 
     def on_controller_diagnostics(self, name: str, msg) -> None:
         values = _values(msg)
+        self.controllers[name] = values
         if values.get("active") == "True" or name == "swing_up":
             self.solve.setdefault(name, []).extend(
                 float(v) for v in values.get("solve_times_us", "").split())
@@ -133,5 +136,6 @@ def load_run(bag_dir: Path) -> RunData:
     return RunData(t=a[:, 0], z=a[:, 1:5], applied=a[:, 5], cmd_t=cmd[:, 0], cmd=cmd[:, 1],
                    proposals=got.proposals, events=got.events, solve_us=got.solve,
                    tube_t=got.tube_t, tube_u_upper=got.tube_u, latency_ms=got.latency,
-                   plant=got.plant, estimator=got.estimator, wall_s=wall, sim_s=sim,
+                   plant=got.plant, controllers=got.controllers, estimator=got.estimator,
+                   wall_s=wall, sim_s=sim,
                    problem=reader.contents.problem)

@@ -1,6 +1,7 @@
 """The limits a run is judged by, read from the run's own parameters (params.yaml): the
-actuator's torque limit from the plant file the plant ran with, the arm-rate constraint from
-the T-NMPC's constraint set (the paper's Z), the catch zone from the supervisor's settings."""
+actuator's torque limit from the plant file the plant ran with, the state constraints from the
+T-NMPC's constraint set Z (the arm rate; the pendulum's angle and rate, the certified region),
+the catch zone from the supervisor's settings."""
 from __future__ import annotations
 
 import dataclasses
@@ -20,6 +21,8 @@ class RunLimits:
     torque_limit_nm: float
     arm_rate_limit_rad_s: float
     catch_angle_rad: float
+    pendulum_angle_limit_rad: float
+    pendulum_rate_limit_rad_s: float
 
 
 def _node(params: dict, name: str) -> dict:
@@ -37,4 +40,5 @@ def run_limits(run_dir: Path) -> RunLimits:
     supervisor = SupervisorSettings(**{k: v for k, v in _node(params, "supervisor").items()
                                        if k in fields})
     return RunLimits(plant, plant.torque_limit_nm, float(tnmpc.state_limits[2]),
-                     supervisor.catch_angle_rad)
+                     supervisor.catch_angle_rad, float(tnmpc.state_limits[1]),
+                     float(tnmpc.state_limits[3]))

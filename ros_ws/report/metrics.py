@@ -117,18 +117,27 @@ def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict
 
 
 def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
-    """While a stabiliser is in charge: samples over the arm-rate limit, and the stabiliser's
-    proposals above the actuator's torque limit for periods it was in charge of."""
+    """While a stabiliser is in charge: samples outside Z (the arm-rate limit; the pendulum's
+    angle and rate limits, the T-NMPC's certified region), and the stabiliser's proposals above
+    the actuator's torque limit for periods it was in charge of."""
     in_stab = np.isin(modes_at_samples(run), STABILISING)
     rate_violations = int(np.count_nonzero(
         in_stab & (np.abs(run.z[:, 2]) > limits.arm_rate_limit_rad_s)))
+    pendulum_violations = int(np.count_nonzero(
+        in_stab & ((np.abs(wrap_angle(run.z[:, 1])) > limits.pendulum_angle_limit_rad)
+                   | (np.abs(run.z[:, 3]) > limits.pendulum_rate_limit_rad_s))))
     stab_times = run.t[in_stab]
     period = limits.plant.control_period_s
     over = [t for t, u in run.proposals.get(scenario["stabilizer"], [])
             if abs(u) > limits.torque_limit_nm + 1e-9
             and len(stab_times) and np.min(np.abs(stab_times - t - period)) < 1e-6]
-    return {"constraint_violations": rate_violations + len(over),
-            "arm_rate_violations": rate_violations, "torque_requests_over_limit": len(over)}
+    # the T-NMPC's own count of the final clip to the actuator limit acting (its output is
+    # saturated inside the tube's budget, so the clip should never act): its last diagnostics
+    clips = run.controllers.get("tnmpc", {}).get("actuator_clips")
+    return {"constraint_violations": rate_violations + pendulum_violations + len(over),
+            "arm_rate_violations": rate_violations, "pendulum_violations": pendulum_violations,
+            "torque_requests_over_limit": len(over),
+            "tnmpc_actuator_clips": int(clips) if clips is not None else None}
 
 
 def mode_metrics(run: RunData) -> dict:

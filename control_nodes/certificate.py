@@ -25,8 +25,8 @@ SAMPLES_PER_CELL = 20
 
 def certificate_record(config: TnmpcConfig, ancillary: AncillaryGain, sets: TubeSets,
                        catch_angle_rad: float, catch_rate_rad_s: float,
-                       release_angle_rad: float, samples_per_cell: int = SAMPLES_PER_CELL
-                       ) -> dict:
+                       release_angle_rad: float, release_rate_rad_s: float,
+                       samples_per_cell: int = SAMPLES_PER_CELL) -> dict:
     grid = ancillary.grid.pendulum_angle_rad
     thetas = np.unique(np.concatenate([np.linspace(a, b, samples_per_cell + 1)
                                        for a, b in zip(grid, grid[1:])]))
@@ -52,6 +52,7 @@ def certificate_record(config: TnmpcConfig, ancillary: AncillaryGain, sets: Tube
                    "mass_scale": list(region.mass_scale)},
         "catch_zone": {"theta1_abs_rad": catch_angle_rad, "dtheta1_abs_rad_s": catch_rate_rad_s},
         "release_theta1_abs_rad": release_angle_rad,
+        "release_dtheta1_abs_rad_s": release_rate_rad_s,
         "tube": {"w_half": sets.w_half.tolist(), "d_half": sets.d_half.tolist(),
                  "gain_support_nm": sets.gain_support_nm.tolist(), "v_nm": sets.v_nm,
                  "limit_half": sets.limit_half.tolist()},
@@ -101,7 +102,8 @@ def check(record: dict) -> list[str]:
                            tuple(region["dtheta1_abs_rad_s"]), tuple(region["mass_scale"]))
     why = zone.admits_catch_zone(record["catch_zone"]["theta1_abs_rad"],
                                  record["catch_zone"]["dtheta1_abs_rad_s"],
-                                 record["release_theta1_abs_rad"])
+                                 record["release_theta1_abs_rad"],
+                                 record["release_dtheta1_abs_rad_s"])
     if why:
         problems.append(why)
     return problems

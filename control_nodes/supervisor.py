@@ -4,7 +4,8 @@ Modes: SWING_UP, STABILIZE, FALLBACK (a second stabiliser in charge) and SAFE (z
 Each control period, given the estimate and the proposals:
 
 * SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, slowed);
-* STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis), or the
+* STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis) or
+  |θ̇1| > release_rate (the state left the region the stabiliser is certified for), or the
   stabiliser fails: its QP failed, or it saturated for longer than saturation_time_s;
 * STABILIZE → FALLBACK when the stabiliser's proposal is missing (its node died) and a fallback
   stabiliser is configured and has one; FALLBACK → STABILIZE as soon as the stabiliser proposes
@@ -40,6 +41,9 @@ class SupervisorSettings:
     release_angle_rad: float = setting(0.7, "hand back to the swing-up beyond |theta1| > this "
                                        "(the hysteresis; at least catch_angle_rad)",
                                        lo=0.0, hi=3.2)
+    release_rate_rad_s: float = setting(math.nan, "... or beyond |dtheta1| > this (default: "
+                                        "the certified region's |dtheta1| bound, from the "
+                                        "T-NMPC's file)", lo=0.0, hi=50.0)
     saturation_limit_nm: float = setting(9.9, "a stabiliser proposing |u| >= this is "
                                          "saturated", lo=0.0, hi=10.0)
     saturation_time_s: float = setting(0.3, "hand back after saturation for this long",
@@ -85,7 +89,7 @@ class Supervisor:
         s = self.settings
         theta1 = abs(wrap_angle(z[1]))
         if self.mode == Mode.STABILIZE and stabilizer is not None and stabilizer.ok \
-                and theta1 <= s.release_angle_rad \
+                and theta1 <= s.release_angle_rad and not abs(z[3]) > s.release_rate_rad_s \
                 and (abs(stabilizer.torque_nm) < s.saturation_limit_nm
                      or self._saturated_s + self.ts <= s.saturation_time_s):
             return ("stabilizer",)
@@ -105,13 +109,13 @@ class Supervisor:
         if self.mode in (Mode.STABILIZE, Mode.FALLBACK):
             if stabilizer is not None and stabilizer.ok:
                 reason = "stabiliser back" if self.mode == Mode.FALLBACK else ""
-                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, theta1, reason)
+                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, z, reason)
             if self.mode == Mode.STABILIZE and stabilizer is not None:
-                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, theta1, "")
+                return self._stabilise(Mode.STABILIZE, stabilizer, swing_up, z, "")
             if fallback is not None:
                 reason = ("stabiliser proposal missing: fallback" if self.mode == Mode.STABILIZE
                           else "")
-                return self._stabilise(Mode.FALLBACK, fallback, swing_up, theta1, reason)
+                return self._stabilise(Mode.FALLBACK, fallback, swing_up, z, reason)
             return self._switch(Mode.SAFE, "stabiliser proposal missing", 0.0)
         # SWING_UP or SAFE
         caught = abs(theta1) <= s.catch_angle_rad and abs(z[3]) <= s.catch_rate_rad_s
@@ -126,13 +130,16 @@ class Supervisor:
         return self._switch(Mode.SWING_UP, reason, swing_up.torque_nm)
 
     def _stabilise(self, mode: Mode, proposal: Proposal, swing_up: Proposal | None,
-                   theta1: float, reason: str) -> Decision:
+                   z, reason: str) -> Decision:
         """Stay with this stabiliser unless it left the zone, failed or saturated too long."""
         s = self.settings
+        theta1 = wrap_angle(z[1])
         saturated = abs(proposal.torque_nm) >= s.saturation_limit_nm
         self._saturated_s = self._saturated_s + self.ts if saturated else 0.0
         if abs(theta1) > s.release_angle_rad:
             why = f"left the zone: |theta1| = {abs(theta1):.2f} rad"
+        elif abs(z[3]) > s.release_rate_rad_s:
+            why = f"left the zone: |dtheta1| = {abs(z[3]):.2f} rad/s"
         elif not proposal.ok:
             why = "stabiliser failed (QP)"
         elif self._saturated_s > s.saturation_time_s:

@@ -165,8 +165,13 @@ class CertifiedRegion:
         return cls((g[0], g[-1]), (0.0, float(config.state_limits[2])),
                    (0.0, config.pendulum_rate_bound_rad_s), config.grid.pendulum_mass_scale)
 
+    def release_rate(self, release_rate_rad_s: float) -> float:
+        """The supervisor's release rate: as set, or (NaN) the region's |θ̇1| bound."""
+        return self.dtheta1_abs_rad_s[1] if math.isnan(release_rate_rad_s) \
+            else release_rate_rad_s
+
     def admits_catch_zone(self, catch_angle_rad: float, catch_rate_rad_s: float,
-                          release_angle_rad: float) -> str:
+                          release_angle_rad: float, release_rate_rad_s: float) -> str:
         """'' if a supervisor with this zone hands over and keeps the T-NMPC in charge inside
         the region only; else why not."""
         lo, hi = self.theta1_abs_rad
@@ -176,9 +181,10 @@ class CertifiedRegion:
             return (f"the catch angle {catch_angle_rad:.4g} rad and the release angle "
                     f"{release_angle_rad:.4g} rad must not exceed the certified |theta1| <= "
                     f"{hi:.4g} rad")
-        if catch_rate_rad_s > self.dtheta1_abs_rad_s[1]:
-            return (f"the catch rate {catch_rate_rad_s:.4g} rad/s exceeds the certified "
-                    f"|dtheta1| <= {self.dtheta1_abs_rad_s[1]:.4g} rad/s")
+        for what, rate in (("catch", catch_rate_rad_s), ("release", release_rate_rad_s)):
+            if rate > self.dtheta1_abs_rad_s[1]:
+                return (f"the {what} rate {rate:.4g} rad/s exceeds the certified "
+                        f"|dtheta1| <= {self.dtheta1_abs_rad_s[1]:.4g} rad/s")
         return ""
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from control_nodes.ancillary_gain import design_ancillary_gain
 from control_nodes.certificate import applied_gain_margins, certificate_record, check
 from control_nodes.supervisor import SupervisorSettings
-from control_nodes.tnmpc import derive_tube_sets, load_tnmpc_config
+from control_nodes.tnmpc import CertifiedRegion, derive_tube_sets, load_tnmpc_config
 from interfaces import settings
 from interfaces.config import load_yaml
 from interfaces.paths import GRAPH_FILE, PLANT_FILE, TNMPC_FILE
@@ -34,8 +34,9 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
                                       config.design_margin)
     sets = derive_tube_sets(plant, config, ancillary)
     zone = supervisor_settings()
+    release_rate = CertifiedRegion.of(config).release_rate(zone.release_rate_rad_s)
     record = certificate_record(config, ancillary, sets, zone.catch_angle_rad,
-                                zone.catch_rate_rad_s, zone.release_angle_rad)
+                                zone.catch_rate_rad_s, zone.release_angle_rad, release_rate)
     problems = check(record)
     margins = applied_gain_margins(record)
     worst = min(m[2] for m in margins)
@@ -46,7 +47,8 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
     print(f"condition (15): {len(margins)} (applied gain, vertex) pairs over "
           f"{len(record['applied_gains'])} sampled gains, smallest margin {worst:.3e}")
     print(f"catch zone |theta1| <= {zone.catch_angle_rad:.4f} rad, |dtheta1| <= "
-          f"{zone.catch_rate_rad_s} rad/s; release beyond {zone.release_angle_rad} rad")
+          f"{zone.catch_rate_rad_s} rad/s; release beyond {zone.release_angle_rad} rad or "
+          f"{release_rate} rad/s")
     print(f"tube: D box {[round(v, 4) for v in record['tube']['d_half']]}, "
           f"V = {record['tube']['v_nm']:.3f} N*m")
     if out is not None:

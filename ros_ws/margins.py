@@ -19,7 +19,7 @@ from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.lqr import Lqr
 from control_nodes.reference import ArmOscillation, Reference, Upright
 from control_nodes.supervisor import SupervisorSettings
-from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from control_nodes.tnmpc import CertifiedRegion, TubeNmpc, load_tnmpc_config
 from interfaces.plant_params import load_plant_params
 
 PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
@@ -71,23 +71,28 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
     plant = load_plant_params()
     config = load_tnmpc_config(plant)
     release = SupervisorSettings().release_angle_rad
+    release_rate = CertifiedRegion.of(config).release_rate(
+        SupervisorSettings().release_rate_rad_s)
     noise = config.estimate_half
     result = {}
     for name, stab in stabilisers(plant, ArmOscillation(plant)).items():
         start = time.monotonic()
         result[name] = margin_curve(stab, plant, max_force_n=max_force_n, step_n=step_n,
                                     noise_half=noise, release_rad=release,
-                                    arm_rate_limit=float(config.state_limits[2]))
+                                    arm_rate_limit=float(config.state_limits[2]),
+                                    release_rate_rad_s=release_rate)
         print(f"{name}: survives pushes up to {result[name]['largest_push_survived_n']} N "
               f"({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
     push = push_at_fraction(result, PUSH_FRACTION)
-    mismatch = {name: mismatch_sweep(stab, plant, push, float(config.state_limits[2]), release)
+    mismatch = {name: mismatch_sweep(stab, plant, push, float(config.state_limits[2]), release,
+                                     release_rate)
                 for name, stab in stabilisers(plant, Upright()).items()}
     record = {"stabilizers": result, "mismatch": {"push_n": push, "cases": mismatch},
               "rule": f"6.2 push = {PUSH_FRACTION} x the smaller of the T-NMPC's and the "
                       "LMPC's largest survived push, rounded down to 0.1 N",
               "push_for_6_2_n": push,
-              "noise_half_widths": noise.tolist(), "release_angle_rad": release}
+              "noise_half_widths": noise.tolist(), "release_angle_rad": release,
+              "release_rate_rad_s": release_rate}
     out.mkdir(parents=True, exist_ok=True)
     (out / "margins.json").write_text(json.dumps(record, indent=1))
     plot(result, out / "margins.png")

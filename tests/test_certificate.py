@@ -72,6 +72,9 @@ def test_a_wider_catch_zone_than_the_certificate_covers_is_refused(record, ros_c
     faster = copy.deepcopy(record)
     faster["catch_zone"]["dtheta1_abs_rad_s"] = region["dtheta1_abs_rad_s"][1] + 1.0
     assert any("exceeds the certified" in p for p in check(faster))
+    faster = copy.deepcopy(record)
+    faster["release_dtheta1_abs_rad_s"] = region["dtheta1_abs_rad_s"][1] + 1.0
+    assert any("release rate" in p for p in check(faster))
     # and the supervisor node will not start with such a zone
     from control_nodes.ros.supervisor_node import SupervisorNode
 
@@ -79,6 +82,9 @@ def test_a_wider_catch_zone_than_the_certificate_covers_is_refused(record, ros_c
     with pytest.raises(ConfigError, match="must not exceed the certified"):
         SupervisorNode(context=ros_context, parameter_overrides=[
             Parameter("release_angle_rad", value=beyond)])
+    with pytest.raises(ConfigError, match="release rate"):
+        SupervisorNode(context=ros_context, parameter_overrides=[
+            Parameter("release_rate_rad_s", value=region["dtheta1_abs_rad_s"][1] + 1.0)])
 
 
 def test_the_supervisor_defaults_lie_inside_the_region(record):
@@ -86,6 +92,9 @@ def test_the_supervisor_defaults_lie_inside_the_region(record):
     assert record["catch_zone"] == {"theta1_abs_rad": s.catch_angle_rad,
                                     "dtheta1_abs_rad_s": s.catch_rate_rad_s}
     assert record["release_theta1_abs_rad"] == s.release_angle_rad
+    # the release rate is the certified region's own bound unless set
+    assert math.isnan(s.release_rate_rad_s)
+    assert record["release_dtheta1_abs_rad_s"] == record["region"]["dtheta1_abs_rad_s"][1]
 
 
 def test_the_true_linearisation_between_vertices_keeps_condition_15(plant_params):

@@ -10,6 +10,7 @@ import pytest
 import yaml
 from rclpy.parameter import Parameter
 
+from control_nodes.tnmpc import load_tnmpc_config
 from interfaces.paths import GRAPH_FILE
 from interfaces.plant_params import load_plant_params
 from interfaces.ros import contract as c
@@ -50,7 +51,9 @@ def test_declared_parameters_are_the_settings_fields(built_node, name):
     fields = fields_of(name)
     declared = set(node._parameters) - BUILTIN
     assert declared == set(fields)
-    from_file = {"lockstep_timeout_s": load_plant_params().lockstep_timeout_s}
+    plant = load_plant_params()
+    from_file = {"lockstep_timeout_s": plant.lockstep_timeout_s,
+                 "release_rate_rad_s": load_tnmpc_config(plant).pendulum_rate_bound_rad_s}
     given = {"output"} if name == "recorder" else set()
     for key, f in fields.items():
         descriptor = node.describe_parameter(key)

@@ -37,6 +37,20 @@ def test_supervisor_hysteresis_between_catch_and_release():
     assert left.mode == Mode.SWING_UP and "left the zone" in left.reason and left.torque_nm == 1.0
 
 
+def test_supervisor_hands_back_when_the_pendulum_outruns_the_certified_rate():
+    """Inside the release angle but faster than the release rate (the certified region's
+    |θ̇1| bound): the stabiliser is outside what its certificate covers, so the swing-up takes
+    over; and the fast path of needs() does not skip the swing-up's proposal there."""
+    sup = stabilising(release_rate_rad_s=6.0)
+    fast = np.array([0.0, 0.2, 0.0, 6.5])
+    assert "swing_up" in sup.needs(fast, STAB)
+    left = sup.decide(fast, True, SWING, STAB)
+    assert left.mode == Mode.SWING_UP and "dtheta1" in left.reason
+    held = stabilising(release_rate_rad_s=6.0).decide(np.array([0.0, 0.2, 0.0, 5.5]), True,
+                                                      SWING, STAB)
+    assert held.mode == Mode.STABILIZE
+
+
 def test_supervisor_leaves_a_failed_or_saturated_stabiliser():
     sup = stabilising()
     failed = sup.decide(UP, True, SWING, Proposal(2.0, ok=False))

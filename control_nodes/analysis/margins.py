@@ -3,9 +3,11 @@ directions and at several phases of the arm's motion, with the same measurement 
 the largest push every direction and phase survives.
 
 A run survives when the bar ends upright and at rest (|θ1|, |θ̇1| small at the end) without the
-pendulum leaving the release angle (beyond it the supervisor would hand back to the swing-up).
-Violations count the samples with |θ̇0| above the arm-rate limit and the torque requests above
-the actuator limit. Every run is a function of its arguments and the seed.
+pendulum leaving the release angle or rate (beyond them the supervisor would hand back to the
+swing-up; the release rate is the certified region's |θ̇1| bound, the release angle lies inside
+its |θ1| bound, so a survived run also kept the pendulum's constraints). Violations count the
+samples with |θ̇0| above the arm-rate limit and the torque requests above the actuator limit.
+Every run is a function of its arguments and the seed.
 """
 from __future__ import annotations
 
@@ -47,7 +49,8 @@ class Stabiliser:
 
 def push_run(stab: Stabiliser, plant: PlantParams, reference: Reference, force_n: float,
              phase: float, period_s: float, noise_half: np.ndarray, release_rad: float,
-             arm_rate_limit: float, seed: int) -> PushOutcome:
+             arm_rate_limit: float, seed: int, release_rate_rad_s: float = math.inf
+             ) -> PushOutcome:
     rng = np.random.default_rng([seed, int(round(1000 * abs(force_n))), int(force_n < 0),
                                  int(round(1000 * phase))])
     start = PUSH_AT_S + phase * period_s
@@ -68,6 +71,7 @@ def push_run(stab: Stabiliser, plant: PlantParams, reference: Reference, force_n
     e[:, 1] = wrap_angle(e[:, 1])
     final = np.abs(e[-1])
     survived = bool(np.abs(e[after, 1]).max() <= release_rad
+                    and np.abs(traj.z[after, 3]).max() <= release_rate_rad_s
                     and final[1] <= SETTLED_THETA1_RAD and final[3] <= SETTLED_RATE_RAD_S)
     violations = int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
                      + np.count_nonzero(np.abs(np.array(asked)) > plant.torque_limit_nm + 1e-9))
@@ -78,7 +82,8 @@ def push_run(stab: Stabiliser, plant: PlantParams, reference: Reference, force_n
 def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3.0,
                  step_n: float = 0.1, phases=(0.0, 0.25, 0.5, 0.75),
                  noise_half: np.ndarray, release_rad: float, arm_rate_limit: float,
-                 seed: int = 0, tracking: bool = True) -> dict:
+                 seed: int = 0, tracking: bool = True,
+                 release_rate_rad_s: float = math.inf) -> dict:
     """{"largest_push_survived_n", "largest_push_within_constraints_n", "curve": [...]} for
     one stabiliser. Forces go up until a force fails in some direction or phase (that force is
     the curve's last point). Within constraints: survived with no violation at that force and
@@ -89,7 +94,7 @@ def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3
     for k in range(1, int(round(max_force_n / step_n)) + 1):
         magnitude = round(k * step_n, 6)
         runs = [push_run(stab, plant, reference, sign * magnitude, phase, period, noise_half,
-                         release_rad, arm_rate_limit, seed)
+                         release_rad, arm_rate_limit, seed, release_rate_rad_s)
                 for sign in (1.0, -1.0) for phase in (phases if tracking else (0.0,))]
         worst = {"force_n": magnitude,
                  "max_abs_e_theta1_rad": max(r.max_abs_e_theta1_rad for r in runs),
@@ -138,7 +143,8 @@ def mismatched_plant(plant: PlantParams, case: dict) -> PlantParams:
 
 
 def mismatch_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
-                   arm_rate_limit: float, release_rad: float) -> list[dict]:
+                   arm_rate_limit: float, release_rad: float,
+                   release_rate_rad_s: float = math.inf) -> list[dict]:
     """The 6.2 push (both directions, at rest) under each mismatch case: kept the bar (ended
     upright and at rest without passing the release angle) and the violations."""
     out = []
@@ -161,6 +167,7 @@ def mismatch_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
             theta1 = np.abs(wrap_angle(traj.z[:, 1]))
             worst = max(worst, float(theta1.max()))
             kept &= bool(theta1.max() <= release_rad and theta1[-1] <= SETTLED_THETA1_RAD
+                         and np.abs(traj.z[:, 3]).max() <= release_rate_rad_s
                          and abs(traj.z[-1, 3]) <= SETTLED_RATE_RAD_S)
             violations += int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
                               + np.count_nonzero(np.abs(np.array(asked))

@@ -11,6 +11,7 @@ proposal timed out is not waited for again until it proposes again (a restarted 
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -57,8 +58,10 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("supervisor", **kwargs)
         node = declare_settings(self, SupervisorNodeParameters)
-        settings = declare_settings(self, SupervisorSettings)
         plant = load_plant_params(node.plant_file)
+        region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
+        settings = declare_settings(self, SupervisorSettings, {
+            "release_rate_rad_s": region.release_rate(math.nan)})
         self.stabilizer = node.stabilizer
         self.fallback = node.fallback or None
         if self.fallback == self.stabilizer:
@@ -67,9 +70,9 @@ class SupervisorNode(Node):
         if settings.release_angle_rad < settings.catch_angle_rad:
             raise ConfigError("node 'supervisor': parameter 'release_angle_rad' must be at least "
                               "'catch_angle_rad' (the hysteresis)")
-        region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
         outside = region.admits_catch_zone(settings.catch_angle_rad, settings.catch_rate_rad_s,
-                                           settings.release_angle_rad)
+                                           settings.release_angle_rad,
+                                           settings.release_rate_rad_s)
         if outside:
             raise ConfigError(f"node 'supervisor': {outside} ({node.tnmpc_file}: widen the "
                               "certificate's region first)")

@@ -78,10 +78,12 @@ def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
          f"{_fmt(tn['max_abs_e_dtheta1_rad_s'], 3)} vs "
          f"{_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s",
          _ordering(tn["max_abs_e_dtheta1_rad_s"], lm["max_abs_e_dtheta1_rad_s"])),
-        ("6.2 constraints met (|θ̇0| ≤ limit, torque requests ≤ limit)", "yes",
+        ("6.2 constraints met (|θ̇0|, pendulum region, torque requests)", "yes",
          f"T-NMPC: {tn['arm_rate_violations']} arm-rate samples over, "
+         f"{tn['pendulum_violations']} pendulum samples outside, "
          f"{tn['torque_requests_over_limit']} torque requests over; LMPC: "
          f"{lm['arm_rate_violations']} arm-rate samples over, "
+         f"{lm['pendulum_violations']} pendulum samples outside, "
          f"{lm['torque_requests_over_limit']} torque requests over",
          MATCHES + " (T-NMPC)" if tn["constraint_violations"] == 0 else DIFFERS),
         ("T-NMPC constraint violations in every scenario it runs in", "none",
@@ -119,9 +121,13 @@ def _parameters() -> str:
             f"both stabilisers: half the smaller of their push margins on the model "
             f"(`furuta margins`), rounded down to 0.1 N. "
             f"T-NMPC: Ts = {t.nmpc.sample_time_s} s, N = {t.nmpc.horizon}, "
-            f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal "
-            f"{t.nmpc.terminal}, |τ0| ≤ {t.torque_limit_nm} N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, "
-            f"mass box {list(t.grid.pendulum_mass_scale)}. LMPC: Ts = {lm.sample_time_s} s, "
+            f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal weight "
+            f"{t.nmpc.terminal}, terminal set "
+            f"{'maximal admissible' if t.terminal_set else 'none'}, |τ0| ≤ {t.torque_limit_nm} "
+            f"N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, |θ1| ≤ {t.state_limits[1]} rad, "
+            f"|θ̇1| ≤ {t.state_limits[3]} rad/s (the certified region; the supervisor hands back "
+            f"beyond it), mass box {list(t.grid.pendulum_mass_scale)}. "
+            f"LMPC: Ts = {lm.sample_time_s} s, "
             f"N = {lm.horizon}, Γ = {lm.gamma}. Swing-up: fuzzy (Table 2 completed), |τ0| ≤ 3 N·m.")
 
 

@@ -128,7 +128,7 @@ def bench_nominal_rti(plant, horizon: int, qp_solver: str = "daqp") -> dict:
     rti = NominalRti(design, functions)
     zref, uref = np.zeros((horizon + 1, 4)), np.zeros(horizon)
     u_upper = np.full(horizon, cfg.torque_limit_nm)
-    z_upper = np.full(horizon, cfg.state_limits[2])
+    z_upper = np.tile(cfg.state_limits[list(design.constrained_states)], horizon)  # stage-major
     rti.initialize(np.array(Z0), np.zeros(horizon))
     rti.prepare(zref, uref)
     times = []

@@ -25,7 +25,7 @@ from ros_ws.bag.writer import BagWriter
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")
 PLANT_TOPICS = ["/clock", "sensors/joint_states", "sensors/imu", "sensors/rtk", "sim/true_state",
-                "plant/diagnostics"]
+                "/diagnostics"]
 # The campaign graph in lockstep publishes ~1,050 messages per simulated second (plant 410,
 # estimator 100, three proposals 300, command 100, diagnostics and mode ~20, /clock 100) and
 # runs at a real-time factor of ~3: about 3,200 messages/s. The stress test doubles that.

@@ -147,7 +147,8 @@ def test_late_samples_and_foreign_commands_are_rejected_and_counted(tmp_path, ro
     assert f["estimator_rejected_late"] > 0
     assert f["plant_rejected_stamp_backwards"] > 0 and f["plant_rejected_stamp_future"] > 0
     assert m["recovered"] and m["max_abs_e_theta1_rad"] < 0.1
-    diag = messages(result.bag_dir, c.PLANT_DIAGNOSTICS)[-1].status[0]
+    diag = [m.status[0] for m in messages(result.bag_dir, c.DIAGNOSTICS)
+            if m.status[0].name == "plant"][-1]
     values = {kv.key: kv.value for kv in diag.values}
     assert values["command_publishers"] == "2" and "publishers" in diag.message
 

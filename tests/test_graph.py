@@ -148,7 +148,7 @@ def test_a_period_waiting_on_a_controller_found_dead_is_decided_at_once(ros_cont
     upright = ([0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
     estimate.publish(joint_state_cdr(0, *upright))                  # t = 0: all answer
     for name in proposal:
-        proposal[name].publish(torque_cdr(0, 0.5, (0.0, 0.0, 0.0, 1.0)))
+        proposal[name].publish(torque_cdr(0, 0.5))
     assert spin_until(executor, lambda: len(commands) == 1, 5.0)
     for ns in (10_000_000, 20_000_000):                             # the T-NMPC is gone
         estimate.publish(joint_state_cdr(ns, *upright))

@@ -12,6 +12,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
@@ -25,6 +26,7 @@ from interfaces.ros.node import (
     SpinParameters,
     declare_settings,
     diagnostics,
+    joint_state_cdr,
     run_node,
     subscribe_decoded,
     torque_cdr,
@@ -35,6 +37,7 @@ from interfaces.units import wrap_angle
 from interfaces.wire import JointStateData, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
+STATE_KEYS = ("theta0", "theta1", "dtheta0", "dtheta1")
 
 
 @dataclass(frozen=True)
@@ -82,8 +85,9 @@ class ControllerNode(Node, ABC):
         self.setup()
         self.pub = self.create_publisher(c.PROPOSALS[self.kind].type, c.PROPOSALS[self.kind].name,
                                          c.PROPOSALS[self.kind].qos)
-        diag = c.CONTROLLER_DIAGNOSTICS[self.kind]
-        self.diag = self.create_publisher(diag.type, diag.name, diag.qos)
+        self.diag = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
+                                          c.DIAGNOSTICS.qos)
+        self.create_outputs()
         # the mode first: an executor takes ready subscriptions in the order they were made, so
         # a mode and the estimate it was published before, both waiting, are taken in that
         # order (lockstep runs repeat exactly only so, also on a machine too busy to wake the
@@ -105,22 +109,28 @@ class ControllerNode(Node, ABC):
             self._ranked_active = self.active
 
     def _on_estimate(self, msg: JointStateData) -> None:
-        ns = msg.stamp_ns
+        ns = self.stamp_ns = msg.stamp_ns
         z = np.array([*msg.position[:2], *msg.velocity[:2]], dtype=float)
         applied = msg.effort[0] if msg.effort else 0.0
         start = time.perf_counter()
-        u, extra, health = self.compute(ns / 1e9, z, applied)
+        u, health = self.compute(ns / 1e9, z, applied)
         computed = time.perf_counter()
-        self.pub.publish(torque_cdr(ns, u, extra))
+        self.pub.publish(torque_cdr(ns, u))
         prepare_start = time.perf_counter()
         self.prepare_next(ns / 1e9)     # off the sensor-to-command path
         self.solve_times_us.append(
             (computed - start + time.perf_counter() - prepare_start) * 1e6)
         self.count += 1
         if self.count % DIAGNOSTICS_EVERY == 0:
-            values = {"solve_times_us": " ".join(f"{v:.1f}" for v in self.solve_times_us),
+            times = np.array(self.solve_times_us)
+            values = {"solve_time_us_p50": float(np.percentile(times, 50)),
+                      "solve_time_us_p99": float(np.percentile(times, 99)),
+                      "solve_time_us_max": float(times.max()), "window_samples": len(times),
                       "active": self.active, **health}
-            self.diag.publish(diagnostics(ns, self.kind, values))
+            problem = self.problem()
+            self.diag.publish(diagnostics(
+                ns, self.kind, values, message=problem or "ok",
+                level=DiagnosticStatus.WARN if problem else DiagnosticStatus.OK))
 
     @abstractmethod
     def setup(self) -> None:
@@ -128,7 +138,14 @@ class ControllerNode(Node, ABC):
 
     @abstractmethod
     def compute(self, t: float, z: np.ndarray, applied: float):
-        """(torque N*m, extra values for the proposal's effort, health dict) for estimate z."""
+        """(torque N*m, or None for no valid torque; health dict of scalars) for estimate z."""
+
+    def create_outputs(self) -> None:
+        """Publishers of the controller's own beside its proposal and diagnostics."""
+
+    def problem(self) -> str:
+        """What is wrong, for the diagnostics' level and message ('' = nothing)."""
+        return ""
 
     def prepare_next(self, t: float) -> None:
         """Work for the next sample that can wait until this one's proposal is out."""
@@ -147,7 +164,7 @@ class SwingUpNode(ControllerNode):
                     "table_only": fuzzy}[self.parameters.controller]
 
     def compute(self, t, z, applied):
-        return self.law.torque(z), (), {}
+        return self.law.torque(z), {}
 
 
 def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
@@ -171,20 +188,37 @@ class TnmpcNode(ControllerNode):
                                f"{np.round(self.ctrl.sets.w_half, 6).tolist()}")
         self.arm_rate_upper = self.ctrl.config.state_limits[2] - self.ctrl.sets.d_half[2]
 
+    def create_outputs(self) -> None:
+        t = c.TNMPC_DECOMPOSITION
+        self.decomposition = self.create_publisher(t.type, t.name, t.qos)
+
     def compute(self, t, z, applied):
         z, _ = arm_branch(self.reference, t, z)
         out = self.ctrl.feedback(t, z) if self.active else self.ctrl.shadow(t, z)
-        health = {"qp_status": out.qp_status, "recentres": self.ctrl.recentre_count,
-                  "tube_half_widths": " ".join(f"{v:.4g}" for v in out.tube_half_widths),
-                  "input_upper_nm": f"{out.input_upper_nm:.4f}",
-                  "arm_rate_upper_rad_s": f"{self.arm_rate_upper:.3f}",
-                  "ok": out.plan_ok, "qp_failed_in_a_row": self.ctrl.failed_in_a_row,
-                  "actuator_clips": self.ctrl.actuator_clips}
-        return out.u, (out.u_ff, out.u_nm, out.u_co, 1.0 if out.plan_ok else 0.0), health
+        self._last = out
+        health = {"qp_status": out.qp_status, "plan_ok": out.plan_ok,
+                  "qp_failed_in_a_row": self.ctrl.failed_in_a_row,
+                  "recentres": self.ctrl.recentre_count, "guess_restarts": self.ctrl.guess_restarts,
+                  "actuator_clips": self.ctrl.actuator_clips, "slack": out.slack,
+                  **{f"tube_half_width_{name}": float(v) for name, v in
+                     zip(STATE_KEYS, out.tube_half_widths)},
+                  "input_upper_nm": out.input_upper_nm,
+                  "arm_rate_upper_rad_s": self.arm_rate_upper}
+        return (out.u if out.plan_ok else None), health
 
     def prepare_next(self, t):
-        """RTI's preparation phase: linearise and condense for t + Ts."""
+        """The decomposition (off the sensor-to-command path), then RTI's preparation phase:
+        linearise and condense for t + Ts."""
+        out = self._last
+        self.decomposition.publish(joint_state_cdr(
+            self.stamp_ns, (), effort=(out.u_ff, out.u_nm, out.u_co, out.input_upper_nm),
+            names=c.DECOMPOSITION_NAMES))
         self.ctrl.prepare(t + self.ctrl.ts)
+
+    def problem(self) -> str:
+        if not self._last.plan_ok:
+            return f"no valid plan: {self.ctrl.failed_in_a_row} QPs failed in a row"
+        return "QP failed; on the shifted plan" if not self._last.success else ""
 
 
 class LmpcNode(ControllerNode):
@@ -201,7 +235,7 @@ class LmpcNode(ControllerNode):
         if not self.active:
             self.ctrl.reset(applied)
         u = self.ctrl.torque(t, z, self.reference)
-        return u, (), {"saturated": self.ctrl.saturated}
+        return u, {"saturated": self.ctrl.saturated}
 
 
 def main_swing_up(args=None) -> int:

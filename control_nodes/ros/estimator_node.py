@@ -86,8 +86,8 @@ class EstimatorNode(Node):
         self.rejected_nonfinite = 0
         self._was_degraded = False
         self.pub = self.create_publisher(c.ESTIMATE.type, c.ESTIMATE.name, c.ESTIMATE.qos)
-        self.diag = self.create_publisher(c.ESTIMATOR_DIAGNOSTICS.type,
-                                          c.ESTIMATOR_DIAGNOSTICS.name, c.ESTIMATOR_DIAGNOSTICS.qos)
+        self.diag = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
+                                          c.DIAGNOSTICS.qos)
         # the 100 Hz inputs straight from their bytes (interfaces.wire), the 10 Hz RTK as usual
         subscribe_decoded(self, c.IMU, decode_imu,
                           lambda m: self._on_sample("imu", m, imu_values, m.stamp_ns))
@@ -172,7 +172,9 @@ class EstimatorNode(Node):
         est = self.estimator
         self.diag.publish(diagnostics(
             ns, "estimator",
-            {"degraded": degraded, "std": " ".join(f"{s:.3g}" for s in est.std),
+            {"degraded": degraded,
+             **dict(zip(("std_theta0_rad", "std_theta1_rad", "std_dtheta0_rad_s",
+                         "std_dtheta1_rad_s"), map(float, est.std))),
              "rejected_nonfinite": self.rejected_nonfinite,
              "rejected_late": self.sync.late, "incomplete_periods": self.sync.incomplete,
              "coasted_periods": est.counters.coasted_periods, "updates": est.counters.updates},

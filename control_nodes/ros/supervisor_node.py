@@ -37,6 +37,7 @@ from interfaces.ros.node import (
 from interfaces.settings import setting
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
+HEALTH_EVERY = 100     # decisions between two statuses on /diagnostics (1 s at 100 Hz)
 
 @dataclass(frozen=True)
 class SupervisorNodeParameters(PlantFileSetting):
@@ -95,9 +96,14 @@ class SupervisorNode(Node):
         self.last_commanded_ns = -1
         self.clock_ns = None
         self.clock_wall = 0.0
+        # the estimator's health first: published before the estimate it judges, both may wait
+        # together on a busy machine, and an executor takes them in the order made here
+        self.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name, self._on_diagnostics,
+                                 c.DIAGNOSTICS.qos)
         subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
-        self.create_subscription(c.ESTIMATOR_DIAGNOSTICS.type, c.ESTIMATOR_DIAGNOSTICS.name,
-                                 self._on_estimator_health, c.ESTIMATOR_DIAGNOSTICS.qos)
+        self.health = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
+                                            c.DIAGNOSTICS.qos)
+        self.decisions = 0
         for name in self.proposals:
             subscribe_decoded(self, c.PROPOSALS[name], decode_joint_state,
                               lambda m, n=name: self._on_proposal(n, m))
@@ -124,9 +130,11 @@ class SupervisorNode(Node):
             if ns > self.last_commanded_ns and ns not in self.estimates:
                 self._estimate_due.reset()      # counts from this clock
 
-    def _on_estimator_health(self, msg) -> None:
-        values = {kv.key: kv.value for kv in msg.status[0].values}
-        self.degraded = values.get("degraded") == "True"
+    def _on_diagnostics(self, msg) -> None:
+        """The estimator's status: degraded while its level is not OK."""
+        for status in msg.status:
+            if status.name == "estimator":
+                self.degraded = status.level != DiagnosticStatus.OK
 
     def _on_estimate(self, msg: JointStateData) -> None:
         ns = msg.stamp_ns
@@ -139,9 +147,8 @@ class SupervisorNode(Node):
 
     def _on_proposal(self, name: str, msg: JointStateData) -> None:
         ns = msg.stamp_ns
-        ok = len(msg.effort) < 5 or msg.effort[4] > 0.5
-        torque = msg.effort[0] if msg.effort else float("nan")
-        self.proposals[name][ns] = Proposal(torque, ok and np.isfinite(torque))
+        torque = msg.effort[0] if len(msg.effort) == 1 else float("nan")   # empty: failed
+        self.proposals[name][ns] = Proposal(torque, bool(np.isfinite(torque)))
         if name in self.silent:
             self.silent.discard(name)
             self.get_logger().info(f"'{name}' proposes again (t = {ns / 1e9:.2f} s)")
@@ -184,6 +191,15 @@ class SupervisorNode(Node):
                                             level=level, message=decision.reason))
             self.get_logger().info(f"t = {ns / 1e9:.2f} s: {decision.mode.value} "
                                    f"({decision.reason})")
+        self.decisions += 1
+        if self.decisions % HEALTH_EVERY == 0:
+            safe = decision.mode == Mode.SAFE
+            self.health.publish(diagnostics(
+                ns, "supervisor", {"mode": decision.mode.value, "switches": self.logic.switches,
+                                   "decisions": self.decisions, "silent": len(self.silent),
+                                   "estimate_degraded": self.degraded},
+                level=DiagnosticStatus.WARN if safe or self.silent else DiagnosticStatus.OK,
+                message="safe: zero torque" if safe else "ok"))
         for store in (self.estimates, self.estimate_wall, *self.proposals.values()):
             for old in [k for k in store if k <= ns]:
                 del store[old]

@@ -67,39 +67,39 @@ PUSH = Topic("sim/push", WrenchStamped, RELIABLE,
 COMMAND = Topic("plant/torque_command", JointState, RELIABLE,
                 "the only command the plant obeys: effort[0] = arm torque (N*m); header.stamp is "
                 "the stamp of the sensor data it was computed from")
-PLANT_DIAGNOSTICS = Topic("plant/diagnostics", DiagnosticArray, RELIABLE,
-                          "plant health: command counters, watchdog, pushes, real-time factor")
+# Every node's health, as ROS tools read it: one DiagnosticStatus per node, named by the node
+# (NODE_NAMES), hardware_id HARDWARE_ID, one scalar per key, level OK / WARN / ERROR.
+DIAGNOSTICS = Topic("/diagnostics", DiagnosticArray, RELIABLE,
+                    "every node's health: plant (command counters, watchdog, pushes, real-time "
+                    "factor), estimator (standard deviations, degraded = WARN), controllers "
+                    "(solve times, QP status, tube), supervisor (mode, switches)")
+HARDWARE_ID = "furuta_pendulum"
 
 START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autostart is false)
 
 ESTIMATE = Topic("estimator/state", JointState, RELIABLE,
                  "the estimate z = [theta0, theta1] (position, rad), [dtheta0, dtheta1] (velocity, "
                  "rad/s); effort[0] = the arm torque it propagated with; stamp = the encoders'")
-ESTIMATOR_DIAGNOSTICS = Topic("estimator/diagnostics", DiagnosticArray, RELIABLE,
-                              "standard deviations, degraded flag, rejected/late counters")
+_PROPOSAL = ("proposal: name [arm_joint], effort [torque (N*m)], stamp = the estimate's; an "
+             "empty effort: no valid torque (the controller failed)")
 SWING_UP_TORQUE = Topic("controllers/swing_up/torque", JointState, RELIABLE,
-                        "swing-up proposal: effort[0] (N*m), stamp = the estimate's")
-TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, RELIABLE,
-                     "T-NMPC proposal: effort = [u, u_ff, u_nm, u_co] (N*m)")
-LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, RELIABLE, "LMPC proposal: effort[0]")
-SWING_UP_DIAGNOSTICS = Topic("controllers/swing_up/diagnostics", DiagnosticArray, RELIABLE,
-                             "solve times (us) of the last samples")
-TNMPC_DIAGNOSTICS = Topic("controllers/tnmpc/diagnostics", DiagnosticArray, RELIABLE,
-                          "solve times (us), QP status, tube half-widths, tightened bounds")
-LMPC_DIAGNOSTICS = Topic("controllers/lmpc/diagnostics", DiagnosticArray, RELIABLE,
-                         "solve times (us), saturation")
+                        "swing-up " + _PROPOSAL)
+TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, RELIABLE, "T-NMPC " + _PROPOSAL)
+LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, RELIABLE, "LMPC " + _PROPOSAL)
+TNMPC_DECOMPOSITION = Topic("controllers/tnmpc/decomposition", JointState, RELIABLE,
+                            "the T-NMPC's torque u = u_ff + u_nm + u_co: names "
+                            "[u_ff, u_nm, u_co, u_upper], one effort each (N*m; u_upper: the "
+                            "tube-tightened bound on |u_ff + u_nm|), stamp = the estimate's")
 MODE = Topic("supervisor/mode", String, LATCHED, "swing_up | stabilize | fallback | safe (latched)")
 SUPERVISOR_EVENTS = Topic("supervisor/events", DiagnosticArray, RELIABLE,
                           "every switch and safe action, with its reason and stamp")
 
 PROPOSALS = {"swing_up": SWING_UP_TORQUE, "tnmpc": TNMPC_TORQUE, "lmpc": LMPC_TORQUE}
-CONTROLLER_DIAGNOSTICS = {"swing_up": SWING_UP_DIAGNOSTICS, "tnmpc": TNMPC_DIAGNOSTICS,
-                          "lmpc": LMPC_DIAGNOSTICS}
+DECOMPOSITION_NAMES = ("u_ff", "u_nm", "u_co", "u_upper")
 
-PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, PLANT_DIAGNOSTICS)
-ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, ESTIMATOR_DIAGNOSTICS, SWING_UP_TORQUE, TNMPC_TORQUE,
-                             LMPC_TORQUE, SWING_UP_DIAGNOSTICS, TNMPC_DIAGNOSTICS,
-                             LMPC_DIAGNOSTICS, MODE, SUPERVISOR_EVENTS)
+PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, DIAGNOSTICS)
+ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, SWING_UP_TORQUE, TNMPC_TORQUE, LMPC_TORQUE,
+                             TNMPC_DECOMPOSITION, MODE, SUPERVISOR_EVENTS)
 
 ORIENTATION_UNOBSERVED_VAR = 1e6
 
@@ -118,13 +118,14 @@ class NodeTopics:
 
 
 NODE_TOPICS: dict[str, NodeTopics] = {
-    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PLANT_DIAGNOSTICS),
+    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, DIAGNOSTICS),
                         (COMMAND, PUSH)),
-    "estimator": NodeTopics((ESTIMATE, ESTIMATOR_DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
-    **{name: NodeTopics((PROPOSALS[name], CONTROLLER_DIAGNOSTICS[name]), (ESTIMATE, MODE))
+    "estimator": NodeTopics((ESTIMATE, DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
+    **{name: NodeTopics((PROPOSALS[name], DIAGNOSTICS)
+                        + ((TNMPC_DECOMPOSITION,) if name == "tnmpc" else ()), (ESTIMATE, MODE))
        for name in CONTROLLERS},
-    "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS),
-                             (ESTIMATE, ESTIMATOR_DIAGNOSTICS, CLOCK), proposals_of_the_run=True),
+    "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS, DIAGNOSTICS),
+                             (DIAGNOSTICS, ESTIMATE, CLOCK), proposals_of_the_run=True),
     "recorder": NodeTopics((), ALL_TOPICS),
 }
 NODE_NAMES = tuple(NODE_TOPICS)

@@ -90,10 +90,12 @@ def joint_state_cdr(ns: int, position: Sequence[float], velocity: Sequence[float
     return wire.encode_joint_state(ns, position, velocity, effort, names, c.BASE_FRAME)
 
 
-def torque_cdr(ns: int, torque_nm: float, extra: Sequence[float] = ()) -> bytes:
+def torque_cdr(ns: int, torque_nm: float | None) -> bytes:
     """A torque (proposal or command) for the arm joint, stamped with its estimate's stamp:
-    a serialised JointState with effort [torque_nm, *extra]."""
-    return wire.encode_joint_state(ns, effort=(torque_nm, *extra), names=(c.ARM_JOINT_NAME,))
+    a serialised JointState, name [arm_joint], effort [torque_nm] (None: an empty effort, no
+    valid torque)."""
+    return wire.encode_joint_state(ns, effort=() if torque_nm is None else (torque_nm,),
+                                   names=(c.ARM_JOINT_NAME,))
 
 
 def subscribe_decoded(node: Node, topic: c.Topic, decode: Callable[[bytes], Any],
@@ -116,9 +118,18 @@ def subscribe_decoded(node: Node, topic: c.Topic, decode: Callable[[bytes], Any]
 
 def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.OK,
                 message: str = "ok") -> DiagnosticArray:
+    """A DiagnosticArray stamped ns with one status: the node ``name``, the contract's one
+    hardware id, one scalar per key (floats to 6 significant digits; a sequence is refused:
+    give each element its own key)."""
+    def text(key, value) -> str:
+        if isinstance(value, (list, tuple, dict, set)) or getattr(value, "ndim", 0) > 0:
+            raise TypeError(f"diagnostic key {key!r}: one scalar per key, got {value!r}")
+        return f"{value:.6g}" if isinstance(value, float) else str(value)
+
     msg = DiagnosticArray(status=[DiagnosticStatus(
         level=bytes([level]) if isinstance(level, int) else level, name=name, message=message,
-        hardware_id="furuta", values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])])
+        hardware_id=c.HARDWARE_ID,
+        values=[KeyValue(key=k, value=text(k, v)) for k, v in values.items()])])
     msg.header.stamp = stamp_msg(ns)
     return msg
 

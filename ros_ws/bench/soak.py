@@ -28,18 +28,18 @@ from ros_ws.scenario import TipPushSpec, load_scenario
 GROWTH_BOUND_MB = 20.0
 
 
-def _last_diagnostics(bag_dir: Path, topic: c.Topic) -> dict:
+def _last_diagnostics(bag_dir: Path, node: str) -> dict:
+    """The values of the last status ``node`` put on /diagnostics in the bag."""
     from rclpy.serialization import deserialize_message
 
     from ros_ws.bag.reader import BagReader
 
-    last = None
-    for m in BagReader(bag_dir).messages([c.absolute_name(topic)]):
-        last = m
-    if last is None:
-        return {}
-    msg = deserialize_message(last.data, topic.type)
-    return {kv.key: kv.value for kv in msg.status[0].values}
+    last = {}
+    for m in BagReader(bag_dir).messages([c.absolute_name(c.DIAGNOSTICS)]):
+        status = deserialize_message(m.data, c.DIAGNOSTICS.type).status[0]
+        if status.name == node:
+            last = {kv.key: kv.value for kv in status.values}
+    return last
 
 
 def _bag_bytes(bag_dir: Path) -> int:
@@ -60,7 +60,7 @@ def soak(minutes: float, out: Path, realtime: bool = False) -> tuple[list[str], 
                                    duration_s=duration, pushes=pushes)
     result = run(scenario, out, progress=sys.stderr.isatty(), realtime=realtime)
     memory = json.loads((result.out_dir / "memory.json").read_text())
-    plant = _last_diagnostics(result.bag_dir, c.PLANT_DIAGNOSTICS)
+    plant = _last_diagnostics(result.bag_dir, "plant")
     lines, failures = [], []
     lines.append(f"simulated {float(plant.get('sim_time_s', 0)):.0f} s in {result.wall_s:.0f} s "
                  f"wall (real-time factor {float(plant.get('sim_time_s', 0)) / result.wall_s:.2f})")

@@ -32,9 +32,9 @@ class Probe:
             rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
             self.node = Node("launcher", context=self.context)
         self.sim_ns = 0
-        self.own_subscriptions = [c.PLANT_DIAGNOSTICS]
-        self.node.create_subscription(c.PLANT_DIAGNOSTICS.type, c.PLANT_DIAGNOSTICS.name,
-                                      self._on_plant_diagnostics, c.PLANT_DIAGNOSTICS.qos)
+        self.own_subscriptions = [c.DIAGNOSTICS]
+        self.node.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
+                                      self._on_diagnostics, c.DIAGNOSTICS.qos)
         if follow_clock:
             self.own_subscriptions.append(c.CLOCK)
             self.node.create_subscription(c.CLOCK.type, c.CLOCK.name, self._on_clock,
@@ -42,8 +42,9 @@ class Probe:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def _on_plant_diagnostics(self, msg) -> None:
-        self.sim_ns = ns_from_stamp(msg.header.stamp)
+    def _on_diagnostics(self, msg) -> None:
+        if msg.status and msg.status[0].name == "plant":
+            self.sim_ns = ns_from_stamp(msg.header.stamp)
 
     def _on_clock(self, msg) -> None:
         self.sim_ns = max(self.sim_ns, ns_from_stamp(msg.clock))

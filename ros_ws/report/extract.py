@@ -24,7 +24,8 @@ class RunData:
     cmd: np.ndarray
     proposals: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     events: list[tuple[float, str, str]] = field(default_factory=list)   # (t, mode, reason)
-    solve_us: dict[str, list[float]] = field(default_factory=dict)
+    # per controller, (p50, p99) of its solve times (µs) over each diagnostics window in charge
+    solve_us: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     tube_t: list[float] = field(default_factory=list)
     tube_u_upper: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
@@ -51,7 +52,7 @@ class _Collector:
         self.truth: list[tuple] = []
         self.cmds: list[tuple[float, float]] = []
         self.events: list[tuple[float, str, str]] = []
-        self.solve: dict[str, list[float]] = {}
+        self.solve: dict[str, list[tuple[float, float]]] = {}
         self.tube_t: list[float] = []
         self.tube_u: list[float] = []
         self.sensor_wall: dict[int, int] = {}
@@ -63,12 +64,10 @@ class _Collector:
         self.estimator: dict = {}
         self.handlers = {
             c.TRUE_STATE: self.on_truth, c.JOINT_STATES: self.on_encoders,
-            c.COMMAND: self.on_command, c.PLANT_DIAGNOSTICS: self.on_plant,
-            c.ESTIMATOR_DIAGNOSTICS: self.on_estimator, c.SUPERVISOR_EVENTS: self.on_event,
+            c.COMMAND: self.on_command, c.DIAGNOSTICS: self.on_diagnostics,
+            c.SUPERVISOR_EVENTS: self.on_event,
             **{topic: (lambda m, msg, n=name: self.on_proposal(n, msg))
                for name, topic in c.PROPOSALS.items()},
-            **{topic: (lambda m, msg, n=name: self.on_controller_diagnostics(n, msg))
-               for name, topic in c.CONTROLLER_DIAGNOSTICS.items()},
         }
         self.by_name = {c.absolute_name(t): t for t in self.handlers}
 
@@ -92,10 +91,17 @@ class _Collector:
         if ns in self.sensor_wall and m.publish_time_ns:
             self.latency.append((m.publish_time_ns - self.sensor_wall[ns]) / 1e6)
 
-    def on_plant(self, m, msg) -> None:
-        self.plant = _values(msg)
+    def on_diagnostics(self, m, msg) -> None:
+        """/diagnostics: each node's status, told apart by its name."""
+        name = msg.status[0].name
+        if name == "plant":
+            self.plant = _values(msg)
+        elif name == "estimator":
+            self.on_estimator(msg)
+        elif name in c.CONTROLLERS:
+            self.on_controller_diagnostics(name, msg)
 
-    def on_estimator(self, m, msg) -> None:
+    def on_estimator(self, msg) -> None:
         values = _values(msg)
         if values.get("degraded") == "True" and self.estimator.get("degraded") != "True":
             self.estimator["degraded_episodes"] = self.estimator.get("degraded_episodes", 0) + 1
@@ -106,14 +112,16 @@ class _Collector:
         self.events.append((_seconds(msg), values.get("mode", ""), values.get("reason", "")))
 
     def on_proposal(self, name: str, msg) -> None:
-        self.proposals.setdefault(name, []).append((_seconds(msg), msg.effort[0]))
+        torque = msg.effort[0] if len(msg.effort) else float("nan")   # empty: no valid torque
+        self.proposals.setdefault(name, []).append((_seconds(msg), torque))
 
     def on_controller_diagnostics(self, name: str, msg) -> None:
         values = _values(msg)
         self.controllers[name] = values
-        if values.get("active") == "True" or name == "swing_up":
-            self.solve.setdefault(name, []).extend(
-                float(v) for v in values.get("solve_times_us", "").split())
+        if (values.get("active") == "True" or name == "swing_up") \
+                and "solve_time_us_p50" in values:
+            self.solve.setdefault(name, []).append(
+                (float(values["solve_time_us_p50"]), float(values["solve_time_us_p99"])))
         if "input_upper_nm" in values:
             self.tube_t.append(_seconds(msg))
             self.tube_u.append(float(values["input_upper_nm"]))

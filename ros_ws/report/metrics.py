@@ -158,10 +158,13 @@ def mode_metrics(run: RunData) -> dict:
 
 
 def timing_metrics(run: RunData, scenario: dict) -> dict:
-    """The stabiliser's solve times, the plant's sensor-to-command latency (its samples
-    published to the command for them arriving, wall clock), missed periods, real-time factor."""
+    """The stabiliser's solve times while in charge (from its diagnostics windows of ten
+    samples: the median of the windows' medians, the largest window p99), the plant's
+    sensor-to-command latency (its samples published to the command for them arriving, wall
+    clock), missed periods, real-time factor."""
     solve = run.solve_us.get(scenario["stabilizer"], [])
-    out = {"solve_time_us_p50": _percentile(solve, 50), "solve_time_us_p99": _percentile(solve, 99)}
+    out = {"solve_time_us_p50": _percentile([w[0] for w in solve], 50),
+           "solve_time_us_p99": max((w[1] for w in solve), default=None)}
     for q in ("50", "99"):
         value = run.plant.get(f"latency_ms_p{q}")
         out[f"sensor_to_command_latency_ms_p{q}"] = (float(value) if value not in (None, "nan")

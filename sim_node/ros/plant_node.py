@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -25,8 +25,8 @@ from interfaces.ros import contract as c
 from interfaces.ros.node import (
     SpinParameters,
     declare_settings,
+    diagnostics,
     joint_state_cdr,
-    stamp_msg,
     subscribe_decoded,
 )
 from interfaces.settings import setting
@@ -129,7 +129,7 @@ class PlantNode(Node):
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
-                               c.PLANT_DIAGNOSTICS)}
+                               c.DIAGNOSTICS)}
         subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
@@ -285,13 +285,13 @@ class PlantNode(Node):
     def _publish_diagnostics(self) -> None:
         counters = self.sim.actuator.counters
         values = {**vars(counters), **vars(self.sim.faults.counters),
-                  "sim_time_s": f"{self.sim.now_s:.3f}",
+                  "sim_time_s": self.sim.now_s,
                   "lockstep_timeouts": self.lockstep_timeouts,
-                  "real_time_factor": f"{self.real_time_factor:.2f}",
-                  "applied_torque_nm": f"{self.sim.applied_torque_nm:.4f}",
+                  "real_time_factor": self.real_time_factor,
+                  "applied_torque_nm": self.sim.applied_torque_nm,
                   "pushes": len(self.sim.pushes), "missed_periods": self.missed_periods,
-                  "latency_ms_p50": f"{self.latencies.percentile(50):.3f}",
-                  "latency_ms_p99": f"{self.latencies.percentile(99):.3f}",
+                  "latency_ms_p50": self.latencies.percentile(50),
+                  "latency_ms_p99": self.latencies.percentile(99),
                   "periods": self.sim.step_index // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)
@@ -300,15 +300,12 @@ class PlantNode(Node):
         problems = [f"{rejected} commands rejected"] if rejected else []
         if publishers > 1:      # only the supervisor should write plant/torque_command
             problems.append(f"{publishers} publishers on {c.COMMAND.name}")
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if problems or self.lockstep_timeouts
-            else DiagnosticStatus.OK,
-            name="plant", hardware_id="furuta_pybullet",
-            message="; ".join(problems) or "ok",
-            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = stamp_msg(self.sim.now_ns)
-        self._send(c.PLANT_DIAGNOSTICS, msg)
+        if self.lockstep_timeouts:
+            problems.append(f"{self.lockstep_timeouts} lockstep timeouts")
+        self._send(c.DIAGNOSTICS, diagnostics(
+            self.sim.now_ns, "plant", values,
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            message="; ".join(problems) or "ok"))
 
     def summary(self) -> str:
         z = self.sim.state

@@ -25,7 +25,7 @@ from ros_ws.bag.writer import BagWriter
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")
 PLANT_TOPICS = ["/clock", "sensors/joint_states", "sensors/imu", "sensors/rtk", "sim/true_state",
-                "/diagnostics"]
+                "/diagnostics", "/robot_description"]
 # The campaign graph in lockstep publishes ~1,050 messages per simulated second (plant 410,
 # estimator 100, three proposals 300, command 100, diagnostics and mode ~20, /clock 100) and
 # runs at a real-time factor of ~3: about 3,200 messages/s. The stress test doubles that.
@@ -96,7 +96,12 @@ def test_recorder_writes_every_message_the_plant_published(ros_context, tmp_path
     published = {k.lstrip("/"): v for k, v in plant.published.items() if v}
     assert counts == published and recorder.lost == 0
     reader = BagReader(tmp_path / "bag")
-    assert len(reader.read_all()) == sum(published.values()) and not reader.contents.problem
+    messages = reader.read_all()
+    derived = [m for m in messages if m.topic in (c.TF_NAME, c.TF_STATIC_NAME)]
+    assert len(messages) - len(derived) == sum(published.values())
+    assert not reader.contents.problem
+    # the frame tree, derived by the recorder: /tf_static once, /tf for every encoder sample
+    assert len(derived) == 1 + published["sensors/joint_states"]
     plant.destroy_node()
     recorder.destroy_node()
 
@@ -270,7 +275,10 @@ def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
     print(f"\nstress: {sum(sent.values())} messages at {STRESS_RATE_HZ}/s for "
           f"{STRESS_DURATION_S} s; {pub.stdout.splitlines()[0]}; written {sum(written.values())}")
     assert rec.returncode == 0, out
+    # the recorded topics exactly, and the frame tree it derived from every encoder sample
+    tf = {t.lstrip("/"): written.pop(t.lstrip("/"), 0) for t in (c.TF_NAME, c.TF_STATIC_NAME)}
     assert written == sent
+    assert tf == {"tf": sent["sensors/joint_states"], "tf_static": 1}
 
 
 class _FakeHandle:
@@ -315,3 +323,40 @@ def test_loss_is_counted_per_writer_when_a_topic_has_two():
     for seq in (1, 2, 3, 1, 4, 2, 6, 3, 4, 7, 9):      # writer A: 1 2 3 4 6 7 9, B: 1 2 3 4
         counts.sequence(seq)
     assert counts.lost == 2                           # A lost 5 and 8
+
+
+def test_type_hashes_are_the_installed_type_descriptions():
+    """RIHS01 as each message package's own type description states it; for tf2_msgs (not in
+    the wheels) rosbags' computation, which agrees with every installed description."""
+    import json
+
+    from rosbags.typesys import Stores, get_typestore
+
+    from ros_ws.bag.writer import type_description_hash
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for topic in c.ALL_TOPICS:
+        name = c.type_name(topic.type)
+        package, _, kind = name.split("/")
+        path = Path(sys.prefix) / "share" / package / "msg" / f"{kind}.json"
+        installed = json.loads(path.read_text())["type_hashes"][0]["hash_string"]
+        assert type_description_hash(name) == installed == store.hash_rihs01(name), name
+    assert type_description_hash("tf2_msgs/msg/TFMessage").startswith("RIHS01_")
+
+
+def test_the_frame_template_writes_what_rosbags_serialises():
+    from interfaces import frames
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.bag.tf import TfTemplate, serialize_tf
+
+    plant = load_plant_params()
+    template = TfTemplate(frames.joint_transforms(plant, 0.0, 0.0))
+    for stamp, theta0, theta1 in ((0, 0.0, 0.0), (1_234_567_890_123, -7.5, 3.1), (10**7, 1e-9, -2)):
+        moving = frames.joint_transforms(plant, theta0, theta1)
+        assert template.encode(moving, stamp) == serialize_tf(moving, stamp)
+
+
+def test_the_reference_bag_is_what_ros_tools_expect():
+    from bag_checks import check_bag
+
+    print(check_bag(Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from bag_checks import check_bag
 from graph_tools import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -51,6 +52,9 @@ def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
 
 def test_swing_up_from_rest_and_balance(tmp_path):
     m = run_scenario(tmp_path, "swing_up", duration_s=6.0)
+    # the bag as ROS tools read it: paired arrays, /diagnostics, the robot and its frames (the
+    # tip by forward kinematics against the RTK fix), the rosbag2 Jazzy layout
+    print(check_bag(tmp_path / "run_swing_up" / "bag"))
     print(f"\ngraph swing-up: {m['swing_up_time_s']} s, {m['swings']} reversals, "
           f"RTF {m['real_time_factor']:.2f}, "
           f"latency p99 {m['sensor_to_command_latency_ms_p99']:.1f} ms")
@@ -258,9 +262,11 @@ def test_run_bag_opens_in_rosbags_and_mcap_with_every_topic(tmp_path):
                 "/sim/true_state", "/plant/torque_command", "/estimator/state",
                 "/controllers/swing_up/torque", "/controllers/tnmpc/torque", "/supervisor/mode"}
     assert expected <= set(seen)
+    assert {c.TF_NAME, c.TF_STATIC_NAME, "/robot_description", "/diagnostics"} <= set(seen)
     with open(next(bag.glob("*.mcap")), "rb") as f:
         count = 0
         for schema, _, message in make_reader(f).iter_messages():
-            deserialize_message(message.data, c.message_class(schema.name))
+            if schema.name != c.TF_TYPE:         # rclpy's own classes, where installed
+                deserialize_message(message.data, c.message_class(schema.name))
             count += 1
     assert count == sum(seen.values())

@@ -17,6 +17,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
+from interfaces import frames
+
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -39,12 +41,10 @@ class Topic:
 
 
 # Frames (REP 103 / REP 145). The world frame is local ENU, z up, at the rig's base.
-WORLD_FRAME = "world"
-BASE_FRAME = "base_link"
-ARM_FRAME = "arm_link"
-PENDULUM_FRAME = "pendulum_link"
-IMU_FRAME = "imu_link"       # on the bar; axes parallel to pendulum_link (z along the bar)
-RTK_FRAME = "rtk_antenna"    # on the bar's tip
+# frames (interfaces.frames: the tree, from the plant file); the IMU's axes are parallel to
+# pendulum_link (z along the bar), the RTK antenna on the bar's tip
+WORLD_FRAME, BASE_FRAME, ARM_FRAME = frames.WORLD, frames.BASE, frames.ARM
+PENDULUM_FRAME, IMU_FRAME, RTK_FRAME = frames.PENDULUM, frames.IMU, frames.RTK
 
 ARM_JOINT_NAME = "arm_joint"
 PENDULUM_JOINT_NAME = "pendulum_joint"
@@ -91,13 +91,20 @@ TNMPC_DECOMPOSITION = Topic("controllers/tnmpc/decomposition", JointState, RELIA
                             "[u_ff, u_nm, u_co, u_upper], one effort each (N*m; u_upper: the "
                             "tube-tightened bound on |u_ff + u_nm|), stamp = the estimate's")
 MODE = Topic("supervisor/mode", String, LATCHED, "swing_up | stabilize | fallback | safe (latched)")
+ROBOT_DESCRIPTION = Topic("/robot_description", String, LATCHED,
+                          "the URDF generated from the plant file (latched)")
+# /tf and /tf_static (tf2_msgs/msg/TFMessage) are in every bag, written by the recorder from the
+# encoders' joint states (interfaces.frames): the wheels do not ship tf2_msgs, so no node can
+# publish them live
+TF_NAME, TF_STATIC_NAME, TF_TYPE = "/tf", "/tf_static", "tf2_msgs/msg/TFMessage"
 SUPERVISOR_EVENTS = Topic("supervisor/events", DiagnosticArray, RELIABLE,
                           "every switch and safe action, with its reason and stamp")
 
 PROPOSALS = {"swing_up": SWING_UP_TORQUE, "tnmpc": TNMPC_TORQUE, "lmpc": LMPC_TORQUE}
 DECOMPOSITION_NAMES = ("u_ff", "u_nm", "u_co", "u_upper")
 
-PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, DIAGNOSTICS)
+PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, DIAGNOSTICS,
+                ROBOT_DESCRIPTION)
 ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, SWING_UP_TORQUE, TNMPC_TORQUE, LMPC_TORQUE,
                              TNMPC_DECOMPOSITION, MODE, SUPERVISOR_EVENTS)
 
@@ -118,8 +125,8 @@ class NodeTopics:
 
 
 NODE_TOPICS: dict[str, NodeTopics] = {
-    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, DIAGNOSTICS),
-                        (COMMAND, PUSH)),
+    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, DIAGNOSTICS,
+                         ROBOT_DESCRIPTION), (COMMAND, PUSH)),
     "estimator": NodeTopics((ESTIMATE, DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
     **{name: NodeTopics((PROPOSALS[name], DIAGNOSTICS)
                         + ((TNMPC_DECOMPOSITION,) if name == "tnmpc" else ()), (ESTIMATE, MODE))

@@ -41,11 +41,18 @@ class PlayerNode(Node):
         self.messages = sorted((m for m in messages if m.topic not in skip),
                                key=lambda m: (m.log_time_ns, m.topic == c.CLOCK.name))
         self.publishers_by_topic = {}
+        self.unplayable: dict[str, str] = {}    # topic -> type not installed (e.g. tf2_msgs)
         for name, info in topics.items():
             if name in skip:
                 continue
+            try:
+                kind = c.message_class(info.type_name)
+            except ValueError:
+                self.unplayable[name] = info.type_name
+                continue
             self.publishers_by_topic[name] = self.create_publisher(
-                c.message_class(info.type_name), name, profile_from_yaml(info.qos))
+                kind, name, profile_from_yaml(info.qos))
+        self.messages = [m for m in self.messages if m.topic not in self.unplayable]
         self.clock_pub = (self.create_publisher(Clock, c.CLOCK.name, c.CLOCK.qos)
                           if publish_clock else None)
         self.stats = PlaybackStats({name: 0 for name in self.publishers_by_topic})
@@ -115,6 +122,14 @@ def replay(bag: str, *, rate: float = 1.0, topics: list[str] | None = None, loop
     if own_context:
         rclpy.init()
     node = PlayerNode(messages, chosen, rate=rate, publish_clock=clock, context=context)
+    if node.unplayable:
+        if topics:
+            node.destroy_node()
+            raise BagError(f"{reader.path}: cannot replay {sorted(node.unplayable)}: type "
+                           f"{sorted(set(node.unplayable.values()))} is not installed")
+        print(f"not replayed: {', '.join(sorted(node.unplayable))} (message types not "
+              f"installed: {', '.join(sorted(set(node.unplayable.values())))})",
+              file=sys.stderr, flush=True)
     try:
         if wait_for_subscribers:
             node.wait_for_subscribers(wait_for_subscribers, 10.0)

@@ -1,18 +1,20 @@
-"""QoS profiles as rosbag2 stores them (``offered_qos_profiles``: a YAML list in a string), both
-ways, from one table of rmw's policy numbers."""
+"""QoS profiles as rosbag2 stores them (``offered_qos_profiles``: a YAML list, in a string in the
+MCAP channel's metadata), both ways. Metadata version 9 (Jazzy) writes the policies by name
+(rosbag2 jazzy ``src/rosbag2_storage/qos.cpp``); versions before 9 wrote rmw's numbers, which
+are still read."""
 from __future__ import annotations
 
 import yaml
 
-# rmw_qos_*_policy_e values as rosbag2 writes them
+# rmw_qos_*_policy_e values, as bags before version 9 wrote them
 POLICY = {"history": {"keep_last": 1, "keep_all": 2},
           "reliability": {"reliable": 1, "best_effort": 2},
           "durability": {"transient_local": 1, "volatile": 2}}
-_INFINITE = {"sec": 2147483647, "nsec": 4294967295}
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}     # RMW_DURATION_INFINITE
 PLAYBACK_MIN_DEPTH = 1000       # a replay keeps at least the graph's own history depth
 
 
-class _NoAliases(yaml.SafeDumper):
+class NoAliases(yaml.SafeDumper):
     """Plain YAML: every value written out, no anchors (rosbag2 writes none)."""
 
     def ignore_aliases(self, data) -> bool:
@@ -21,12 +23,15 @@ class _NoAliases(yaml.SafeDumper):
 
 def qos_yaml(history: str, depth: int, reliability: str, durability: str) -> str:
     """offered_qos_profiles for one publisher with these policies (names as in POLICY)."""
-    profile = {"history": POLICY["history"][history], "depth": depth,
-               "reliability": POLICY["reliability"][reliability],
-               "durability": POLICY["durability"][durability],
-               "deadline": _INFINITE, "lifespan": _INFINITE, "liveliness": 1,
-               "liveliness_lease_duration": _INFINITE, "avoid_ros_namespace_conventions": False}
-    return yaml.dump([profile], Dumper=_NoAliases, sort_keys=False)
+    for kind, value in (("history", history), ("reliability", reliability),
+                        ("durability", durability)):
+        if value not in POLICY[kind]:
+            raise ValueError(f"{kind} {value!r} is not one of {', '.join(POLICY[kind])}")
+    profile = {"history": history, "depth": depth, "reliability": reliability,
+               "durability": durability, "deadline": _INFINITE, "lifespan": _INFINITE,
+               "liveliness": "automatic", "liveliness_lease_duration": _INFINITE,
+               "avoid_ros_namespace_conventions": False}
+    return yaml.dump([profile], Dumper=NoAliases, sort_keys=False)
 
 
 def profile_yaml(qos) -> str:
@@ -40,12 +45,13 @@ def profile_from_yaml(text: str):
     PLAYBACK_MIN_DEPTH); reliable keep-last where the text says nothing usable."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    number = {kind: {v: k for k, v in table.items()} for kind, table in POLICY.items()}
+    name = {kind: {**{v: k for k, v in table.items()}, **{k: k for k in table}}
+            for kind, table in POLICY.items()}          # by number (before v9) or by name
     try:
         first = (yaml.safe_load(text) or [])[0]
-        history = number["history"][first["history"]]
-        reliability = number["reliability"][first["reliability"]]
-        durability = number["durability"][first["durability"]]
+        history = name["history"][first["history"]]
+        reliability = name["reliability"][first["reliability"]]
+        durability = name["durability"][first["durability"]]
         depth = max(int(first["depth"]), PLAYBACK_MIN_DEPTH)
     except (yaml.YAMLError, IndexError, KeyError, TypeError, ValueError):
         return QoSProfile(depth=PLAYBACK_MIN_DEPTH, reliability=ReliabilityPolicy.RELIABLE)

@@ -83,7 +83,8 @@ class BagReader:
                             raise BagError(f"{self.path}: topic {record.topic} has unknown "
                                            f"message type '{type_name}'")
                         info = TopicInfo(record.topic, type_name,
-                                         record.metadata.get("offered_qos_profiles", ""))
+                                         record.metadata.get("offered_qos_profiles", ""),
+                                         type_hash=record.metadata.get("topic_type_hash", ""))
                         channels[record.id] = info
                         contents.topics[record.topic] = info
                     elif isinstance(record, Message):

@@ -9,6 +9,11 @@ directly, which keeps up with ~6,000 messages/s here (an rclpy executor: ~1,500/
 EventsExecutor cannot deliver the message info needed below). Each message's publication
 sequence number (per writer) is checked, so messages lost before they reached the recorder are
 counted; at close it prints per-topic counts and exits non-zero on loss.
+
+With the encoders among its topics it also writes the rig's frame tree, as a
+robot_state_publisher would broadcast it for the URDF on /robot_description: /tf_static once
+and /tf for every encoder sample, stamped as the sample (interfaces.frames, ros_ws.bag.tf).
+The wheels do not ship tf2_msgs, so these exist in the bag only, not live on the graph.
 """
 from __future__ import annotations
 
@@ -22,12 +27,16 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from interfaces import frames
 from interfaces.config import ConfigError
+from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import declare_settings
 from interfaces.settings import setting
 from interfaces.units import NS_PER_S
-from ros_ws.bag.qos import profile_yaml
+from interfaces.wire import decode_joint_state
+from ros_ws.bag.qos import profile_yaml, qos_yaml
+from ros_ws.bag.tf import TF_TYPE, TfTemplate
 from ros_ws.bag.writer import BagError, BagWriter
 
 TYPE_NAMES = {t.name: c.type_name(t.type) for t in c.ALL_TOPICS}
@@ -83,12 +92,14 @@ class RecorderParameters:
     compression: str = setting("lz4", "chunk compression", choices=("lz4", "none"))
     sim_time: bool = setting(False, "log time from /clock (lockstep runs) instead of the wall "
                              "clock")
+    frame_tree: bool = setting(True, "with the encoders recorded: write /tf_static and /tf "
+                               "from their joint states")
 
 
 class RecorderNode(Node):
     """Records the given contract topics (default: all) into ``output``."""
 
-    PARAMETERS = (RecorderParameters,)
+    PARAMETERS = (RecorderParameters, PlantFileSetting)
 
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
@@ -124,7 +135,39 @@ class RecorderNode(Node):
                                                         _never_called, c.CLOCK.qos, raw=True),
                                None))
         self.now_ns = 0
+        self._tf = None
+        self._encoders = c.absolute_name(c.JOINT_STATES)
+        plant_file = declare_settings(self, PlantFileSetting).plant_file
+        if p.frame_tree and c.JOINT_STATES.name in names:
+            plant = load_plant_params(plant_file)
+            self._tf = (plant, TfTemplate(frames.joint_transforms(plant, 0.0, 0.0)))
+            self.writer.add_topic(c.TF_STATIC_NAME, TF_TYPE,
+                                  qos_yaml("keep_last", 1, "reliable", "transient_local"))
+            self.writer.add_topic(c.TF_NAME, TF_TYPE,
+                                  qos_yaml("keep_last", 100, "reliable", "volatile"))
+            self._tf_static_written = False
+            self._tf_count = 0
         self.get_logger().info(f"recording {len(names)} topics to {self.writer.directory}")
+
+    def _write_frames(self, data: bytes, log_ns: int) -> None:
+        """/tf (and, the first time, /tf_static) for one encoder sample."""
+        plant, template = self._tf
+        try:
+            sample = decode_joint_state(data)
+        except ValueError:
+            return                           # a malformed sample: no frames from it
+        if len(sample.position) < 2:
+            return
+        stamp = sample.stamp_ns
+        if not self._tf_static_written:
+            static = frames.static_transforms(plant)
+            self.writer.write(c.TF_STATIC_NAME, TfTemplate(static).encode(static, stamp),
+                              log_ns, 1)
+            self._tf_static_written = True
+        self._tf_count += 1
+        self.writer.write(c.TF_NAME, template.encode(
+            frames.joint_transforms(plant, sample.position[0], sample.position[1]), stamp),
+            log_ns, self._tf_count)
 
     def poll(self) -> int:
         """Take and write every message waiting on any subscription; returns how many."""
@@ -152,6 +195,8 @@ class RecorderNode(Node):
                     counts.sequence(seq)
                 counts.received += 1
                 self.writer.write(bag_name, data, log_ns, counts.received, wall_ns)
+                if self._tf is not None and bag_name == self._encoders:
+                    self._write_frames(data, log_ns)
                 taken += 1
         return taken
 

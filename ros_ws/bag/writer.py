@@ -1,10 +1,16 @@
-"""Writing rosbag2 directories with MCAP storage: what `ros2 bag record` writes, without rclpy.
+"""Writing rosbag2 directories with MCAP storage: what Jazzy's `ros2 bag record` writes,
+without rclpy.
 
-A bag is a directory holding ``<name>_0.mcap`` and ``metadata.yaml`` (rosbag2 version 8).
-Each topic gets an MCAP schema with its ``ros2msg`` definition (dependencies appended) and a
-channel with ``cdr`` encoding and the publisher's QoS, as rosbag2's MCAP plugin does, so
-rosbags, the mcap readers, Foxglove and PlotJuggler open it. Chunks are compressed and written
-through an unbuffered file as soon as they are full: a killed recorder loses at most one chunk.
+Followed from rosbag2's jazzy branch: ``rosbag2_storage_mcap/src/mcap_storage.cpp``
+(``create_topic``: one schema per type, named by the type, ``ros2msg`` encoding; one channel per
+topic with ``cdr`` encoding and the metadata ``offered_qos_profiles`` and ``topic_type_hash``;
+``update_metadata``: a metadata record ``rosbag2`` with ``serialized_metadata``, the bag's
+metadata as YAML) and ``rosbag2_storage/include/rosbag2_storage/yaml.hpp`` with
+``src/rosbag2_storage/qos.cpp`` (metadata version 9: ``offered_qos_profiles`` a YAML list in
+``metadata.yaml``, QoS policies by name). A bag is a directory holding ``<name>_0.mcap`` and
+``metadata.yaml``. Beyond rosbag2: chunks are compressed and written through an unbuffered file
+as soon as they are full, so a killed recorder loses at most one chunk (``furuta bag repair``
+restores the rest).
 """
 from __future__ import annotations
 
@@ -15,8 +21,10 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from ros_ws.bag.qos import NoAliases
+
 METADATA_FILE = "metadata.yaml"
-ROSBAG2_VERSION = 8
+ROSBAG2_VERSION = 9
 
 
 class BagError(RuntimeError):
@@ -50,12 +58,35 @@ class _WriteThrough:
             self._fd = -1
 
 
-def message_definition(type_name: str) -> str:
-    """The ros2msg text of a type with its dependencies (as rosbag2 embeds it)."""
+def _typestore():
     from rosbags.typesys import Stores, get_typestore
 
-    text, _ = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(type_name, ros_version=2)
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def message_definition(type_name: str) -> str:
+    """The ros2msg text of a type with its dependencies (as rosbag2 embeds it)."""
+    text, _ = _typestore().generate_msgdef(type_name, ros_version=2)
     return text
+
+
+def type_description_hash(type_name: str) -> str:
+    """The type's RIHS01 hash (REP 2011), as the message's own package states it in
+    ``share/<pkg>/msg/<Type>.json`` (rosidl's type description); for a type whose package is
+    not installed (tf2_msgs: the wheels do not ship it), as rosbags computes it from the same
+    definitions (it agrees with the installed files for every type they hold: a test)."""
+    import json
+    import os
+    import sys
+
+    package, _, name = type_name.split("/")
+    prefixes = [sys.prefix, *filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(":"))]
+    for prefix in prefixes:
+        path = Path(prefix) / "share" / package / "msg" / f"{name}.json"
+        if path.is_file():
+            hashes = json.loads(path.read_text())["type_hashes"]
+            return next(h["hash_string"] for h in hashes if h["type_name"] == type_name)
+    return _typestore().hash_rihs01(type_name)
 
 
 @dataclass
@@ -65,6 +96,7 @@ class TopicInfo:
     qos: str
     channel_id: int = 0
     count: int = 0
+    type_hash: str = ""
 
 
 @dataclass
@@ -75,6 +107,7 @@ class BagWriter:
     chunk_size_bytes: int = 128 * 1024
     compression: str = "lz4"
     topics: dict[str, TopicInfo] = field(default_factory=dict)
+    schemas: dict[str, int] = field(default_factory=dict)      # type name -> schema id
 
     def __post_init__(self) -> None:
         self.directory = Path(self.directory)
@@ -93,12 +126,16 @@ class BagWriter:
         self.closed = False
 
     def add_topic(self, name: str, type_name: str, qos: str) -> TopicInfo:
-        schema = self._writer.register_schema(name=type_name, encoding="ros2msg",
-                                              data=message_definition(type_name).encode())
-        info = TopicInfo(name, type_name, qos)
+        """One channel per topic; one schema per type (shared by the topics of that type)."""
+        if name in self.topics:
+            raise BagError(f"{self.directory}: topic {name} added twice")
+        if type_name not in self.schemas:
+            self.schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding="ros2msg", data=message_definition(type_name).encode())
+        info = TopicInfo(name, type_name, qos, type_hash=type_description_hash(type_name))
         info.channel_id = self._writer.register_channel(
-            topic=name, message_encoding="cdr", schema_id=schema,
-            metadata={"offered_qos_profiles": qos})
+            topic=name, message_encoding="cdr", schema_id=self.schemas[type_name],
+            metadata={"offered_qos_profiles": qos, "topic_type_hash": info.type_hash})
         self.topics[name] = info
         return info
 
@@ -123,6 +160,10 @@ class BagWriter:
         """Write the MCAP summary and metadata.yaml (idempotent)."""
         if self.closed:
             return
+        info = bag_information([self.mcap_path.name], list(self.topics.values()),
+                               self.first_ns or 0, self.last_ns)
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.dump(
+            info, Dumper=NoAliases, sort_keys=False)})
         self._writer.finish()
         self._file.close()
         write_metadata(self.directory, [self.mcap_path.name], list(self.topics.values()),
@@ -130,8 +171,9 @@ class BagWriter:
         self.closed = True
 
 
-def write_metadata(directory: Path, files: list[str], topics: list[TopicInfo], first_ns: int,
-                   last_ns: int) -> Path:
+def bag_information(files: list[str], topics: list[TopicInfo], first_ns: int,
+                    last_ns: int) -> dict:
+    """rosbag2's BagMetadata (version 9) as a dict, in its key order."""
     count = sum(t.count for t in topics)
     duration = max(0, last_ns - first_ns)
     info = {
@@ -143,7 +185,8 @@ def write_metadata(directory: Path, files: list[str], topics: list[TopicInfo], f
         "topics_with_message_count": [
             {"topic_metadata": {"name": t.name, "type": t.type_name,
                                 "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos, "type_description_hash": ""},
+                                "offered_qos_profiles": yaml.safe_load(t.qos) or [],
+                                "type_description_hash": t.type_hash},
              "message_count": t.count} for t in topics],
         "compression_format": "",
         "compression_mode": "",
@@ -154,8 +197,15 @@ def write_metadata(directory: Path, files: list[str], topics: list[TopicInfo], f
         "custom_data": {},
         "ros_distro": "jazzy",
     }
+    return info
+
+
+def write_metadata(directory: Path, files: list[str], topics: list[TopicInfo], first_ns: int,
+                   last_ns: int) -> Path:
+    info = bag_information(files, topics, first_ns, last_ns)
     path = Path(directory) / METADATA_FILE
     tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    tmp.write_text(yaml.dump({"rosbag2_bagfile_information": info}, Dumper=NoAliases,
+                             sort_keys=False))
     tmp.replace(path)
     return path

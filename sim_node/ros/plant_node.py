@@ -17,6 +17,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from interfaces.config import ConfigError
@@ -31,6 +32,7 @@ from interfaces.ros.node import (
 )
 from interfaces.settings import setting
 from interfaces.units import NS_PER_S
+from interfaces.urdf import furuta_urdf
 from interfaces.wire import JointStateData, decode_joint_state, encode_clock
 from sim_node.faults import FaultSettings
 from sim_node.latency import LatencyHistogram
@@ -129,7 +131,8 @@ class PlantNode(Node):
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
-                               c.DIAGNOSTICS)}
+                               c.DIAGNOSTICS, c.ROBOT_DESCRIPTION)}
+        self._send(c.ROBOT_DESCRIPTION, String(data=furuta_urdf(self.params)))   # latched
         subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)

@@ -137,6 +137,16 @@ def _replay(args: argparse.Namespace) -> int:
                   clock=args.clock, wait_for_subscribers=args.wait_for_subscribers)
 
 
+def _rerun(args: argparse.Namespace) -> int:
+    from ros_ws.rerun import rerun, table
+
+    through = [n.strip() for n in args.through.split(",")] if args.through else None
+    result = rerun(args.bag, Path(args.out), through, Path(args.params) if args.params else None)
+    print(table(result))
+    print(f"wrote {args.out}/bag, rerun.md, rerun.json, rerun.png")
+    return 0 if result["unanswered_periods"] == 0 else 1
+
+
 def _bag(args: argparse.Namespace) -> int:
     from ros_ws.bag.info import bag_info
     from ros_ws.bag.reader import repair
@@ -343,6 +353,17 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--wait-for-subscribers", type=int, default=0,
                         help="wait (10 s at most) until every topic has this many subscribers")
     replay.set_defaults(func=_replay)
+
+    again = sub.add_parser("rerun", help="a bag's sensors through fresh estimator, controller "
+                           "and supervisor nodes (lockstep by its clock), compared with it")
+    again.add_argument("bag")
+    again.add_argument("--through", default=None,
+                       help="nodes, comma-separated (default: estimator, the recorded "
+                            "controllers, supervisor)")
+    again.add_argument("--params", default=None,
+                       help="a parameter file over the run's params.yaml")
+    again.add_argument("--out", required=True, help="directory for the new bag and comparison")
+    again.set_defaults(func=_rerun)
 
     bag = sub.add_parser("bag", help="inspect or repair a bag")
     bag.add_argument("action", choices=("info", "repair"))

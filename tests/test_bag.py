@@ -1,6 +1,7 @@
 """Recording and replay: rosbag2-compatible MCAP that loses nothing and survives a crash."""
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -360,3 +361,28 @@ def test_the_reference_bag_is_what_ros_tools_expect():
     from bag_checks import check_bag
 
     print(check_bag(Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"))
+
+
+def test_rerun_of_the_reference_bag_reproduces_it_and_changed_parameters_show(tmp_path):
+    """`furuta rerun`: the committed reference run's sensors through today's nodes give its
+    estimates, proposals and commands exactly; a later hand-over (a smaller catch angle) gives
+    other commands."""
+    reference = Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"
+    same = subprocess.run([FURUTA, "rerun", str(reference), "--out", str(tmp_path / "same")],
+                          capture_output=True, text=True, timeout=600)
+    assert same.returncode == 0, same.stdout + same.stderr
+    rows = json.loads((tmp_path / "same" / "rerun.json").read_text())["topics"]
+    assert set(rows) == {"estimate", "proposal swing_up", "proposal tnmpc", "command"}
+    for label, row in rows.items():
+        assert row["compared"] == row["recorded"] == row["rerun"] > 500, (label, row)
+        assert row["max_abs_difference"] == 0.0, (label, row)
+    assert (tmp_path / "same" / "rerun.png").is_file()
+    changed = tmp_path / "later.yaml"
+    changed.write_text("supervisor:\n  ros__parameters:\n    catch_angle_rad: 0.3\n")
+    other = subprocess.run([FURUTA, "rerun", str(reference), "--params", str(changed),
+                            "--out", str(tmp_path / "other")], capture_output=True, text=True,
+                           timeout=600)
+    assert other.returncode == 0, other.stdout + other.stderr
+    rows = json.loads((tmp_path / "other" / "rerun.json").read_text())["topics"]
+    assert rows["estimate"]["max_abs_difference"] == 0.0        # open loop: the same sensors
+    assert rows["command"]["max_abs_difference"] > 0.1

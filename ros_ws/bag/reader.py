@@ -78,6 +78,8 @@ class BagReader:
                     if isinstance(record, Schema):
                         schemas[record.id] = record.name
                     elif isinstance(record, Channel):
+                        if record.id in channels:       # the summary repeats each channel
+                            continue
                         type_name = schemas.get(record.schema_id, "")
                         if type_name not in self._known_types:
                             raise BagError(f"{self.path}: topic {record.topic} has unknown "

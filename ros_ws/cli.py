@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -133,8 +134,41 @@ def _record(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace) -> int:
     from ros_ws.bag.player import replay
 
-    return replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
-                  clock=args.clock, wait_for_subscribers=args.wait_for_subscribers)
+    with _foxglove(args, dict(os.environ)):
+        return replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
+                      clock=args.clock, wait_for_subscribers=args.wait_for_subscribers)
+
+
+@contextlib.contextmanager
+def _foxglove(args: argparse.Namespace, env: dict):
+    """With --foxglove: `furuta foxglove` on the same domain for the duration of the block."""
+    if args.foxglove is None:
+        yield
+        return
+    import subprocess
+
+    from interfaces.ros_env import configure_environment
+
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "ros_ws.cli", "foxglove", "--port", str(args.foxglove),
+         "--host", args.foxglove_host], env=configure_environment(env),
+        stdout=subprocess.PIPE, text=True)
+    line = bridge.stdout.readline().strip()
+    if not line.startswith("foxglove: serving"):
+        bridge.kill()
+        raise SystemExit(f"furuta: the Foxglove bridge did not start ({line or 'no output'})")
+    print(line, flush=True)
+    try:
+        yield
+    finally:
+        bridge.terminate()
+        bridge.wait(timeout=10)
+
+
+def _foxglove_serve(args: argparse.Namespace) -> int:
+    from ros_ws.foxglove_bridge import main
+
+    return main(args.host, args.port)
 
 
 def _rerun(args: argparse.Namespace) -> int:
@@ -145,6 +179,14 @@ def _rerun(args: argparse.Namespace) -> int:
     print(table(result))
     print(f"wrote {args.out}/bag, rerun.md, rerun.json, rerun.png")
     return 0 if result["unanswered_periods"] == 0 else 1
+
+
+def _foxglove_options(parser) -> None:
+    parser.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None,
+                        metavar="PORT", help="serve every topic live to Foxglove on PORT "
+                        "(default 8765) while it runs")
+    parser.add_argument("--foxglove-host", default="127.0.0.1",
+                        help="address the Foxglove server binds (default 127.0.0.1)")
 
 
 def _bag(args: argparse.Namespace) -> int:
@@ -212,8 +254,9 @@ def _run(args: argparse.Namespace) -> int:
           f"ROS_AUTOMATIC_DISCOVERY_RANGE={network.discovery_range} <command>", flush=True)
     try:
         priority = REALTIME_PRIORITY if args.rt_priority is None else args.rt_priority
-        result = run(scenario, args.out, realtime=args.realtime, network=network,
-                     realtime_priority=priority, env=env)
+        with _foxglove(args, env):
+            result = run(scenario, args.out, realtime=args.realtime, network=network,
+                         realtime_priority=priority, env=env)
     except LaunchError as exc:
         print(f"furuta run: {exc}", file=sys.stderr)
         return 1
@@ -352,7 +395,14 @@ def build_parser() -> argparse.ArgumentParser:
                         help="publish /clock from the bag (for use_sim_time nodes)")
     replay.add_argument("--wait-for-subscribers", type=int, default=0,
                         help="wait (10 s at most) until every topic has this many subscribers")
+    _foxglove_options(replay)
     replay.set_defaults(func=_replay)
+
+    fox = sub.add_parser("foxglove", help="serve the graph's topics to Foxglove (WebSocket)")
+    fox.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any)")
+    fox.add_argument("--host", default="127.0.0.1",
+                     help="address to bind (default 127.0.0.1: this machine only)")
+    fox.set_defaults(func=_foxglove_serve)
 
     again = sub.add_parser("rerun", help="a bag's sensors through fresh estimator, controller "
                            "and supervisor nodes (lockstep by its clock), compared with it")
@@ -394,6 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "comma-separated (default none: the graph stays on this host)")
     run.add_argument("--node-prefix", action="append", default=[], metavar="NODE=COMMAND",
                      help="start NODE under COMMAND, e.g. plant='ip netns exec rig'")
+    _foxglove_options(run)
     run.set_defaults(func=_run)
 
     campaign = sub.add_parser("campaign", help="run every paper scenario and write report.md")

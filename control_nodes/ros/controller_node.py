@@ -189,8 +189,9 @@ class TnmpcNode(ControllerNode):
         self.arm_rate_upper = self.ctrl.config.state_limits[2] - self.ctrl.sets.d_half[2]
 
     def create_outputs(self) -> None:
-        t = c.TNMPC_DECOMPOSITION
+        t, r = c.TNMPC_DECOMPOSITION, c.TNMPC_REFERENCE
         self.decomposition = self.create_publisher(t.type, t.name, t.qos)
+        self.reference_pub = self.create_publisher(r.type, r.name, r.qos)
 
     def compute(self, t, z, applied):
         z, _ = arm_branch(self.reference, t, z)
@@ -213,6 +214,9 @@ class TnmpcNode(ControllerNode):
         self.decomposition.publish(joint_state_cdr(
             self.stamp_ns, (), effort=(out.u_ff, out.u_nm, out.u_co, out.input_upper_nm),
             names=c.DECOMPOSITION_NAMES))
+        zr, ur = self.reference.at(np.array([t]))
+        self.reference_pub.publish(joint_state_cdr(self.stamp_ns, zr[0, :2], zr[0, 2:],
+                                                   (float(ur[0]), 0.0)))
         self.ctrl.prepare(t + self.ctrl.ts)
 
     def problem(self) -> str:

@@ -86,6 +86,9 @@ SWING_UP_TORQUE = Topic("controllers/swing_up/torque", JointState, RELIABLE,
                         "swing-up " + _PROPOSAL)
 TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, RELIABLE, "T-NMPC " + _PROPOSAL)
 LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, RELIABLE, "LMPC " + _PROPOSAL)
+TNMPC_REFERENCE = Topic("controllers/tnmpc/reference", JointState, RELIABLE,
+                        "the reference the T-NMPC tracks at the estimate's stamp: position "
+                        "[theta0_ref, theta1_ref] (rad), velocity (rad/s), effort [u_ref, 0]")
 TNMPC_DECOMPOSITION = Topic("controllers/tnmpc/decomposition", JointState, RELIABLE,
                             "the T-NMPC's torque u = u_ff + u_nm + u_co: names "
                             "[u_ff, u_nm, u_co, u_upper], one effort each (N*m; u_upper: the "
@@ -106,7 +109,7 @@ DECOMPOSITION_NAMES = ("u_ff", "u_nm", "u_co", "u_upper")
 PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, DIAGNOSTICS,
                 ROBOT_DESCRIPTION)
 ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, SWING_UP_TORQUE, TNMPC_TORQUE, LMPC_TORQUE,
-                             TNMPC_DECOMPOSITION, MODE, SUPERVISOR_EVENTS)
+                             TNMPC_DECOMPOSITION, TNMPC_REFERENCE, MODE, SUPERVISOR_EVENTS)
 
 ORIENTATION_UNOBSERVED_VAR = 1e6
 
@@ -129,7 +132,8 @@ NODE_TOPICS: dict[str, NodeTopics] = {
                          ROBOT_DESCRIPTION), (COMMAND, PUSH)),
     "estimator": NodeTopics((ESTIMATE, DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
     **{name: NodeTopics((PROPOSALS[name], DIAGNOSTICS)
-                        + ((TNMPC_DECOMPOSITION,) if name == "tnmpc" else ()), (ESTIMATE, MODE))
+                        + ((TNMPC_DECOMPOSITION, TNMPC_REFERENCE) if name == "tnmpc" else ()),
+                        (ESTIMATE, MODE))
        for name in CONTROLLERS},
     "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS, DIAGNOSTICS),
                              (DIAGNOSTICS, ESTIMATE, CLOCK), proposals_of_the_run=True),

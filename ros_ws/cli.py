@@ -36,10 +36,10 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from ros_ws.bench import bench_bag, bench_controllers, bench_graph, soak
+    from ros_ws.bench import bench_bag, bench_codec, bench_controllers, bench_graph, soak
 
     which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag,
-             "soak": soak}
+             "soak": soak, "codec": bench_codec}
     return which[args.which].main(args.extra)
 
 
@@ -511,7 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, bag, soak; "
                                          "exit 1 on a missed target (e.g. bench soak --minutes 30)")
     bench.add_argument("which", nargs="?", default="controllers",
-                       choices=("controllers", "graph", "bag", "soak"))
+                       choices=("controllers", "graph", "bag", "soak", "codec"))
     bench.set_defaults(func=_bench, takes_extra=True)
 
     measurements = sub.add_parser("measurements", help="run the benchmarks and write their "

@@ -165,3 +165,13 @@ def test_a_node_drops_a_malformed_message_counts_it_and_goes_on(ros_context):
         executor.shutdown()
         node.destroy_node()
         probe.destroy_node()
+
+
+def test_wire_and_rosbags_write_the_same_bytes():
+    """`furuta bench codec` compares the two codecs' speed; their output must be identical."""
+    from ros_ws.bench.bench_codec import cases
+
+    for name, _, wire_encode, rosbags_encode, wire_decode in cases():
+        data = wire_encode()
+        assert bytes(rosbags_encode()) == data, name
+        wire_decode(data)

@@ -17,7 +17,7 @@ from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
-BENCHMARKS = ("controllers", "bag", "graph")
+BENCHMARKS = ("controllers", "codec", "bag", "graph")
 PACKAGES = ("ros-jazzy-rclpy", "ros-jazzy-rmw-fastrtps-cpp", "pybullet", "casadi", "numpy",
             "cvxpy", "clarabel", "mcap", "rosbags")
 

@@ -11,6 +11,7 @@ ROS tools expect and the wheels cannot publish: ``/tf`` from the encoders and ``
 """
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
@@ -105,7 +106,7 @@ class FoxgloveBridge(Node):
             sample = decode_joint_state(data)
         except ValueError:
             return
-        if len(sample.position) >= 2:
+        if len(sample.position) >= 2 and all(map(math.isfinite, sample.position[:2])):
             self.tf.log(self.template.encode(frames.joint_transforms(
                 self.plant, sample.position[0], sample.position[1]), sample.stamp_ns),
                 log_time=sample.stamp_ns)

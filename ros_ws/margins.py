@@ -11,6 +11,7 @@ import numpy as np
 
 from control_nodes.analysis.margins import (
     Stabiliser,
+    delay_compensation_sweep,
     margin_curve,
     mismatch_sweep,
     push_at_fraction,
@@ -87,7 +88,13 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
     mismatch = {name: mismatch_sweep(stab, plant, push, float(config.state_limits[2]), release,
                                      release_rate)
                 for name, stab in stabilisers(plant, Upright()).items()}
+    at_rest = stabilisers(plant, Upright())
+    compensation = {name: delay_compensation_sweep(at_rest[name], plant, push,
+                                                   float(config.state_limits[2]), release,
+                                                   release_rate)
+                    for name in ("tnmpc", "lmpc")}
     record = {"stabilizers": result, "mismatch": {"push_n": push, "cases": mismatch},
+              "delay_compensation": {"push_n": push, "rows": compensation},
               "rule": f"6.2 push = {PUSH_FRACTION} x the smaller of the T-NMPC's and the "
                       "LMPC's largest survived push, rounded down to 0.1 N",
               "push_for_6_2_n": push,
@@ -97,8 +104,29 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
     (out / "margins.json").write_text(json.dumps(record, indent=1))
     plot(result, out / "margins.png")
     (out / "mismatch.md").write_text(mismatch_table(mismatch, push) + "\n")
+    (out / "delay_compensation.md").write_text(compensation_table(compensation, push) + "\n")
     plot_mismatch(mismatch, out / "mismatch.png")
     return record
+
+
+def compensation_table(rows: dict, push_n: float) -> str:
+    """max |e_θ1| after the 6.2 push under a command delay, without and with compensation."""
+    lines = [f"The 6.2 push ({push_n} N, both directions, at rest) under a command delay: max "
+             "|e_θ1| (rad) after the push, without and with the delay compensated "
+             "(control_nodes/delay.py); NO: the bar was lost; (n): samples or requests over a "
+             "constraint", "", "| delay | " + " | ".join(
+                 f"{name} without | {name} with" for name in rows) + " |",
+             "|---|" + "---|---|" * len(rows)]
+
+    def cell(r: dict) -> str:
+        text = f"{r['max_abs_e_theta1_rad']:.3f}" if r["kept_the_bar"] else "NO"
+        return text + (f" ({r['violations']})" if r["violations"] else "")
+
+    first = next(iter(rows.values()))
+    for i, row in enumerate(first):
+        cells = [f"{cell(rows[n][i]['without'])} | {cell(rows[n][i]['with'])}" for n in rows]
+        lines.append(f"| {row['delay_ms']:g} ms | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def mismatch_table(mismatch: dict, push_n: float) -> str:

@@ -3,6 +3,7 @@ user with a cluster takes), and the push margins."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from control_nodes.analysis.evaluation import tube_monte_carlo
 from control_nodes.analysis.margins import margin_curve, push_at_fraction
@@ -53,3 +54,31 @@ def test_bad_study_arguments_get_one_clear_line():
                               text=True, timeout=120)
         assert done.returncode == 1 and expected in done.stderr, done.stderr
         assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("delay_s", [0.002, 0.010, 0.017])
+def test_the_delay_compensation_predicts_the_state_the_command_will_meet(plant_params, delay_s):
+    """A fine integration of the nominal model with each command u_j acting on
+    [t_j + d, t_{j+1} + d): the state predicted from z(t_k) and the commands in flight is the
+    state the model reaches at t_k + d."""
+    from control_nodes.delay import DelayCompensation
+    from interfaces.plant_model import rk4_step
+
+    ts, h = plant_params.control_period_s, 1e-4
+    per_period = int(round(ts / h))
+    lag = int(round(delay_s / h))
+    commands = np.random.default_rng(5).uniform(-2.0, 2.0, 40)
+    z = np.array([0.0, 0.2, 0.5, -0.3])
+    fine = [z]
+    for step in range(40 * per_period):
+        j = (step - lag) // per_period          # the command acting on this fine step
+        z = rk4_step(z, float(commands[j]) if j >= 0 else 0.0, h, plant_params)
+        fine.append(z)
+    comp = DelayCompensation(plant_params, ts, delay_s)
+    worst = 0.0
+    for k in range(30):
+        predicted = comp.predict(fine[k * per_period])
+        actual = fine[k * per_period + lag]
+        worst = max(worst, float(np.abs(predicted - actual).max()))
+        comp.record(float(commands[k]))
+    assert worst < 1e-6, worst

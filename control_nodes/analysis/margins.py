@@ -175,3 +175,65 @@ def mismatch_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
         out.append({"case": label, "kept_the_bar": kept, "violations": violations,
                     "max_abs_theta1_rad": worst})
     return out
+
+
+COMPENSATION_DELAYS_S = (0.002, 0.005, 0.010)
+
+
+def _push_at_rest(law, stab: Stabiliser, plant: PlantParams, force_n: float, delay_s: float,
+                  arm_rate_limit: float, release_rad: float, release_rate_rad_s: float):
+    """The 6.2 push at rest in both directions under a command delay: (kept the bar, samples
+    or requests over a constraint, max |θ1| after the push)."""
+    kept, violations, worst = True, 0, 0.0
+    for sign in (1.0, -1.0):
+        stab.reset(0.0, np.zeros(4))
+        asked: list[float] = []
+
+        def run(t, z, asked=asked):
+            u = law(t, z)
+            asked.append(u)
+            return u
+
+        traj = simulate_closed_loop(run, plant, np.zeros(4), PUSH_AT_S + RUN_S, stab.ts,
+                                    pushes=[TipPush(PUSH_AT_S, plant.push_duration_s,
+                                                    sign * force_n)],
+                                    command_delay_s=delay_s)
+        theta1 = np.abs(wrap_angle(traj.z[:, 1]))
+        worst = max(worst, float(theta1[traj.t >= PUSH_AT_S].max()))
+        kept &= bool(theta1.max() <= release_rad and theta1[-1] <= SETTLED_THETA1_RAD
+                     and np.abs(traj.z[:, 3]).max() <= release_rate_rad_s
+                     and abs(traj.z[-1, 3]) <= SETTLED_RATE_RAD_S)
+        violations += int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
+                          + np.count_nonzero(np.abs(np.array(asked))
+                                             > plant.torque_limit_nm + 1e-9))
+    return kept, violations, worst
+
+
+def delay_compensation_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
+                             arm_rate_limit: float, release_rad: float,
+                             release_rate_rad_s: float = math.inf,
+                             delays_s=COMPENSATION_DELAYS_S) -> list[dict]:
+    """The 6.2 push under each command delay, the stabiliser as it is and with the delay
+    compensated (control_nodes.delay: asked for the state at t_k + d, at time t_k + d)."""
+    from control_nodes.delay import DelayCompensation
+
+    rows = []
+    for delay in delays_s:
+        row = {"delay_ms": round(delay * 1e3, 3)}
+        for label, compensated in (("without", False), ("with", True)):
+            comp = DelayCompensation(plant, stab.ts, delay)
+
+            def law(t, z, comp=comp, compensated=compensated, delay=delay):
+                if not compensated:
+                    return stab.torque(t, z)
+                u = stab.torque(t + delay, comp.predict(z))
+                comp.record(u)
+                return u
+
+            kept, violations, worst = _push_at_rest(law, stab, plant, force_n, delay,
+                                                    arm_rate_limit, release_rad,
+                                                    release_rate_rad_s)
+            row[label] = {"kept_the_bar": kept, "violations": violations,
+                          "max_abs_e_theta1_rad": worst}
+        rows.append(row)
+    return rows

@@ -15,6 +15,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 
+from control_nodes.delay import DelayCompensation
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.reference import ReferenceSettings
 from control_nodes.swing_up import load_swing_up_laws
@@ -44,6 +45,9 @@ STATE_KEYS = ("theta0", "theta1", "dtheta0", "dtheta1")
 class StabilizerParameters(PlantFileSetting):
     active_mode: str = setting("stabilize", "the supervisor's mode in which this stabiliser is "
                                "in charge", choices=("stabilize", "fallback"))
+    delay_compensation_s: float = setting(0.0, "the command delay to compensate: answer for the "
+                                          "estimate predicted over it (control_nodes.delay); "
+                                          "0: none", lo=0.0, hi=0.1)
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,9 @@ class ControllerNode(Node, ABC):
         self._ranked_active: bool | None = None     # in charge, as its priority says
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
         self.count = 0
+        delay = getattr(self.parameters, "delay_compensation_s", 0.0)
+        self.compensation = (DelayCompensation(self.plant, self.plant.control_period_s, delay)
+                             if delay > 0.0 else None)
         self.setup()
         self.pub = self.create_publisher(c.PROPOSALS[self.kind].type, c.PROPOSALS[self.kind].name,
                                          c.PROPOSALS[self.kind].qos)
@@ -113,11 +120,16 @@ class ControllerNode(Node, ABC):
         z = np.array([*msg.position[:2], *msg.velocity[:2]], dtype=float)
         applied = msg.effort[0] if msg.effort else 0.0
         start = time.perf_counter()
-        u, health = self.compute(ns / 1e9, z, applied)
+        t = ns / 1e9
+        if self.compensation is not None:       # answer for when the command will act
+            z, t = self.compensation.predict(z), t + self.compensation.delay_s
+        u, health = self.compute(t, z, applied)
+        if self.compensation is not None:
+            self.compensation.record(u if u is not None else applied)
         computed = time.perf_counter()
         self.pub.publish(torque_cdr(ns, u))
         prepare_start = time.perf_counter()
-        self.prepare_next(ns / 1e9)     # off the sensor-to-command path
+        self.prepare_next(t)            # off the sensor-to-command path
         self.solve_times_us.append(
             (computed - start + time.perf_counter() - prepare_start) * 1e6)
         self.count += 1

@@ -17,6 +17,7 @@ The wheels do not ship tf2_msgs, so these exist in the bag only, not live on the
 """
 from __future__ import annotations
 
+import math
 import signal
 import struct
 import sys
@@ -156,8 +157,8 @@ class RecorderNode(Node):
             sample = decode_joint_state(data)
         except ValueError:
             return                           # a malformed sample: no frames from it
-        if len(sample.position) < 2:
-            return
+        if len(sample.position) < 2 or not all(map(math.isfinite, sample.position[:2])):
+            return                           # a corrupted sample (a fault run): no frames
         stamp = sample.stamp_ns
         if not self._tf_static_written:
             static = frames.static_transforms(plant)
@@ -200,14 +201,20 @@ class RecorderNode(Node):
                 taken += 1
         return taken
 
-    def spin(self, should_stop, idle_sleep_s: float = 0.005) -> None:
-        """Poll until should_stop(); then drain what is already queued."""
+    def spin(self, should_stop, idle_sleep_s: float = 0.005, quiet_s: float = 0.5,
+             drain_limit_s: float = 10.0) -> None:
+        """Poll until should_stop(); then drain what is queued until nothing has come for
+        quiet_s (a recorder that lags on a busy machine catches up before it closes the bag),
+        drain_limit_s at most (the launcher waits 15 s before a SIGKILL)."""
         while not should_stop() and rclpy.ok(context=self.context):
             if not self.poll():
                 time.sleep(idle_sleep_s)
-        deadline = time.monotonic() + 0.5
-        while time.monotonic() < deadline:
-            if not self.poll():
+        limit = time.monotonic() + drain_limit_s
+        quiet_until = time.monotonic() + quiet_s
+        while time.monotonic() < min(quiet_until, limit):
+            if self.poll():
+                quiet_until = time.monotonic() + quiet_s
+            else:
                 time.sleep(0.01)
 
     @property

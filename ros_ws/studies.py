@@ -140,19 +140,24 @@ def monte_carlo(out: Path, samples: int = 10, parallel: int = 10, seed: int = 0,
                "pushes_n": [p[0] for p in pushes]}
     rows = []
     for name, runs in by.items():
-        e = np.array([m["max_abs_e_theta1_rad"] for m in runs])
+        # a run whose bag lost its tail has no push metric: counted apart, not averaged in
+        incomplete = sum(1 for m in runs if m["max_abs_e_theta1_rad"] is None)
+        e = np.array([m["max_abs_e_theta1_rad"] for m in runs
+                      if m["max_abs_e_theta1_rad"] is not None] or [np.nan])
         held = sum(1 for m in runs if m["recovered"] and m["swing_up_reactivations"] == 0)
         violations = sum(m["constraint_violations"] for m in runs)
         summary[name] = {"max_abs_e_theta1_rad": e.tolist(), "held": held,
-                         "constraint_violations": violations}
+                         "constraint_violations": violations, "incomplete_runs": incomplete}
         q = np.percentile(e, [0, 25, 50, 75, 100])
         rows.append([name.upper().replace("TNMPC", "T-NMPC"),
-                     " / ".join(f"{v:.3f}" for v in q), f"{held} of {samples}", str(violations)])
+                     " / ".join(f"{v:.3f}" for v in q), f"{held} of {samples}", str(violations),
+                     str(incomplete)])
     better = sum(1 for a, b in zip(by["tnmpc"], by["lmpc"])
-                 if a["max_abs_e_theta1_rad"] < b["max_abs_e_theta1_rad"])
+                 if None not in (a["max_abs_e_theta1_rad"], b["max_abs_e_theta1_rad"])
+                 and a["max_abs_e_theta1_rad"] < b["max_abs_e_theta1_rad"])
     summary["tnmpc_smaller_e_theta1"] = better
     text = _table(["stabiliser", "max \\|e_θ1\\| rad: min / q25 / median / q75 / max",
-                   "held upright", "constraint violations"], rows)
+                   "held upright", "constraint violations", "incomplete bags"], rows)
     text += (f"\n\nT-NMPC below the LMPC in {better} of {samples} paired runs; pushes "
              f"{force_range_n[0]}–{force_range_n[1]} N either way, seed {seed}, {parallel} "
              f"graphs at once, {wall:.0f} s wall.")

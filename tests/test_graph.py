@@ -45,6 +45,7 @@ def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
     scenario = load_scenario(scenario_file(tmp_path, name, **fields))
     result = run(scenario, tmp_path / f"run_{name}", progress=False)
     metrics = write_report(result.out_dir)
+    assert metrics["bag_complete"], metrics
     if scenario.stabilizer == "tnmpc":
         assert metrics["tnmpc_actuator_clips"] == 0, metrics
     return metrics

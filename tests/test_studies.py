@@ -1,6 +1,8 @@
 """Studies over many graphs: the command delay, ten graphs at once (Monte Carlo), the soak."""
 from __future__ import annotations
 
+import json
+
 from ros_ws.bench import soak
 from ros_ws.studies import _run_one, delay_study, monte_carlo
 
@@ -22,6 +24,8 @@ def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
     text, summary = monte_carlo(tmp_path / "mc", samples=5, parallel=10, seed=0, duration_s=6.0)
     print("\n" + text)
     assert len(summary["tnmpc"]["max_abs_e_theta1_rad"]) == 5
+    for run in sorted((tmp_path / "mc").glob("*/metrics.json")):
+        assert json.loads(run.read_text())["bag_complete"], run
     assert summary["tnmpc"]["held"] == 5 and summary["tnmpc"]["constraint_violations"] == 0
     # lockstep runs repeat exactly: the same run alone gives the same numbers, so nothing
     # leaked between the ten graphs

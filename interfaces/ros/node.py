@@ -213,7 +213,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         close_node(node, executor)
 
 
-EXIT_HANG_S = 8.0      # wall: a shutdown taking longer prints every thread's stack and exits 1
+EXIT_HANG_S = 12.0     # wall: a shutdown taking longer prints every thread's stack and exits 1
 
 
 def watch_exit() -> None:
@@ -224,9 +224,30 @@ def watch_exit() -> None:
     faulthandler.dump_traceback_later(EXIT_HANG_S, exit=True)
 
 
+FLUSH_S = 4.0          # wall: at exit, how long the node's writers wait for their readers
+
+
+def flush_publishers(node, timeout_s: float = FLUSH_S) -> bool:
+    """Wait until every reader acknowledged every writer's samples (timeout_s in all): a
+    writer destroyed with samples in flight drops them, and a recorder that lags on a busy
+    machine would lose the run's tail. True if all were acknowledged."""
+    import time
+
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout_s
+    return all(pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+               for pub in list(node.publishers))
+
+
 def close_node(node, executor) -> None:
-    """Executor first, then node, then rclpy: destroying a node an executor still holds can
-    hang the process at exit."""
+    """Writers flushed, then the executor, then the node, then rclpy: destroying a node an
+    executor still holds can hang the process at exit."""
+    if node is not None and rclpy.ok():
+        try:
+            flush_publishers(node)
+        except Exception:  # a context already shut down has nothing left to deliver
+            pass
     if executor is not None:
         try:
             executor.shutdown(timeout_sec=2.0)

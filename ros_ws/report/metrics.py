@@ -197,5 +197,8 @@ def compute_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
     metrics["faults"] = fault_counts(run)
     metrics["missed_periods"] = int(run.plant.get("missed_periods", 0))
     metrics["periods"] = int(run.plant.get("periods", 0))
+    # the recorder kept every true-state sample the plant published (the first, and one per
+    # period), as far as the plant's last status tells
+    metrics["bag_complete"] = len(run.t) >= metrics["periods"] + 1
     metrics["real_time_factor"] = run.sim_s / run.wall_s if run.wall_s > 0 else None
     return metrics

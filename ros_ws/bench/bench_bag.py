@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from interfaces.ros import contract as c
 from interfaces.ros_env import configure_environment, private_domain_id
 from ros_ws.bag.reader import BagReader
 from ros_ws.bench.verdict import verdict
@@ -40,7 +41,9 @@ def _throughput(rate: int, tmp: Path) -> tuple[bool, float, int]:
     rec.send_signal(signal.SIGINT)
     rec.wait(timeout=60)
     sent = sum(int(l.split()[2]) for l in pub.stdout.splitlines() if l.startswith("sent "))
-    messages = BagReader(bag).read_all()
+    # what was published, not the frame tree the recorder derives from the encoders
+    messages = [m for m in BagReader(bag).read_all()
+                if m.topic not in (c.TF_NAME, c.TF_STATIC_NAME)]
     size_mb = sum(len(m.data) for m in messages) / 1e6
     return len(messages) == sent and sent > 0, size_mb / 10.0, sent
 

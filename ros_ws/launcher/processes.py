@@ -113,18 +113,23 @@ class Graph:
         return out
 
     def stop(self) -> dict[str, int]:
-        """SIGINT to every live node, SIGKILL to any still alive after STOP_TIMEOUT_S; the exit
+        """SIGINT to every live node but the recorder, then, once they are gone, to the
+        recorder (the writers flush into a reader that is still there, and the recorder then
+        drains what it holds); SIGKILL to any still alive after STOP_TIMEOUT_S; the exit
         codes."""
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + STOP_TIMEOUT_S
-        for proc in self.procs.values():
-            try:
-                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        last = [n for n in self.procs if n.split(".")[0] == "recorder"]
+        for group in ([n for n in self.procs if n not in last], last):
+            for name in group:
+                if self.procs[name].poll() is None:
+                    self.procs[name].send_signal(signal.SIGINT)
+            deadline = time.monotonic() + STOP_TIMEOUT_S
+            for name in group:
+                proc = self.procs[name]
+                try:
+                    proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
         for log in self.logs.values():
             log.close()
         return {n: p.returncode for n, p in self.procs.items()}

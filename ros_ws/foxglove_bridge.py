@@ -11,7 +11,6 @@ ROS tools expect and the wheels cannot publish: ``/tf`` from the encoders and ``
 """
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import time
@@ -20,12 +19,10 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from interfaces import frames
 from interfaces.plant_params import load_plant_params
 from interfaces.ros import contract as c
-from interfaces.wire import decode_joint_state
 from ros_ws.bag.recorder import TYPE_NAMES, leads_with_stamp, serialized_stamp_ns
-from ros_ws.bag.tf import TF_TYPE, TfTemplate
+from ros_ws.bag.tf import TF_TYPE, FrameTree, waiting
 from ros_ws.bag.writer import message_definition
 
 DEFAULT_PORT = 8765
@@ -61,10 +58,8 @@ class FoxgloveBridge(Node):
                 self._stamped.add(name)
         self.tf = channel(c.TF_NAME, TF_TYPE)
         self.tf_static = channel(c.TF_STATIC_NAME, TF_TYPE)
-        self.plant = load_plant_params()
-        self.template = TfTemplate(frames.joint_transforms(self.plant, 0.0, 0.0))
-        static = frames.static_transforms(self.plant)
-        self.static_bytes = TfTemplate(static).encode(static, 0)
+        self.frame_tree = FrameTree(load_plant_params())
+        self.static_bytes = self.frame_tree.static_message()
         self.description: bytes | None = None
         self.now_ns = 0
         self.forwarded = 0
@@ -74,12 +69,7 @@ class FoxgloveBridge(Node):
         taken = 0
         clock, encoders = c.absolute_name(c.CLOCK), c.absolute_name(c.JOINT_STATES)
         for sub, name in self._subs:
-            while True:
-                with sub.handle:
-                    item = sub.handle.take_message(sub.msg_type, True)
-                if item is None:
-                    break
-                data = item[0]
+            for data, _ in waiting(sub):
                 stamp = serialized_stamp_ns(data) if name in self._stamped or name == clock \
                     else None
                 if name == clock and stamp is not None:
@@ -102,14 +92,9 @@ class FoxgloveBridge(Node):
         return taken
 
     def _frames(self, data: bytes) -> None:
-        try:
-            sample = decode_joint_state(data)
-        except ValueError:
-            return
-        if len(sample.position) >= 2 and all(map(math.isfinite, sample.position[:2])):
-            self.tf.log(self.template.encode(frames.joint_transforms(
-                self.plant, sample.position[0], sample.position[1]), sample.stamp_ns),
-                log_time=sample.stamp_ns)
+        made = self.frame_tree.from_encoders(data)
+        if made is not None:
+            self.tf.log(made[1], log_time=made[0])
 
     def close(self) -> None:
         self.server.stop()

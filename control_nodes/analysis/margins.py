@@ -149,29 +149,9 @@ def mismatch_sweep(stab: Stabiliser, plant: PlantParams, force_n: float,
     upright and at rest without passing the release angle) and the violations."""
     out = []
     for label, case in MISMATCH_CASES:
-        true = mismatched_plant(plant, case)
-        kept, violations, worst = True, 0, 0.0
-        for sign in (1.0, -1.0):
-            stab.reset(0.0, np.zeros(4))
-            asked: list[float] = []
-
-            def law(t, z, asked=asked):
-                u = stab.torque(t, z)
-                asked.append(u)
-                return u
-
-            traj = simulate_closed_loop(law, true, np.zeros(4), PUSH_AT_S + RUN_S, stab.ts,
-                                        pushes=[TipPush(PUSH_AT_S, plant.push_duration_s,
-                                                        sign * force_n)],
-                                        command_delay_s=case.get("delay_s", 0.0))
-            theta1 = np.abs(wrap_angle(traj.z[:, 1]))
-            worst = max(worst, float(theta1.max()))
-            kept &= bool(theta1.max() <= release_rad and theta1[-1] <= SETTLED_THETA1_RAD
-                         and np.abs(traj.z[:, 3]).max() <= release_rate_rad_s
-                         and abs(traj.z[-1, 3]) <= SETTLED_RATE_RAD_S)
-            violations += int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
-                              + np.count_nonzero(np.abs(np.array(asked))
-                                                 > plant.torque_limit_nm + 1e-9))
+        kept, violations, worst = _push_at_rest(stab.torque, stab, mismatched_plant(plant, case),
+                                                force_n, case.get("delay_s", 0.0),
+                                                arm_rate_limit, release_rad, release_rate_rad_s)
         out.append({"case": label, "kept_the_bar": kept, "violations": violations,
                     "max_abs_theta1_rad": worst})
     return out

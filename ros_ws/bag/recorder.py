@@ -17,7 +17,6 @@ The wheels do not ship tf2_msgs, so these exist in the bag only, not live on the
 """
 from __future__ import annotations
 
-import math
 import signal
 import struct
 import sys
@@ -28,16 +27,14 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from interfaces import frames
 from interfaces.config import ConfigError
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import declare_settings
 from interfaces.settings import setting
 from interfaces.units import NS_PER_S
-from interfaces.wire import decode_joint_state
 from ros_ws.bag.qos import profile_yaml, qos_yaml
-from ros_ws.bag.tf import TF_TYPE, TfTemplate
+from ros_ws.bag.tf import TF_TYPE, FrameTree, waiting
 from ros_ws.bag.writer import BagError, BagWriter
 
 TYPE_NAMES = {t.name: c.type_name(t.type) for t in c.ALL_TOPICS}
@@ -140,8 +137,7 @@ class RecorderNode(Node):
         self._encoders = c.absolute_name(c.JOINT_STATES)
         plant_file = declare_settings(self, PlantFileSetting).plant_file
         if p.frame_tree and c.JOINT_STATES.name in names:
-            plant = load_plant_params(plant_file)
-            self._tf = (plant, TfTemplate(frames.joint_transforms(plant, 0.0, 0.0)))
+            self._tf = FrameTree(load_plant_params(plant_file))
             self.writer.add_topic(c.TF_STATIC_NAME, TF_TYPE,
                                   qos_yaml("keep_last", 1, "reliable", "transient_local"))
             self.writer.add_topic(c.TF_NAME, TF_TYPE,
@@ -152,34 +148,21 @@ class RecorderNode(Node):
 
     def _write_frames(self, data: bytes, log_ns: int) -> None:
         """/tf (and, the first time, /tf_static) for one encoder sample."""
-        plant, template = self._tf
-        try:
-            sample = decode_joint_state(data)
-        except ValueError:
-            return                           # a malformed sample: no frames from it
-        if len(sample.position) < 2 or not all(map(math.isfinite, sample.position[:2])):
-            return                           # a corrupted sample (a fault run): no frames
-        stamp = sample.stamp_ns
+        made = self._tf.from_encoders(data)
+        if made is None:
+            return
+        stamp, message = made
         if not self._tf_static_written:
-            static = frames.static_transforms(plant)
-            self.writer.write(c.TF_STATIC_NAME, TfTemplate(static).encode(static, stamp),
-                              log_ns, 1)
+            self.writer.write(c.TF_STATIC_NAME, self._tf.static_message(stamp), log_ns, 1)
             self._tf_static_written = True
         self._tf_count += 1
-        self.writer.write(c.TF_NAME, template.encode(
-            frames.joint_transforms(plant, sample.position[0], sample.position[1]), stamp),
-            log_ns, self._tf_count)
+        self.writer.write(c.TF_NAME, message, log_ns, self._tf_count)
 
     def poll(self) -> int:
         """Take and write every message waiting on any subscription; returns how many."""
         taken = 0
         for sub, bag_name in self._subs:
-            while True:
-                with sub.handle:
-                    item = sub.handle.take_message(sub.msg_type, True)
-                if item is None:
-                    break
-                data, info = item
+            for data, info in waiting(sub):
                 if sub.topic_name == c.CLOCK.name and self.sim_time:
                     self.now_ns = max(self.now_ns, serialized_stamp_ns(data) or 0)
                 if bag_name is None:

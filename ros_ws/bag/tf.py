@@ -8,10 +8,12 @@ serialisation; a test checks it against rosbags' own).
 """
 from __future__ import annotations
 
+import math
 import struct
 
 from interfaces.frames import Transform
 from interfaces.units import NS_PER_S
+from interfaces.wire import decode_joint_state
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 
@@ -77,3 +79,42 @@ def _find_all(data: bytes, needle: bytes) -> list[int]:
         found.append(i)
         start = i + 1
     return found
+
+
+class FrameTree:
+    """The rig's tree as TFMessages: /tf_static once, /tf from each encoder sample."""
+
+    def __init__(self, plant) -> None:
+        from interfaces import frames
+
+        self._frames, self.plant = frames, plant
+        self._moving = TfTemplate(frames.joint_transforms(plant, 0.0, 0.0))
+        self._static_frames = frames.static_transforms(plant)
+        self._static_template = TfTemplate(self._static_frames)
+
+    def static_message(self, stamp_ns: int = 0) -> bytes:
+        return self._static_template.encode(self._static_frames, stamp_ns)
+
+    def from_encoders(self, data: bytes) -> tuple[int, bytes] | None:
+        """(stamp, /tf message) for a serialised encoder JointState; None for a malformed or
+        non-finite sample (a fault run's): no frames from it."""
+        try:
+            sample = decode_joint_state(data)
+        except ValueError:
+            return None
+        if len(sample.position) < 2 or not all(map(math.isfinite, sample.position[:2])):
+            return None
+        moving = self._frames.joint_transforms(self.plant, sample.position[0],
+                                               sample.position[1])
+        return sample.stamp_ns, self._moving.encode(moving, sample.stamp_ns)
+
+
+def waiting(sub):
+    """Every message waiting on a raw subscription, taken without an executor:
+    (serialised bytes, message info)."""
+    while True:
+        with sub.handle:
+            item = sub.handle.take_message(sub.msg_type, True)
+        if item is None:
+            return
+        yield item

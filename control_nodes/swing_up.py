@@ -170,6 +170,7 @@ def load_swing_up_laws(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_F
         kick_nm=e.number("kick_nm", -10.0, 10.0),
         torque_limit_nm=e.positive("torque_limit_nm", plant.torque_limit_nm),
     )
+    root.raw("nmpc", dict)           # read by control_nodes.nmpc_swing_up
     root.finish()
     if fuzzy.table.torque_limit_nm > plant.torque_limit_nm:
         raise ConfigError(f"{path}: 'fuzzy.torque_limit_nm' exceeds the actuator's "

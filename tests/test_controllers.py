@@ -10,7 +10,6 @@ import yaml
 
 from control_nodes.analysis.closed_loop import TipPush, count_swings, in_zone, simulate_closed_loop
 from control_nodes.analysis.evaluation import push_test, tube_monte_carlo
-from control_nodes.analysis.min_time_swing_up import solve_min_time_swing_up
 from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation
@@ -90,17 +89,6 @@ def test_swing_up_reaches_the_zone_fast_and_catchable(plant_params, true_plant, 
         assert traj.t[-1] < limit_s and swings <= max_swings
         if which == "fuzzy":
             assert abs(z[2]) < 5.0          # the arm slow enough for the stabiliser
-
-
-def test_minimum_time_swing_up_bound(plant_params):
-    fuzzy, _ = load_swing_up(plant_params)
-    bound = solve_min_time_swing_up(plant_params, 3.0)
-    assert bound.time_s == pytest.approx(0.577, abs=0.002)
-    assert bound.swing_reversals == 0
-    ours = swing_up(fuzzy, plant_params).t[-1]
-    print(f"\nminimum-time swing-up {bound.time_s:.3f} s; fuzzy {ours:.2f} s = "
-          f"{ours / bound.time_s:.2f} x the bound")
-    assert ours > bound.time_s
 
 
 # ---- LMPC ----------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-# Swing-up controllers. Read by control_nodes.swing_up_params.
+# Swing-up controllers. Read by control_nodes.swing_up and control_nodes.nmpc_swing_up.
 #
 # Fuzzy swing-up (paper section 3, Table 2): a zero-order Takagi-Sugeno controller.
 #   Inputs are errors to the upright reference (reference minus measurement, as the paper says):
@@ -61,3 +61,22 @@ energy:
   energy_ref_j: 0.0
   arm_rate_gain_nms: 0.0
   kick_nm: 1.0                  # applied when the bar hangs still (no swing to pump yet)
+
+# NMPC swing-up (not in the paper; control_nodes.nmpc_swing_up): a tracking NMPC by RTI around
+# the minimum-time plan from rest to upright (control_nodes.min_time), sampled at the control
+# period. The plan uses plan_torque_fraction of the limit, so the tracking law keeps torque to
+# correct with (noise, +-10 % pendulum mass); the limit is a hard bound of every QP.
+nmpc:
+  torque_limit_nm: 3.0              # the paper's swing-up limit
+  plan_torque_fraction: 0.9
+  arm_rate_limit_rad_s: 14.0        # soft bound on the predicted |dtheta0| (and the plan's):
+                                    # 1 rad/s under the stabiliser's 15 for the noise
+  horizon: 25                       # 0.25 s
+  integrator_substeps: 2
+  state_weights: [2.0, 60.0, 0.2, 2.0]    # Q on the error to the plan
+  input_weight: 0.05
+  slack_weight_linear: 1000.0
+  slack_weight_quadratic: 10000.0
+  funnel: 1.0                       # d^2 = dtheta1^2 + w_a ddtheta0^2 + w_p ddtheta1^2 above
+  phase_rate_weights: [0.002, 0.03] # this: choose the plan's phase afresh
+  zone_angle_rad: 0.5235987755982988   # the plan ended with |theta1| beyond this: start again

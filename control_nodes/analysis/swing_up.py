@@ -1,0 +1,85 @@
+"""Swing-up studies on the model: the two minimum-time bounds, and NMPC swing-ups from seeded
+starts near hanging with the estimate's noise and a pendulum-mass mismatch.
+
+Bound 1: rest to upright at rest. Bound 2: rest to the supervisor's catch set (|θ1| ≤ catch
+angle, |θ̇1| ≤ catch rate), the state the stabiliser takes over in. Both with the swing-up's
+torque limit and the arm-rate limit (control_nodes.min_time), cached by plant and settings.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from control_nodes.ancillary_gain import scaled_plant
+from control_nodes.analysis.closed_loop import simulate_closed_loop
+from control_nodes.min_time import CACHE, HANGING, CatchSet, solve_min_time
+from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
+
+# the estimate's error on the model: per-sample white noise of the EKF's typical size
+ESTIMATE_NOISE_STD = (0.002, 0.002, 0.05, 0.05)
+
+
+def swing_up_bounds(plant: PlantParams, catch: CatchSet, *, start=HANGING,
+                    torque_limit_nm: float = 3.0, arm_rate_limit_rad_s: float = 15.0,
+                    use_cache: bool = True) -> dict:
+    """{"upright": {...}, "catch": {...}}, each {time_s, guesses, agreeing, times_s}."""
+    key = json.dumps({"plant": repr(asdict(plant)), "catch": asdict(catch),
+                      "start": [float(v) for v in start], "tau": torque_limit_nm,
+                      "rate": arm_rate_limit_rad_s, "v": 1}, sort_keys=True)
+    path = CACHE / f"bounds_{hashlib.sha256(key.encode()).hexdigest()[:16]}.json"
+    if use_cache and path.is_file():
+        return json.loads(path.read_text())
+    out = {}
+    for name, target in (("upright", None), ("catch", catch)):
+        r = solve_min_time(plant, target=target, start=start, torque_limit_nm=torque_limit_nm,
+                           arm_rate_limit_rad_s=arm_rate_limit_rad_s)
+        out[name] = {"time_s": r.time_s, "guesses": r.guesses, "agreeing": r.agreeing,
+                     "times_s": r.times_s, "swing_reversals": r.swing_reversals,
+                     "t": r.t.tolist(), "theta1": r.z[:, 1].tolist()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out))
+    return out
+
+
+def random_starts(count: int, seed: int) -> list[np.ndarray]:
+    """Near hanging: θ0 and θ1 − π within ±0.5 rad, both rates within ±3 rad/s."""
+    rng = np.random.default_rng(seed)
+    return [np.array([rng.uniform(-0.5, 0.5), math.pi + rng.uniform(-0.5, 0.5),
+                      rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0)]) for _ in range(count)]
+
+
+@dataclass
+class SwingUpRun:
+    start: list[float]
+    mass_scale: float
+    caught_s: float | None          # first sample in the catch set
+    peak_arm_rate_rad_s: float
+    peak_torque_nm: float
+
+
+def nmpc_swing_up_run(make_law, plant: PlantParams, start, mass_scale: float, catch: CatchSet,
+                      seed: int, duration_s: float = 3.0) -> SwingUpRun:
+    """One swing-up of a fresh law (``make_law()``: an object with ``torque(z)``) on the model
+    with the pendulum mass scaled, answering a noisy estimate, until the catch set."""
+    law = make_law()
+    rng = np.random.default_rng(seed)
+    noise = np.array(ESTIMATE_NOISE_STD)
+
+    def controller(t, z):
+        return law.torque(z + rng.normal(size=4) * noise)
+
+    def caught(t, z):
+        return abs(wrap_angle(z[1])) <= catch.angle_rad and abs(z[3]) <= catch.rate_rad_s
+
+    traj = simulate_closed_loop(controller, scaled_plant(plant, mass_scale), start, duration_s,
+                                plant.control_period_s, stop=caught)
+    done = caught(traj.t[-1], traj.z[-1])
+    return SwingUpRun([float(v) for v in start], mass_scale,
+                      float(traj.t[-1]) if done else None,
+                      float(np.abs(traj.z[:, 2]).max()),
+                      float(np.abs(traj.applied).max()) if len(traj.applied) else 0.0)

@@ -171,15 +171,23 @@ class NmpcSwingUp:
         return min(max(u, -self.config.torque_limit_nm), self.config.torque_limit_nm)
 
     def prepare(self) -> None:
-        """Shift the guess and prepare the next sample's QP along the plan."""
+        """Shift the guess and prepare the next sample's QP along the plan (nothing after
+        ``follow``: the next feedback chooses its phase afresh)."""
+        if not self._started:
+            return
         self.phase += 1
         self.rti.update()
         zref, uref = self.window(self.phase, self.mirror, self.arm_offset)
         self.rti.prepare(zref, uref)
 
-    def restart(self) -> None:
-        """Choose the phase afresh at the next estimate (e.g. after another law was in charge)."""
+    def follow(self, z_hat: np.ndarray) -> float:
+        """While another law is in charge: the plan's torque at its point nearest the estimate
+        (no QP; the proposal a release would command for one period), and the next feedback
+        chooses its phase afresh."""
+        mirror, phase, _ = self.nearest(np.asarray(z_hat, dtype=float))
         self._started = False
+        _, u_plan = self._plans[mirror]
+        return float(u_plan[phase]) if phase < self.plan.samples else 0.0
 
     def torque(self, z: np.ndarray) -> float:
         """feedback then prepare: for simulation loops."""

@@ -3,7 +3,8 @@
 Modes: SWING_UP, STABILIZE, FALLBACK (a second stabiliser in charge) and SAFE (zero torque).
 Each control period, given the estimate and the proposals:
 
-* SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, slowed);
+* SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, at a
+  speed the stabiliser's certified region covers: by default its |θ̇1| bound);
 * STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis) or
   |θ̇1| > release_rate (the state left the region the stabiliser is certified for), or the
   stabiliser fails: its QP failed, or it saturated for longer than saturation_time_s;
@@ -36,8 +37,9 @@ class Mode(StrEnum):
 class SupervisorSettings:
     catch_angle_rad: float = setting(math.pi / 6, "hand over to the stabiliser within "
                                      "|theta1| <= this (the paper's zone, pi/6)", lo=0.0, hi=1.5)
-    catch_rate_rad_s: float = setting(3.0, "... and |dtheta1| <= this (the pendulum has "
-                                      "slowed)", lo=0.0, hi=50.0)
+    catch_rate_rad_s: float = setting(math.nan, "... and |dtheta1| <= this (default: the "
+                                      "certified region's |dtheta1| bound, from the T-NMPC's "
+                                      "file)", lo=0.0, hi=50.0)
     release_angle_rad: float = setting(0.7, "hand back to the swing-up beyond |theta1| > this "
                                        "(the hysteresis; at least catch_angle_rad)",
                                        lo=0.0, hi=3.2)
@@ -66,6 +68,9 @@ class Decision:
 
 class Supervisor:
     def __init__(self, settings: SupervisorSettings, control_period_s: float) -> None:
+        if math.isnan(settings.catch_rate_rad_s):
+            raise ValueError("catch_rate_rad_s is not set: resolve it from the certified region "
+                             "(CertifiedRegion.catch_rate)")
         self.settings = settings
         self.ts = control_period_s
         self.mode = Mode.SWING_UP

@@ -170,6 +170,19 @@ class CertifiedRegion:
         return self.dtheta1_abs_rad_s[1] if math.isnan(release_rate_rad_s) \
             else release_rate_rad_s
 
+    def catch_rate(self, catch_rate_rad_s: float) -> float:
+        """The supervisor's catch rate: as set, or (NaN) the region's |θ̇1| bound (the
+        stabiliser takes over at the speed a swing-up arrives with, as far as it is
+        certified)."""
+        return self.release_rate(catch_rate_rad_s)
+
+    def resolve(self, settings):
+        """SupervisorSettings with the unset (NaN) rates taken from the region."""
+        from dataclasses import replace as _replace
+
+        return _replace(settings, catch_rate_rad_s=self.catch_rate(settings.catch_rate_rad_s),
+                        release_rate_rad_s=self.release_rate(settings.release_rate_rad_s))
+
     def admits_catch_zone(self, catch_angle_rad: float, catch_rate_rad_s: float,
                           release_angle_rad: float, release_rate_rad_s: float) -> str:
         """'' if a supervisor with this zone hands over and keeps the T-NMPC in charge inside

@@ -33,10 +33,10 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
                                       config.q_lqr, config.r_lqr, config.input_budget_nm,
                                       config.design_margin)
     sets = derive_tube_sets(plant, config, ancillary)
-    zone = supervisor_settings()
-    release_rate = CertifiedRegion.of(config).release_rate(zone.release_rate_rad_s)
+    zone = CertifiedRegion.of(config).resolve(supervisor_settings())
     record = certificate_record(config, ancillary, sets, zone.catch_angle_rad,
-                                zone.catch_rate_rad_s, zone.release_angle_rad, release_rate)
+                                zone.catch_rate_rad_s, zone.release_angle_rad,
+                                zone.release_rate_rad_s)
     problems = check(record)
     margins = applied_gain_margins(record)
     worst = min(m[2] for m in margins)
@@ -48,7 +48,7 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
           f"{len(record['applied_gains'])} sampled gains, smallest margin {worst:.3e}")
     print(f"catch zone |theta1| <= {zone.catch_angle_rad:.4f} rad, |dtheta1| <= "
           f"{zone.catch_rate_rad_s} rad/s; release beyond {zone.release_angle_rad} rad or "
-          f"{release_rate} rad/s")
+          f"{zone.release_rate_rad_s} rad/s")
     print(f"tube: D box {[round(v, 4) for v in record['tube']['d_half']]}, "
           f"V = {record['tube']['v_nm']:.3f} N*m")
     if out is not None:

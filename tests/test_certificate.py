@@ -89,8 +89,10 @@ def test_a_wider_catch_zone_than_the_certificate_covers_is_refused(record, ros_c
 
 def test_the_supervisor_defaults_lie_inside_the_region(record):
     s = SupervisorSettings()
+    # the catch rate too is the region's own bound unless set
+    assert math.isnan(s.catch_rate_rad_s)
     assert record["catch_zone"] == {"theta1_abs_rad": s.catch_angle_rad,
-                                    "dtheta1_abs_rad_s": s.catch_rate_rad_s}
+                                    "dtheta1_abs_rad_s": record["region"]["dtheta1_abs_rad_s"][1]}
     assert record["release_theta1_abs_rad"] == s.release_angle_rad
     # the release rate is the certified region's own bound unless set
     assert math.isnan(s.release_rate_rad_s)

@@ -20,14 +20,25 @@ SWING, STAB, BACKUP = Proposal(1.0), Proposal(2.0), Proposal(3.0)
 
 # ---- supervisor ----------------------------------------------------------------------------
 
+def zone(**kwargs) -> SupervisorSettings:
+    """The defaults with a catch rate of 3 rad/s (the node resolves the default from the
+    certified region)."""
+    return SupervisorSettings(**{"catch_rate_rad_s": 3.0, **kwargs})
+
+
+def test_an_unresolved_catch_rate_is_refused():
+    with pytest.raises(ValueError, match="catch_rate_rad_s is not set"):
+        Supervisor(SupervisorSettings(), 0.01)
+
+
 def stabilising(**kwargs) -> Supervisor:
-    sup = Supervisor(SupervisorSettings(**kwargs), 0.01)
+    sup = Supervisor(zone(**kwargs), 0.01)
     assert sup.decide(UP, True, SWING, STAB).mode == Mode.STABILIZE
     return sup
 
 
 def test_supervisor_hysteresis_between_catch_and_release():
-    sup = Supervisor(SupervisorSettings(), 0.01)
+    sup = Supervisor(zone(), 0.01)
     assert sup.decide(np.array([0, 0.6, 0, 0]), True, SWING, STAB).mode == Mode.SWING_UP
     assert sup.decide(np.array([0, 0.1, 0, 4.0]), True, SWING, STAB).mode == Mode.SWING_UP
     caught = sup.decide(np.array([0, 2 * math.pi + 0.1, 0, 0.5]), True, SWING, STAB)
@@ -230,7 +241,7 @@ def test_plant_with_a_10_ms_delay_applies_each_command_one_period_later(plant_pa
 
 
 def test_supervisor_needs_only_the_proposals_its_decision_depends_on():
-    sup = Supervisor(SupervisorSettings(saturation_time_s=0.015), 0.01)
+    sup = Supervisor(zone(saturation_time_s=0.015), 0.01)
     assert sup.needs(np.array([0, 2.0, 0, 0]), None) == ("swing_up",)      # far from the zone
     assert set(sup.needs(np.array([0, 0.1, 0, 0.5]), STAB)) >= {"swing_up", "stabilizer"}
     sup.decide(UP, True, SWING, STAB)

@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from control_nodes.delay import DelayCompensation
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
+from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
 from control_nodes.reference import ReferenceSettings
 from control_nodes.swing_up import load_swing_up_laws
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
@@ -53,7 +54,8 @@ class StabilizerParameters(PlantFileSetting):
 @dataclass(frozen=True)
 class SwingUpParameters(PlantFileSetting):
     controller: str = setting("fuzzy", "fuzzy (the paper's, energy-guarded), table_only (Table "
-                              "2 alone) or energy", choices=("fuzzy", "energy", "table_only"))
+                              "2 alone), energy, or nmpc (tracking the minimum-time plan)",
+                              choices=("fuzzy", "energy", "table_only", "nmpc"))
     swing_up_file: str = setting(str(SWING_UP_FILE), "the swing-up laws' parameter file")
 
 
@@ -171,12 +173,32 @@ class SwingUpNode(ControllerNode):
         return ("swing_up",)
 
     def setup(self) -> None:
-        fuzzy, energy, guarded = load_swing_up_laws(self.plant, self.parameters.swing_up_file)
-        self.law = {"fuzzy": guarded, "energy": energy,
-                    "table_only": fuzzy}[self.parameters.controller]
+        path = self.parameters.swing_up_file
+        fuzzy, energy, guarded = load_swing_up_laws(self.plant, path)
+        self.nmpc = None
+        if self.parameters.controller == "nmpc":
+            self.nmpc = NmpcSwingUp(self.plant, load_nmpc_swing_up_config(self.plant, path))
+            self.get_logger().info(f"NMPC swing-up ready (code: {self.nmpc.codegen}), plan "
+                                   f"{self.nmpc.plan.duration_s:.2f} s")
+        self.law = {"fuzzy": guarded, "energy": energy, "table_only": fuzzy,
+                    "nmpc": self.nmpc}[self.parameters.controller]
 
     def compute(self, t, z, applied):
-        return self.law.torque(z), {}
+        if self.nmpc is None:
+            return self.law.torque(z), {}
+        if not self.active:              # a proposal for a release, and afresh when in charge
+            return self.nmpc.follow(z), {"qp_status": "following", "slack": 0.0,
+                                         "plan_phase": self.nmpc.phase,
+                                         "plan_mirror": self.nmpc.mirror,
+                                         "rephased": self.nmpc.rephased}
+        u = self.nmpc.feedback(z)
+        rti = self.nmpc.rti
+        return u, {"qp_status": rti.status, "slack": rti.slack, "plan_phase": self.nmpc.phase,
+                   "plan_mirror": self.nmpc.mirror, "rephased": self.nmpc.rephased}
+
+    def prepare_next(self, t):
+        if self.nmpc is not None:
+            self.nmpc.prepare()
 
 
 def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:

@@ -62,7 +62,8 @@ class SupervisorNode(Node):
         plant = load_plant_params(node.plant_file)
         region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
         settings = declare_settings(self, SupervisorSettings, {
-            "release_rate_rad_s": region.release_rate(math.nan)})
+            "release_rate_rad_s": region.release_rate(math.nan),
+            "catch_rate_rad_s": region.catch_rate(math.nan)})
         self.stabilizer = node.stabilizer
         self.fallback = node.fallback or None
         if self.fallback == self.stabilizer:

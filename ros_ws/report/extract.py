@@ -26,6 +26,8 @@ class RunData:
     events: list[tuple[float, str, str]] = field(default_factory=list)   # (t, mode, reason)
     # per controller, (p50, p99) of its solve times (µs) over each diagnostics window in charge
     solve_us: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    # the swing-up's windows whether in charge or not: (p50, p99, in charge)
+    swing_up_us: list[tuple[float, float, bool]] = field(default_factory=list)
     tube_t: list[float] = field(default_factory=list)
     tube_u_upper: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
@@ -53,6 +55,7 @@ class _Collector:
         self.cmds: list[tuple[float, float]] = []
         self.events: list[tuple[float, str, str]] = []
         self.solve: dict[str, list[tuple[float, float]]] = {}
+        self.swing_up: list[tuple[float, float, bool]] = []
         self.tube_t: list[float] = []
         self.tube_u: list[float] = []
         self.sensor_wall: dict[int, int] = {}
@@ -118,10 +121,14 @@ class _Collector:
     def on_controller_diagnostics(self, name: str, msg) -> None:
         values = _values(msg)
         self.controllers[name] = values
-        if (values.get("active") == "True" or name == "swing_up") \
-                and "solve_time_us_p50" in values:
-            self.solve.setdefault(name, []).append(
-                (float(values["solve_time_us_p50"]), float(values["solve_time_us_p99"])))
+        if "solve_time_us_p50" in values:
+            active = values.get("active") == "True"
+            if active:
+                self.solve.setdefault(name, []).append(
+                    (float(values["solve_time_us_p50"]), float(values["solve_time_us_p99"])))
+            if name == "swing_up":      # in charge or following: (p50, p99, in charge)
+                self.swing_up.append((float(values["solve_time_us_p50"]),
+                                      float(values["solve_time_us_p99"]), active))
         if "input_upper_nm" in values:
             self.tube_t.append(_seconds(msg))
             self.tube_u.append(float(values["input_upper_nm"]))
@@ -143,6 +150,7 @@ def load_run(bag_dir: Path) -> RunData:
         wall = (got.clock_wall[-1][1] - got.clock_wall[0][1]) / 1e9
     return RunData(t=a[:, 0], z=a[:, 1:5], applied=a[:, 5], cmd_t=cmd[:, 0], cmd=cmd[:, 1],
                    proposals=got.proposals, events=got.events, solve_us=got.solve,
+                   swing_up_us=got.swing_up,
                    tube_t=got.tube_t, tube_u_upper=got.tube_u, latency_ms=got.latency,
                    plant=got.plant, controllers=got.controllers, estimator=got.estimator,
                    wall_s=wall, sim_s=sim,

@@ -5,13 +5,15 @@ the catch zone from the supervisor's settings."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 from control_nodes.supervisor import SupervisorSettings
-from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, load_tnmpc_config
+from control_nodes.ros.controller_node import SwingUpParameters
+from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, CertifiedRegion, load_tnmpc_config
 from interfaces.plant_params import DEFAULT_PLANT_FILE, PlantParams, load_plant_params
 
 
@@ -23,6 +25,8 @@ class RunLimits:
     catch_angle_rad: float
     pendulum_angle_limit_rad: float
     pendulum_rate_limit_rad_s: float
+    catch_rate_rad_s: float = math.nan      # resolved: the certified region's unless set
+    swing_up_controller: str = ""
 
 
 def _node(params: dict, name: str) -> dict:
@@ -37,8 +41,9 @@ def run_limits(run_dir: Path) -> RunLimits:
     tnmpc = load_tnmpc_config(plant, _node(params, "tnmpc").get("tnmpc_file",
                                                                 DEFAULT_TNMPC_FILE))
     fields = {f.name for f in dataclasses.fields(SupervisorSettings)}
-    supervisor = SupervisorSettings(**{k: v for k, v in _node(params, "supervisor").items()
-                                       if k in fields})
+    supervisor = CertifiedRegion.of(tnmpc).resolve(SupervisorSettings(**{
+        k: v for k, v in _node(params, "supervisor").items() if k in fields}))
+    controller = _node(params, "swing_up").get("controller", SwingUpParameters.controller)
     return RunLimits(plant, plant.torque_limit_nm, float(tnmpc.state_limits[2]),
                      supervisor.catch_angle_rad, float(tnmpc.state_limits[1]),
-                     float(tnmpc.state_limits[3]))
+                     float(tnmpc.state_limits[3]), supervisor.catch_rate_rad_s, controller)

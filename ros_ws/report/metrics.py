@@ -37,17 +37,40 @@ def modes_at_samples(run: RunData) -> np.ndarray:
     return modes
 
 
-def swing_up_metrics(run: RunData, scenario: dict) -> dict:
-    """6.1: time to the first hand-over from a hanging start, and the swing reversals (sign
-    changes of θ̇1) before it."""
+def swing_up_metrics(run: RunData, scenario: dict, limits: RunLimits,
+                     bound: bool = True) -> dict:
+    """6.1: time to the first hand-over from a hanging start, the swing reversals (sign
+    changes of θ̇1), the peak arm rate and the work the motor did (∫|τ0 θ̇0| dt) before it;
+    the minimum time from this start into the catch set (bound 2,
+    control_nodes.analysis.swing_up; None where not computed) and the swing-up's step times
+    (its diagnostics windows, in charge or following)."""
     hanging = abs(abs(wrap_angle(float(scenario["initial_state"][1]))) - math.pi) < 0.5
     captured = capture_time(run)
-    swings = None
+    out = {"swing_up_time_s": captured if hanging else None, "swings": None,
+           "swing_up_controller": limits.swing_up_controller, "swing_up_bound_s": None,
+           "swing_up_peak_arm_rate_rad_s": None, "swing_up_work_j": None}
     if hanging and captured is not None:
-        rate = run.z[run.t <= captured, 3]
+        before = run.t <= captured
+        rate = run.z[before, 3]
         rate = rate[np.abs(rate) > 1e-3]
-        swings = int(np.count_nonzero(np.diff(np.sign(rate)) != 0))
-    return {"swing_up_time_s": captured if hanging else None, "swings": swings}
+        out["swings"] = int(np.count_nonzero(np.diff(np.sign(rate)) != 0))
+        out["swing_up_peak_arm_rate_rad_s"] = float(np.abs(run.z[before, 2]).max())
+        power = np.abs(run.applied[1:] * run.z[1:, 2])[before[1:]]
+        out["swing_up_work_j"] = float(power.sum() * limits.plant.control_period_s)
+    if hanging and bound:
+        from control_nodes.analysis.swing_up import swing_up_bounds
+        from control_nodes.min_time import CatchSet
+
+        bounds = swing_up_bounds(limits.plant, CatchSet(limits.catch_angle_rad,
+                                                        limits.catch_rate_rad_s),
+                                 start=[float(v) for v in scenario["initial_state"]])
+        out["swing_up_bound_s"] = bounds["catch"]["time_s"]
+    # its step times while in charge, as the stabiliser's: the median of its windows' medians,
+    # the largest window p99
+    windows = [w for w in run.swing_up_us if w[2]]
+    out["swing_up_step_us_p50"] = _percentile([w[0] for w in windows], 50)
+    out["swing_up_step_us_p99"] = max((w[1] for w in windows), default=None)
+    return out
 
 
 def reference_states(scenario: dict, limits: RunLimits, t: np.ndarray) -> np.ndarray | None:
@@ -187,7 +210,7 @@ def fault_counts(run: RunData) -> dict:
 
 def compute_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
     metrics: dict = {"scenario": scenario.get("name", ""), "stabilizer": scenario["stabilizer"]}
-    metrics.update(swing_up_metrics(run, scenario))
+    metrics.update(swing_up_metrics(run, scenario, limits))
     metrics.update(handover_metrics(run))
     metrics.update(tracking_metrics(run, scenario, limits))
     metrics.update(disturbance_metrics(run, scenario, limits))

@@ -1,0 +1,10 @@
+description: "Beyond the paper: NMPC swing-up, then the 6.1 push out of the zone: the NMPC swing-up re-activates and recovers"
+duration_s: 22.0
+initial_state: [0.0, -3.141592653589793, 0.0, 0.0]
+stabilizer: tnmpc
+reference: {type: upright}
+pushes:
+  - {time_s: 8.0, force_n: 3.0, duration_s: 0.1}
+seed: 3
+parameters:
+  swing_up: {controller: nmpc}

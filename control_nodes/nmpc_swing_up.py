@@ -15,10 +15,11 @@ its end, and θ0 of the plan shifted to where the arm was when the phase was cho
 distance d(ẑ, z*_j)² = Δθ1² + w_a Δθ̇0² + w_p Δθ̇1² above ``funnel``), or the plan has ended
 with the bar outside the zone, the phase is chosen afresh: the j and mirror of the nearest
 plan point, and the RTI guess is rolled out from ẑ along it. Otherwise j advances one sample a
-period. Chosen by measurement (tests/test_nmpc_swing_up.py): re-timing onto one precomputed
-plan catches every seeded start near hanging, with ±10 % pendulum mass, where tracking the
-plan by time alone lost one in forty; a plan re-solved online takes IPOPT 0.1–0.3 s, thirty
-periods.
+period. Why one precomputed plan, re-phased, rather than a plan re-solved online: IPOPT takes
+0.1–0.3 s for it here (10–30 periods), and a start off the plan, or a pendulum that a mass
+mismatch has put behind it, joins the plan where it is nearest instead of chasing a point it
+cannot reach (tests/test_nmpc_swing_up.py: every seeded start near hanging is caught, with
+±10 % pendulum mass).
 """
 from __future__ import annotations
 
@@ -101,8 +102,12 @@ class NmpcSwingUp:
         # the plan and its mirror, held at its last point beyond the end
         self._plans = {1: (self.plan.z, self.plan.u), -1: (-self.plan.z, -self.plan.u)}
         self.mirror, self.phase, self.arm_offset = 1, 0, 0.0
-        self.rephased = 0             # phase chosen afresh (start included)
         self.feedback_us = 0.0
+        self.rephased = 0
+        self._started = False
+        # one sample from rest, so that the first real one does not pay for cold code and data
+        self.torque(np.array(self.plan.z[0]))
+        self.rephased = 0             # phase chosen afresh (start included)
         self._started = False
 
     # ---- the reference ---------------------------------------------------------------------

@@ -7,6 +7,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from interfaces.paths import new_run_dir
+from ros_ws.beyond import BEYOND_SCENARIOS, beyond_section
 from ros_ws.launcher import run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
@@ -164,12 +165,14 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
                      f"{m['constraint_violations']} | "
                      f"{_fmt(m['solve_time_us_p50'], 0)}/{_fmt(m['solve_time_us_p99'], 0)} | "
                      f"{_fmt(m['real_time_factor'])} |")
+    lines += beyond_section(out, metrics)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def run_campaign(out: Path | None = None, scenarios=PAPER_SCENARIOS) -> Path:
+def run_campaign(out: Path | None = None,
+                 scenarios=PAPER_SCENARIOS + BEYOND_SCENARIOS) -> Path:
     out = Path(out) if out else new_run_dir("campaign")
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}

@@ -286,6 +286,21 @@ def _delays(args: argparse.Namespace) -> int:
     return 0
 
 
+def _swing_up_starts(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies import swing_up_starts
+
+    if args.runs < 1 or not 1 <= args.parallel <= 50:
+        raise ConfigError("swing-up-starts: --runs >= 1, --parallel in [1, 50]")
+    out = _study_dir(args, "swing-up-starts")
+    text, summary = swing_up_starts(out, args.runs, args.parallel, args.seed)
+    print(text)
+    print(f"\nreport: {out / 'swing_up_starts.md'}")
+    ok = summary["caught"] == args.runs and summary["median_s"] is not None \
+        and summary["median_s"] <= 1.0
+    return 0 if ok else 1
+
+
 def _montecarlo(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.studies import monte_carlo
@@ -472,6 +487,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --model: a Dask scheduler (default: a local cluster of "
                     "--parallel workers)")
     mc.set_defaults(func=_montecarlo)
+
+    starts = sub.add_parser("swing-up-starts", help="the NMPC swing-up from seeded random "
+                            "starts near hanging, graph runs; exit 1 unless every run is "
+                            "caught and the median is at most 1 s")
+    starts.add_argument("--out", default=None, help="folder (default bags/swing-up-starts-<UTC>)")
+    starts.add_argument("--runs", type=int, default=20, help="starts (default 20)")
+    starts.add_argument("--parallel", type=int, default=2, help="graphs at once (default 2)")
+    starts.add_argument("--seed", type=int, default=20261215, help="seed of the starts")
+    starts.set_defaults(func=_swing_up_starts)
 
     report = sub.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
     report.add_argument("run_dir")

@@ -164,3 +164,51 @@ def monte_carlo(out: Path, samples: int = 10, parallel: int = 10, seed: int = 0,
     (out / "montecarlo.md").write_text("# Monte Carlo of the 6.2 push test\n\n" + text + "\n")
     (out / "montecarlo.json").write_text(json.dumps(summary, indent=2))
     return text, summary
+
+
+# ---- NMPC swing-up from random starts ------------------------------------------------------
+
+def swing_up_starts(out: Path, runs: int = 20, parallel: int = 2, seed: int = 20261215,
+                    duration_s: float = 4.0) -> tuple[str, dict]:
+    """``swing_up_nmpc`` from seeded starts near hanging (control_nodes.analysis.swing_up.
+    random_starts), each a graph run; (markdown, summary). Each run's bound 2 is the minimum
+    time from its own start into the catch set."""
+    from control_nodes.analysis.swing_up import random_starts
+
+    out.mkdir(parents=True, exist_ok=True)
+    starts = random_starts(runs, seed)
+    jobs = []
+    for i, start in enumerate(starts):
+        name = f"start_{i:02d}"
+        path = _write_scenario(out / f"{name}.yaml", "swing_up_nmpc", duration_s=duration_s,
+                               initial_state=[float(v) for v in start], seed=seed + i,
+                               description=f"NMPC swing-up from random start {i}")
+        jobs.append((path, out / name))
+    metrics = run_all(jobs, parallel)
+    rows, table = [], []
+    for i, (start, m) in enumerate(zip(starts, metrics)):
+        t, bound = m["swing_up_time_s"], m["swing_up_bound_s"]
+        caught = t is not None and m["swing_up_reactivations"] == 0 and m["recovered"]
+        rows.append({"start": [float(v) for v in start], "swing_up_time_s": t,
+                     "swing_up_bound_s": bound, "caught": caught,
+                     "constraint_violations": m["constraint_violations"],
+                     "handover_peak_theta1_rad": m["handover_peak_theta1_rad"],
+                     "swing_up_step_us_p99": m["swing_up_step_us_p99"]})
+        table.append([str(i), str(np.round(start, 2).tolist()),
+                      "–" if t is None else f"{t:.2f}", "–" if bound is None else f"{bound:.3f}",
+                      "–" if t is None or not bound else f"{t / bound:.2f}",
+                      "yes" if caught else "no", str(m["constraint_violations"])])
+    times = [r["swing_up_time_s"] for r in rows if r["caught"]]
+    summary = {"runs": runs, "seed": seed, "caught": len(times),
+               "median_s": float(np.median(times)) if times else None,
+               "max_s": max(times) if times else None, "rows": rows}
+    text = _table(["run", "start [θ0, θ1, θ̇0, θ̇1]", "hand-over s", "bound 2 s", "ratio",
+                   "caught, no re-activation, balanced", "violations"], table)
+    text += f"\n\n{len(times)}/{runs} caught"
+    if times:
+        text += f"; median {summary['median_s']:.2f} s, max {summary['max_s']:.2f} s."
+    (out / "swing_up_starts.md").write_text(
+        f"# NMPC swing-up from {runs} random starts near hanging (seed {seed}), graph, "
+        f"lockstep\n\n" + text + "\n")
+    (out / "swing_up_starts.json").write_text(json.dumps(summary, indent=2))
+    return text, summary

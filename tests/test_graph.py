@@ -64,6 +64,24 @@ def test_swing_up_from_rest_and_balance(tmp_path):
     assert m["swing_up_reactivations"] == 0 and m["safe_actions"] == 0
 
 
+def test_nmpc_swing_up_within_the_target_and_again_after_a_push_out(tmp_path):
+    """The NMPC swing-up (beyond the paper): from rest to the hand-over in at most 0.8 s, never
+    sooner than the minimum time into the catch set; balanced by the T-NMPC; thrown out of
+    the zone by the 6.1 push, swung up again and balanced to the end, within every
+    constraint."""
+    m = run_scenario(tmp_path, "nmpc", duration_s=5.0,
+                     pushes=[{"time_s": 2.5, "force_n": 3.0, "duration_s": 0.1}],
+                     parameters={"swing_up": {"controller": "nmpc"}})
+    print(f"\ngraph NMPC swing-up: {m['swing_up_time_s']} s (bound 2: "
+          f"{m['swing_up_bound_s']:.3f} s), step p50/p99 {m['swing_up_step_us_p50']:.0f}/"
+          f"{m['swing_up_step_us_p99']:.0f} us; hand-over peak |theta1| "
+          f"{m['handover_peak_theta1_rad']:.2f} rad, |u| {m['handover_peak_torque_nm']:.1f} N*m")
+    assert m["swing_up_controller"] == "nmpc"
+    assert m["swing_up_bound_s"] < m["swing_up_time_s"] <= 0.8
+    assert m["swing_up_reactivations"] == 1 and m["recovered"]
+    assert m["constraint_violations"] == 0 and m["safe_actions"] == 0
+
+
 def test_push_inside_the_zone_does_not_reactivate_swing_up(tmp_path):
     m = run_scenario(tmp_path, "inside", duration_s=8.0,
                      pushes=[{"time_s": 5.0, "force_n": 0.4, "duration_s": 0.1}])

@@ -7,7 +7,8 @@ same run on the same states, the same OCP solved fully by IPOPT, warm-started fr
 solution, over the very states the T-NMPC's nominal model visited (a second pass, so neither
 solver runs with the other's data in the caches).
 Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
-median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians).
+median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians); the NMPC
+swing-up's whole step (re-phasing included) p99 ≤ 3 ms.
 """
 from __future__ import annotations
 
@@ -165,6 +166,27 @@ def bench_simple(plant) -> dict:
     return out
 
 
+def bench_nmpc_swing_up(plant) -> dict:
+    """The NMPC swing-up from rest to the catch zone and on for 1 s: feedback and whole step."""
+    from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
+    from interfaces.paths import SWING_UP_FILE
+
+    law = NmpcSwingUp(plant, load_nmpc_swing_up_config(plant, SWING_UP_FILE))
+    feedback, whole = [], []
+
+    def controller(t, z):
+        start = time.perf_counter()
+        u = law.feedback(z)
+        done = time.perf_counter()
+        law.prepare()
+        feedback.append(done - start)
+        whole.append(time.perf_counter() - start)
+        return u
+
+    simulate_closed_loop(controller, plant, [0, np.pi, 0, 0], 1.5, 0.01)
+    return {"feedback": stats_us(feedback), "whole": stats_us(whole)}
+
+
 def row(name: str, s: dict) -> str:
     return f"| {name:<38} | {s['median']:9.1f} | {s['p99']:9.1f} | {s['max']:9.1f} |"
 
@@ -204,6 +226,11 @@ def main(argv: list[str] | None = None) -> int:
     simple = bench_simple(plant)
     print(row("LMPC step", simple["lmpc"]))
     print(row("fuzzy swing-up step", simple["fuzzy"]))
+    swing = bench_nmpc_swing_up(plant)
+    print(row("NMPC swing-up feedback phase", swing["feedback"]))
+    print(row("NMPC swing-up whole step", swing["whole"]))
+    failures += [name for name, ok in (
+        ("NMPC swing-up whole p99 <= 3000 us", swing["whole"]["p99"] <= 3000),) if not ok]
     print()
     return verdict(failures)
 

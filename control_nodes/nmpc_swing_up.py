@@ -38,6 +38,7 @@ from interfaces.plant_params import PlantParams
 from interfaces.units import wrap_angle
 
 ARM_RATE_ROW = (2,)          # the soft state row: θ̇0
+GUESS_LIMIT = 1e3            # a guess with a state beyond this has diverged (rad, rad/s)
 
 
 @dataclass(frozen=True)
@@ -182,6 +183,9 @@ class NmpcSwingUp:
             return
         self.phase += 1
         self.rti.update()
+        if not np.all(np.abs(self.rti.x) < GUESS_LIMIT):   # diverged: start afresh
+            self._started = False
+            return
         zref, uref = self.window(self.phase, self.mirror, self.arm_offset)
         self.rti.prepare(zref, uref)
 

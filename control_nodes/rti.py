@@ -233,10 +233,14 @@ class NominalRti:
         return bool(np.all(ay >= fb["lba"] - tol) and np.all(ay <= fb["uba"] + tol))
 
     def solve(self) -> float:
-        """Feedback phase after ``fb`` has run: the QP, then ū_0 (guess's u_0 on failure)."""
-        self.qp()
+        """Feedback phase after ``fb`` has run: the QP, then ū_0 (guess's u_0 on failure). A QP
+        the solver refuses to start (bounds crossed, from a guess gone astray) is a failed one."""
         y = self.qp.outputs["x"]
-        self.success = self._qp_ok(y)
+        try:
+            self.qp()
+            self.success = self._qp_ok(y)
+        except RuntimeError:
+            self.success = False
         self.status = "solved" if self.success else "failed"
         if not self.success:
             y[:] = 0.0

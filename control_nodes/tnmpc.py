@@ -65,6 +65,8 @@ DEFAULT_TNMPC_FILE = TNMPC_FILE
 # θ1, θ̇0 and θ̇1 carry state constraints; θ0 is a continuous joint (no stop: Table 1's
 # [−π, π] is the range angles are written in)
 CONSTRAINED_STATES = (1, 2, 3)
+# a guess with a state beyond this (rad, rad/s) has diverged: it is rolled out afresh
+GUESS_LIMIT = 1e3
 
 
 @dataclass(frozen=True)
@@ -359,9 +361,11 @@ class TubeNmpc:
         RTI guess kept and shifted as usual), so that at a hand-over the plan is warm and the
         first torque is not one Gauss–Newton step from a rollout. Call ``prepare`` after it, as
         after ``feedback``. Far from the region (|θ1| beyond the certified grid) the guess is
-        useless: restart it from the reference instead."""
+        useless: restart it from the reference instead (also when the pendulum outruns the
+        region's rate: a guess iterated through such a pass can diverge)."""
         z_hat = np.asarray(z_hat, dtype=float)
-        if abs(wrap_angle(z_hat[1])) > self.ancillary.grid.pendulum_angle_rad[-1]:
+        if abs(wrap_angle(z_hat[1])) > self.ancillary.grid.pendulum_angle_rad[-1] \
+                or abs(z_hat[3]) > self.config.pendulum_rate_bound_rad_s:
             self.reset(t, z_hat)
         self.z_nominal = z_hat.copy()
         return self.feedback(t, z_hat)
@@ -378,12 +382,12 @@ class TubeNmpc:
     def prepare(self, t_next: float) -> None:
         """Preparation phase for the sample at t_next (after this sample's feedback). A guess
         that no longer describes the nominal state (its QP failed just after a re-centre, so
-        the shifted plan starts elsewhere; or it is not finite) is rolled out afresh from z̄
+        the shifted plan starts elsewhere; or it has diverged) is rolled out afresh from z̄
         under the reference's feedforward, as at a reset: Gauss–Newton steps along a plan for
         another state can diverge."""
         self.rti.update()
         zref, uref = self.reference.horizon(t_next, self.ts, self.horizon)
-        if self._restart_guess or not np.all(np.isfinite(self.rti.x)):
+        if self._restart_guess or not np.all(np.abs(self.rti.x) < GUESS_LIMIT):
             self.rti.initialize(self.z_nominal, uref)
             self.guess_restarts += 1
         self._prepare_at(zref, uref)

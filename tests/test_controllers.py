@@ -17,6 +17,7 @@ from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.config import ConfigError
 from interfaces.plant_model import rhs
+from interfaces.plant_model import rk4_step as rk4
 from interfaces.units import wrap_angle as wrap
 
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -327,6 +328,30 @@ def test_a_failed_qp_keeps_the_bar_up_with_the_shifted_plan(plant_params, monkey
     assert all(s.plan_ok for s in steps)
     assert np.abs(traj.z[:, 1]).max() < 0.3 and np.abs(traj.z[-1]).max() < 0.01
     assert np.abs(traj.u).max() <= plant_params.torque_limit_nm
+
+
+def test_a_diverged_guess_is_rolled_out_afresh_and_the_node_keeps_answering(plant_params):
+    """A guess blown up to 1e112 (as a shadow-mode pass at speed once did in the graph): the
+    QP it leads to has crossed bounds, which the solver refuses; that is a failed QP, not an
+    error, and the next preparation rolls the guess out afresh, so the torques stay finite
+    and the bar is balanced again."""
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    z = np.array([0.0, 0.1, 0.0, 0.0])
+    c.reset(0.0, z)
+    c.rti.x[:] = 1e112
+    c.rti.prepare(*c.reference.horizon(0.0, c.ts, c.horizon))     # a QP from the bad guess
+    out = c.feedback(0.0, z)
+    assert not out.success and math.isfinite(out.u)
+    before = c.guess_restarts
+    c.prepare(c.ts)
+    assert c.guess_restarts == before + 1
+    t, torques = c.ts, []
+    for _ in range(100):
+        out = c.step(t, z)
+        torques.append(out.u)
+        z = np.asarray(rk4(z, out.u, c.ts, plant_params))
+        t += c.ts
+    assert np.all(np.isfinite(torques)) and abs(z[1]) < 0.05
 
 
 def _converged_plan(plant_params, t: float, z: np.ndarray, iterations: int = 80) -> float:

@@ -39,7 +39,34 @@ def _unscheduled(m: dict) -> str:
         f" (the loop's nodes did not get SCHED_FIFO: {m['scheduling']})"
 
 
+def summary(rows: list[tuple[str, dict]]) -> dict:
+    """The machine-readable record of one benchmark run (``--json``)."""
+    lock, real, normal = (m for _, m in rows)
+
+    def get(m: dict, key: str):
+        value = m.get(key)
+        return float(value) if value is not None else None
+
+    return {"lockstep_rtf": get(lock, "real_time_factor"),
+            "realtime_latency_ms_p50": get(real, "sensor_to_command_latency_ms_p50"),
+            "realtime_latency_ms_p99": get(real, "sensor_to_command_latency_ms_p99"),
+            "realtime_missed_periods": int(real["missed_periods"]),
+            "periods": int(real["periods"]),
+            "normal_priority_latency_ms_p99": get(normal, "sensor_to_command_latency_ms_p99"),
+            "tnmpc_step_us_p50": get(real, "solve_time_us_p50"),
+            "tnmpc_step_us_p99": get(real, "solve_time_us_p99"),
+            "applied_delay_ms_p50": get(real, "applied_delay_ms_p50"),
+            "applied_delay_ms_p99": get(real, "applied_delay_ms_p99"),
+            "realtime_scheduling": real["scheduling"]}
+
+
 def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="furuta bench graph", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="FILE", default=None,
+                        help="also write the numbers as JSON to FILE")
+    args = parser.parse_args(argv)
     scenario = load_scenario("stabilize_tnmpc")
     rows, failures = [], []
     runs = (("lockstep", False, 0), ("real time", True, REALTIME_PRIORITY),
@@ -71,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
                         f" > 5 ms{_unscheduled(real)}")
     if real["missed_periods"] > 0.01 * real["periods"]:
         failures.append(f"{real['missed_periods']} missed periods >= 1 %")
+    if args.json:
+        record = {**summary(rows), "failures": failures}
+        Path(args.json).write_text(json.dumps(record, indent=2) + "\n")
     return verdict(failures)
 
 

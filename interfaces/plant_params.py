@@ -73,6 +73,7 @@ class PlantParams:
     physics_rate_hz: float
     control_rate_hz: float
     lockstep_timeout_s: float
+    lockstep_command_delay_s: float
     encoder: EncoderParams
     imu: ImuParams
     rtk: RtkParams
@@ -155,6 +156,7 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
         physics_rate_hz=physics,
         control_rate_hz=sim.number("control_rate_hz", 1.0, physics),
         lockstep_timeout_s=sim.positive("lockstep_timeout_s", 600.0),
+        lockstep_command_delay_s=sim.number("lockstep_command_delay_s", 0.0, 0.1),
         encoder=EncoderParams(
             rate_hz=enc.number("rate_hz", 1.0, physics),
             counts_per_rev=enc.integer("counts_per_rev", 4, 1 << 30),

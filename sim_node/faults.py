@@ -109,18 +109,18 @@ class DelayLine:
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xDE1A]))
 
-    def send(self, torque_nm: float, stamp_ns: int) -> None:
+    def send(self, torque_nm: float, stamp_ns: int, now_ns: int = 0) -> None:
         delay = self.delay_s + (self._rng.uniform(-self.jitter_s, self.jitter_s)
                                 if self.jitter_s else 0.0)
         steps = max(0, round(delay * 1e9 / self.step_ns))
         apply_ns = max(stamp_ns + steps * self.step_ns,
                        self._queue[-1][0] if self._queue else 0)
-        self._queue.append((apply_ns, torque_nm, stamp_ns))
+        self._queue.append((apply_ns, torque_nm, stamp_ns, now_ns))
 
-    def due(self, now_ns: int) -> list[tuple[float, int]]:
-        """(torque_nm, stamp_ns) of every command that takes effect by now_ns."""
+    def due(self, now_ns: int) -> list[tuple[float, int, int]]:
+        """(torque_nm, stamp_ns, sent at ns) of every command that takes effect by now_ns."""
         out = []
         while self._queue and self._queue[0][0] <= now_ns:
-            _, torque, stamp = self._queue.popleft()
-            out.append((torque, stamp))
+            _, torque, stamp, sent = self._queue.popleft()
+            out.append((torque, stamp, sent))
         return out

@@ -2,10 +2,15 @@
 
 Time is kept as integer nanoseconds of simulation, so stamps are exact and runs repeat bit for
 bit. One call to ``advance_period`` applies the actuator's torque for one control period
-(``physics_steps_per_period`` PyBullet steps) and returns every sensor sample that fell due.
+(``physics_steps_per_period`` PyBullet steps) and returns every sensor sample that fell due;
+``update_torque`` then ``step`` do one physics step of it (a real-time loop calls them on the
+wall clock). A command takes effect at the first physics step after it is given (after
+``command_delay_s`` more: the computational delay lockstep models, plus any injected delay);
+the delay from its samples' stamp to that step is kept in ``applied_delay_ms``.
 """
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -15,6 +20,7 @@ from interfaces.plant_params import PlantParams
 from interfaces.units import NS_PER_S
 from sim_node.actuator import Actuator
 from sim_node.faults import DelayLine, FaultSettings, SensorFaults
+from sim_node.latency import LatencyHistogram
 from sim_node.physics import PhysicsState, Push, PybulletPlant
 from sim_node.sensors import (
     EncoderModel,
@@ -42,6 +48,9 @@ class Sample:
     reading: Reading
 
 
+EFFECTS_KEPT = 1000
+
+
 def _divisor(physics_rate_hz: float, rate_hz: float) -> int:
     return max(1, round(physics_rate_hz / rate_hz))
 
@@ -50,7 +59,8 @@ class PlantSimulation:
     """Physics + actuator + sensors. Sensor samples are taken at multiples of their periods."""
 
     def __init__(self, params: PlantParams, z0: Sequence[float], seed: int,
-                 pushes: Sequence[Push] = (), faults: FaultSettings = FaultSettings()) -> None:
+                 pushes: Sequence[Push] = (), faults: FaultSettings = FaultSettings(),
+                 command_delay_s: float = 0.0) -> None:
         self.params = params
         self.physics = PybulletPlant(params, z0)
         self.actuator = Actuator(params.torque_limit_nm, params.command_timeout_s)
@@ -68,9 +78,15 @@ class PlantSimulation:
         self.step_index = 0
         self.applied_torque_nm = 0.0
         self.faults = SensorFaults(faults, seed)
-        self.delay_line = (DelayLine(faults.delay_s, faults.jitter_s, self.step_ns, seed)
-                           if faults.delay_s > 0.0 else None)
+        self.injected_delay = faults.delay_s > 0.0
+        delay = faults.delay_s + command_delay_s
+        self.delay_line = (DelayLine(delay, faults.jitter_s, self.step_ns, seed)
+                           if delay > 0.0 else None)
         self.last_command_stamp_ns = -1
+        self.applied_delay_ms = LatencyHistogram()   # command's stamp -> the step it acts from
+        # the last commands: (stamp, plant time when given, plant time it acted from), ns
+        self.effects: deque[tuple[int, int, int]] = deque(maxlen=EFFECTS_KEPT)
+        self._taking_effect: list[tuple[int, int]] = []   # (stamp, given at) since the step
 
     @property
     def now_ns(self) -> int:
@@ -96,11 +112,14 @@ class PlantSimulation:
         """A torque command stamped stamp_ns: to the actuator now, or through the delay line.
         Returns the actuator's reason for a rejection ("" when accepted or in flight)."""
         if self.delay_line is not None:
-            self.delay_line.send(torque_nm, stamp_ns)
-            self.faults.counters.delayed_commands += 1
+            self.delay_line.send(torque_nm, stamp_ns, self.now_ns)
+            if self.injected_delay:
+                self.faults.counters.delayed_commands += 1
             reason = ""
         else:
             reason = self.actuator.command(torque_nm, stamp_ns / NS_PER_S, self.now_s)
+            if not reason:
+                self._taking_effect.append((stamp_ns, self.now_ns))
         if not reason:
             self.last_command_stamp_ns = max(self.last_command_stamp_ns, stamp_ns)
         return reason
@@ -133,21 +152,35 @@ class PlantSimulation:
     def advance_period(self) -> list[Sample]:
         """Apply the actuator's torque for one control period; return the samples taken."""
         samples: list[Sample] = []
-        for i in range(self.steps_per_period):
-            released = self.delay_line is not None and self._release_delayed()
-            if i == 0 or released:
-                self.applied_torque_nm = self.actuator.torque(self.now_s)
-            theta0 = float(self.physics.state.q[0])
-            forces = [p.world_force(theta0) for p in self.pushes if p.active(self.now_s)]
-            state = self.physics.step(self.applied_torque_nm, forces)
-            self.step_index += 1
-            samples.extend(self._samples(state))
+        for _ in range(self.steps_per_period):
+            self.update_torque()
+            samples.extend(self.step())
         return samples
+
+    def update_torque(self) -> None:
+        """The torque for the next physics step: the actuator's at a period's start (its
+        watchdog), or when a command has been given (or released by the delay line) since."""
+        released = self.delay_line is not None and self._release_delayed()
+        if self.step_index % self.steps_per_period == 0 or released or self._taking_effect:
+            self.applied_torque_nm = self.actuator.torque(self.now_s)
+        for stamp, given_ns in self._taking_effect:
+            self.applied_delay_ms.add((self.now_ns - stamp) / 1e6)
+            self.effects.append((stamp, given_ns, self.now_ns))
+        self._taking_effect.clear()
+
+    def step(self) -> list[Sample]:
+        """One physics step with the torque in force; the samples due at its end."""
+        theta0 = float(self.physics.state.q[0])
+        forces = [p.world_force(theta0) for p in self.pushes if p.active(self.now_s)]
+        state = self.physics.step(self.applied_torque_nm, forces)
+        self.step_index += 1
+        return self._samples(state)
 
     def _release_delayed(self) -> bool:
         due = self.delay_line.due(self.now_ns)
-        for torque, stamp in due:
-            self.actuator.command(torque, stamp / NS_PER_S, self.now_s)
+        for torque, stamp, given_ns in due:
+            if not self.actuator.command(torque, stamp / NS_PER_S, self.now_s):
+                self._taking_effect.append((stamp, given_ns))
         return bool(due)
 
     @property

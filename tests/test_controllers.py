@@ -372,8 +372,8 @@ def test_the_first_torque_after_a_hand_over_comes_from_a_warm_plan(plant_params)
     0.5 N*m of the NMPC's converged plan there; restarted from a rollout (as before shadow
     mode) it is further off. (The first torque alone sits at its tightened bound here.)"""
     from control_nodes.supervisor import SupervisorSettings
-    from control_nodes.tnmpc import CertifiedRegion
     from control_nodes.swing_up import load_swing_up_laws
+    from control_nodes.tnmpc import CertifiedRegion
 
     zone = CertifiedRegion.of(load_tnmpc_config(plant_params)).resolve(SupervisorSettings())
     _, _, fuzzy = load_swing_up_laws(plant_params)

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from bag_checks import check_bag
 from graph_tools import spin_until
@@ -37,13 +38,13 @@ def scenario_file(tmp_path: Path, name: str, **fields) -> str:
     return str(path)
 
 
-def run_scenario(tmp_path: Path, name: str, **fields) -> dict:
+def run_scenario(tmp_path: Path, name: str, realtime: bool = False, **fields) -> dict:
     """One graph run and its metrics. Every T-NMPC run here (the campaign's T-NMPC scenarios,
     shortened) checks that the T-NMPC's torque never needed its final clip to the actuator
     limit (its own count, from its diagnostics in the bag): u = ū + sat_V(K e) stayed inside
     the limit by the tube's budget, as the certificate says, in every scenario."""
     scenario = load_scenario(scenario_file(tmp_path, name, **fields))
-    result = run(scenario, tmp_path / f"run_{name}", progress=False)
+    result = run(scenario, tmp_path / f"run_{name}", progress=False, realtime=realtime)
     metrics = write_report(result.out_dir)
     assert metrics["bag_complete"], metrics
     if scenario.stabilizer == "tnmpc":
@@ -107,6 +108,26 @@ def test_both_stabilisers_ride_out_the_campaign_push(tmp_path):
           f" / {base['max_abs_e_dtheta1_rad_s']:.3f}")
     assert ours["recovered"] and base["recovered"]
     assert ours["constraint_violations"] == 0 and ours["torque_requests_over_limit"] == 0
+
+
+# lockstep models the graph's computational delay (plant.yaml), so a real-time run of the same
+# scenario answers the push as lockstep does: its 6.2 metrics within these (relative)
+LOCKSTEP_VS_REAL_TIME = {"max_abs_e_theta1_rad": 0.05, "max_abs_e_dtheta1_rad_s": 0.10}
+
+
+def test_lockstep_and_real_time_agree_on_the_campaign_push(tmp_path):
+    from interfaces.plant_params import load_plant_params
+
+    push = [{"time_s": 3.0, "force_n": load_plant_params().push_force_n, "duration_s": 0.1}]
+    lock = run_scenario(tmp_path, "lock", duration_s=6.0, initial_state=[0.0] * 4, pushes=push)
+    real = run_scenario(tmp_path, "real", realtime=True, duration_s=6.0,
+                        initial_state=[0.0] * 4, pushes=push)
+    print(f"\n6.2, lockstep (delay {lock['lockstep_command_delay_ms']:.0f} ms) vs real time "
+          f"(applied delay p50 {real['applied_delay_ms_p50']:.0f} ms): "
+          + ", ".join(f"{k} {lock[k]:.4f} / {real[k]:.4f}" for k in LOCKSTEP_VS_REAL_TIME))
+    assert lock["recovered"] and real["recovered"]
+    for key, tolerance in LOCKSTEP_VS_REAL_TIME.items():
+        assert real[key] == pytest.approx(lock[key], rel=tolerance), key
 
 
 def test_tracking_bounds_hold(tmp_path):

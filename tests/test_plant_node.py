@@ -180,3 +180,67 @@ def test_plant_in_its_own_process(ros_domain, ros_context, tmp_path):
     assert len(col.messages[c.JOINT_STATES.name]) == 201
     executor.shutdown()
     col.destroy_node()
+
+
+# ---- when a command acts -------------------------------------------------------------------
+
+def test_lockstep_command_acts_after_the_modelled_delay(plant_params):
+    """Lockstep with a computational delay d: the command for the samples at t_k acts from
+    t_k + d on the physics grid, exactly as a plant stepped by hand that is given the command
+    at t_k + d (bit for bit), and the applied delay recorded is d."""
+    from sim_node.simulation import PlantSimulation
+
+    z0 = [0.0, 0.2, 0.0, 0.0]
+    delayed = PlantSimulation(plant_params, z0, seed=3, command_delay_s=0.003)
+    by_hand = PlantSimulation(plant_params, z0, seed=3)
+    step_ns = delayed.step_ns
+    for period in range(3):
+        stamp = delayed.now_ns
+        delayed.command(1.0 + period, stamp)
+        delayed.advance_period()
+        for i in range(delayed.steps_per_period):
+            if i == 3:
+                by_hand.command(1.0 + period, by_hand.now_ns)
+            by_hand.update_torque()
+            by_hand.step()
+        assert np.array_equal(delayed.state, by_hand.state)
+    assert [applied - stamp for stamp, _, applied in delayed.effects] == [3 * step_ns] * 3
+    assert delayed.applied_delay_ms.percentile(100) == pytest.approx(3.0, abs=0.011)
+
+
+class SlowCommander(Commander):
+    """Answers each sample ``delay_s`` after it arrived (a controller that takes that long)."""
+
+    def __init__(self, context, delay_s: float) -> None:
+        super().__init__(context, lambda t: 0.5)
+        self.delay_s = delay_s
+
+    def _on_joints(self, msg: JointState) -> None:
+        import time
+
+        time.sleep(self.delay_s)
+        super()._on_joints(msg)
+
+
+def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_context):
+    """Real time, physics on the wall clock: a command that comes 3 ms after its samples acts
+    from the first physics step after its arrival (not from its samples' time, and not a
+    period later), and never before 3 ms; every period still gets its command."""
+    commander = SlowCommander(ros_context, 0.003)
+
+    def setup(executor):
+        executor.add_node(commander)
+        return [commander]
+
+    plant, _ = run_plant(ros_context, (c.TRUE_STATE,), 2.0, setup=setup, initial_state=HANGING,
+                         lockstep=False)
+    effects = list(plant.sim.effects)
+    step_ns = plant.sim.step_ns
+    assert len(effects) >= 190
+    assert all(applied == given + step_ns for _, given, applied in effects)
+    delays_ms = [(applied - stamp) / 1e6 for stamp, _, applied in effects]
+    print(f"\napplied delay with a 3 ms controller: min {min(delays_ms):.0f}, median "
+          f"{np.median(delays_ms):.0f}, max {max(delays_ms):.0f} ms")
+    assert min(delays_ms) >= 3.0
+    assert plant.missed_periods <= 2         # a busy machine may stall one or two
+    plant.destroy_node()

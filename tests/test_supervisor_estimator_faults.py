@@ -221,7 +221,7 @@ def test_delay_line_applies_commands_late_in_order():
         line.send(float(k), k * 10_000_000)
     applied = []
     for now in range(0, 1_000_000_001, 1_000_000):
-        applied += [(now - stamp, torque) for torque, stamp in line.due(now)]
+        applied += [(now - stamp, torque) for torque, stamp, _ in line.due(now)]
     delays = [d for d, _ in applied]
     assert [t for _, t in applied] == [float(k) for k in range(100)]
     assert min(delays) == 1_000_000 and max(delays) == 3_000_000

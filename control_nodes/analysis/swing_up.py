@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.analysis.closed_loop import simulate_closed_loop
+from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.min_time import CACHE, HANGING, CatchSet, solve_min_time
 from interfaces.plant_params import PlantParams
 from interfaces.units import wrap_angle

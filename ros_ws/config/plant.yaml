@@ -31,6 +31,10 @@ simulation:
   physics_rate_hz: 1000           # PyBullet step
   control_rate_hz: 100            # one lockstep period; sensors and commands are synchronised to it
   lockstep_timeout_s: 2.0         # wall-clock wait for a command before the plant steps anyway
+  lockstep_command_delay_s: 0.002 # lockstep: the command for the samples at t_k acts from
+                                  # t_k + this (the graph's computational delay; in real time
+                                  # it is the real one). The applied delay's p50 in real time
+                                  # (SCHED_FIFO, `furuta bench graph`), on the 1 ms physics grid
 
 sensors:
   encoder:                        # both joints, incremental quadrature encoders

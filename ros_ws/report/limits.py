@@ -11,8 +11,8 @@ from pathlib import Path
 
 import yaml
 
-from control_nodes.supervisor import SupervisorSettings
 from control_nodes.ros.controller_node import SwingUpParameters
+from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, CertifiedRegion, load_tnmpc_config
 from interfaces.plant_params import DEFAULT_PLANT_FILE, PlantParams, load_plant_params
 

@@ -184,14 +184,21 @@ def timing_metrics(run: RunData, scenario: dict) -> dict:
     """The stabiliser's solve times while in charge (from its diagnostics windows of ten
     samples: the median of the windows' medians, the largest window p99), the plant's
     sensor-to-command latency (its samples published to the command for them arriving, wall
-    clock), missed periods, real-time factor."""
+    clock) and applied delay (the samples' stamp to the physics step the command acted from),
+    missed periods, real-time factor."""
     solve = run.solve_us.get(scenario["stabilizer"], [])
     out = {"solve_time_us_p50": _percentile([w[0] for w in solve], 50),
            "solve_time_us_p99": max((w[1] for w in solve), default=None)}
+    def plant_value(key: str):
+        value = run.plant.get(key)
+        return float(value) if value not in (None, "nan") else None
+
     for q in ("50", "99"):
-        value = run.plant.get(f"latency_ms_p{q}")
-        out[f"sensor_to_command_latency_ms_p{q}"] = (float(value) if value not in (None, "nan")
-                                                     else None)
+        out[f"sensor_to_command_latency_ms_p{q}"] = plant_value(f"latency_ms_p{q}")
+    # from a command's samples to the physics step it acted from (lockstep: the modelled delay)
+    for q in ("p50", "p99", "max"):
+        out[f"applied_delay_ms_{q}"] = plant_value(f"applied_delay_ms_{q}")
+    out["lockstep_command_delay_ms"] = plant_value("lockstep_command_delay_ms")
     return out
 
 

@@ -1,14 +1,21 @@
 """The plant node: a thin ROS 2 adapter over PlantSimulation.
 
 Lockstep (default): the plant owns /clock. After publishing the samples stamped t_k it waits
-for a command stamped t_k on plant/torque_command, then advances one control period. With no
-command publisher matched it runs freely; a command that does not come within
-lockstep_timeout_s (wall clock) lets the plant step anyway (the actuator's watchdog then decides
-the torque). Real time: the plant steps on a wall-clock timer at the control rate.
+for a command stamped t_k on plant/torque_command, then advances one control period; the
+command acts from t_k + lockstep_command_delay_s (the plant file's: the computational delay a
+real loop has). With no command publisher matched it runs freely; a command that does not come
+within lockstep_timeout_s (wall clock) lets the plant step anyway (the actuator's watchdog then
+decides the torque).
+
+Real time: a thread steps the physics on the wall clock, one physics step per deadline
+start + k·h (absolute, so the steps do not drift), publishes each sample when it is taken and
+applies a command at the first physics step after it arrives; a late command acts late, a
+missing one leaves the last in force until the actuator's watchdog zeroes it.
 """
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -69,6 +76,9 @@ class PlantNodeParameters:
     lockstep_timeout_s: float = setting(
         math.nan, "wall clock: step anyway when no command came within this (default: the "
         "plant file's simulation.lockstep_timeout_s)", lo=1e-3, hi=600.0)
+    lockstep_command_delay_s: float = setting(
+        math.nan, "lockstep: a command acts this long after its samples' stamp, on the physics "
+        "grid (default: the plant file's simulation.lockstep_command_delay_s)", lo=0.0, hi=0.1)
     sensor_drop_fraction: float = setting(0.0, "fault: share of sensor samples lost",
                                           lo=0.0, hi=1.0)
     sensor_nan_fraction: float = setting(0.0, "fault: share of sensor samples with NaN fields",
@@ -117,7 +127,8 @@ class PlantNode(Node):
         super().__init__("plant", **kwargs)
         self.params = load_plant_params(declare_settings(self, PlantFileSetting).plant_file)
         p = declare_settings(self, PlantNodeParameters,
-                             {"lockstep_timeout_s": self.params.lockstep_timeout_s})
+                             {"lockstep_timeout_s": self.params.lockstep_timeout_s,
+                              "lockstep_command_delay_s": self.params.lockstep_command_delay_s})
         self.lockstep, self.duration_s = p.lockstep, p.duration_s
         self.autostart, self.wait_for_subscribers = p.autostart, p.wait_for_subscribers
         self.lockstep_timeout_s = p.lockstep_timeout_s
@@ -126,7 +137,12 @@ class PlantNode(Node):
                                    _pushes(list(p.push_times_s), list(p.push_forces_n),
                                            list(p.push_durations_s),
                                            self.params.push_duration_s, p.push_frame),
-                                   p.faults())
+                                   p.faults(),
+                                   p.lockstep_command_delay_s if p.lockstep else 0.0)
+        self.command_delay_s = p.lockstep_command_delay_s if p.lockstep else 0.0
+        self._lock = threading.Lock()         # the simulation, between the executor and the
+        self._physics: threading.Thread | None = None     # real-time physics thread
+        self.overruns = 0                     # real time: physics steps begun a step late
         self._on_finished = on_finished
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
@@ -167,7 +183,9 @@ class PlantNode(Node):
             if self.autostart and subscribers >= self.wait_for_subscribers:
                 self._start()
             return
-        if not self.lockstep or not self._has_commander():
+        if not self.lockstep:
+            self._timer.cancel()               # the physics thread steps from here on
+        elif not self._has_commander():
             self._advance()
         else:
             self._timer.cancel()
@@ -206,21 +224,57 @@ class PlantNode(Node):
         self._wall_start = time.monotonic()
         self._publish_samples(self.sim.initial_samples())
         self._waiting_since = time.monotonic()
+        if not self.lockstep:
+            self._physics = threading.Thread(target=self._run_physics, name="physics",
+                                             daemon=True)
+            self._physics.start()
 
-    def _advance(self) -> None:
-        if self._commander and self.sim.last_command_stamp_ns < self.sim.now_ns:
-            self.missed_periods += 1
-        self._publish_samples(self.sim.advance_period())
+    def _run_physics(self) -> None:
+        """Real time: physics step k at wall time start + k·h (it integrates the step that ends
+        then, with the torque in force since the previous deadline), its samples published at
+        once, then the commands that came in act from the next step."""
+        step_ns = self.sim.step_ns
+        start_ns = time.monotonic_ns()
+        with self._lock:
+            self.sim.update_torque()
+        k = 0
+        while not self.finished and self.context.ok():
+            k += 1
+            wait_ns = start_ns + k * step_ns - time.monotonic_ns()
+            if wait_ns > 0:
+                time.sleep(wait_ns / 1e9)
+            elif wait_ns < -step_ns:
+                self.overruns += 1
+            with self._lock:
+                samples = self.sim.step()
+                # a period ends: the command for its samples should have come within it
+                if self.sim.step_index % self.sim.steps_per_period == 0 and self._commander \
+                        and self.sim.last_command_stamp_ns < self.sim.now_ns - self.sim.period_ns:
+                    self.missed_periods += 1
+                if samples:
+                    self._publish_samples(samples)
+                self.sim.update_torque()
+            if self.sim.step_index % self.sim.steps_per_period == 0:
+                self._period_done()
+
+    def _period_done(self) -> None:
+        """At each control period's end: the diagnostics once a simulated second, the end."""
         if self.sim.now_ns >= self._next_diag_ns:
             self._publish_diagnostics()
             self._next_diag_ns += NS_PER_S
-        self._waiting_since = time.monotonic()
         if self.duration_s > 0.0 and self.sim.now_s >= self.duration_s - 1e-9:
             self.finished = True
             self._publish_diagnostics()
             self.get_logger().info(f"finished {self.sim.now_s:.3f} s of simulation")
             if self._on_finished is not None:
                 self._on_finished()
+
+    def _advance(self) -> None:
+        if self._commander and self.sim.last_command_stamp_ns < self.sim.now_ns:
+            self.missed_periods += 1
+        self._publish_samples(self.sim.advance_period())
+        self._waiting_since = time.monotonic()
+        self._period_done()
 
     @property
     def real_time_factor(self) -> float:
@@ -233,10 +287,13 @@ class PlantNode(Node):
             self.get_logger().warning("torque command without effort[0]: ignored")
             return
         stamp = msg.stamp_ns
-        sent = self._published_wall.pop(stamp, None)
-        if sent is not None:
-            self.latencies.add((time.monotonic() - sent) * 1e3)
-        reason = self.sim.command(float(msg.effort[0]), stamp)
+        with self._lock:
+            sent = self._published_wall.pop(stamp, None)
+            if sent is not None:
+                self.latencies.add((time.monotonic() - sent) * 1e3)
+            if not self.lockstep and not self._commander:
+                self._commander = True       # a commander exists: the physics thread counts
+            reason = self.sim.command(float(msg.effort[0]), stamp)
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}",
                                       throttle_duration_sec=1.0)
@@ -295,6 +352,11 @@ class PlantNode(Node):
                   "pushes": len(self.sim.pushes), "missed_periods": self.missed_periods,
                   "latency_ms_p50": self.latencies.percentile(50),
                   "latency_ms_p99": self.latencies.percentile(99),
+                  "applied_delay_ms_p50": self.sim.applied_delay_ms.percentile(50),
+                  "applied_delay_ms_p99": self.sim.applied_delay_ms.percentile(99),
+                  "applied_delay_ms_max": self.sim.applied_delay_ms.percentile(100),
+                  "lockstep_command_delay_ms": self.command_delay_s * 1e3,
+                  "physics_overruns": self.overruns,
                   "periods": self.sim.step_index // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)

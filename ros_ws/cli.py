@@ -286,6 +286,20 @@ def _delays(args: argparse.Namespace) -> int:
     return 0
 
 
+def _timeline(args: argparse.Namespace) -> int:
+    import yaml
+
+    from interfaces.config import ConfigError
+    from ros_ws.report.timeline import timeline_table
+
+    run_dir = Path(args.run_dir)
+    scenario = run_dir / "scenario.yaml"
+    if not scenario.is_file():
+        raise ConfigError(f"{run_dir}: no scenario.yaml: not a run folder")
+    print(timeline_table(run_dir / "bag", yaml.safe_load(scenario.read_text())["stabilizer"]))
+    return 0
+
+
 def _swing_up_starts(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.studies import swing_up_starts
@@ -496,6 +510,11 @@ def build_parser() -> argparse.ArgumentParser:
     starts.add_argument("--parallel", type=int, default=2, help="graphs at once (default 2)")
     starts.add_argument("--seed", type=int, default=20261215, help="seed of the starts")
     starts.set_defaults(func=_swing_up_starts)
+
+    timeline = sub.add_parser("timeline", help="where a period's wall time goes: each hop of "
+                              "the loop, from a run's bag")
+    timeline.add_argument("run_dir")
+    timeline.set_defaults(func=_timeline)
 
     report = sub.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
     report.add_argument("run_dir")

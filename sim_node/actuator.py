@@ -32,6 +32,19 @@ class Actuator:
     counters: ActuatorCounters = field(default_factory=ActuatorCounters)
     _torque_nm: float = 0.0
     _stamp_s: float = -math.inf
+    _screened_s: float = -math.inf
+
+    def screen(self, stamp_s: float, now_s: float) -> str:
+        """The stamp checks of ``command`` for a command that will act later (a delay line):
+        "" if it may go on, else the reason it is rejected (counted as in ``command``)."""
+        if stamp_s < max(self._stamp_s, self._screened_s):
+            self.counters.rejected_stamp_backwards += 1
+            return f"stamp {stamp_s:.3f} s is older than the last command's"
+        if stamp_s > now_s + self.future_tolerance_s:
+            self.counters.rejected_stamp_future += 1
+            return f"stamp {stamp_s:.3f} s is ahead of the plant clock {now_s:.3f} s"
+        self._screened_s = stamp_s
+        return ""
 
     def command(self, torque_nm: float, stamp_s: float, now_s: float) -> str:
         """Take a command; returns "" when accepted, else the reason it was rejected."""

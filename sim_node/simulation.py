@@ -112,10 +112,13 @@ class PlantSimulation:
         """A torque command stamped stamp_ns: to the actuator now, or through the delay line.
         Returns the actuator's reason for a rejection ("" when accepted or in flight)."""
         if self.delay_line is not None:
-            self.delay_line.send(torque_nm, stamp_ns, self.now_ns)
-            if self.injected_delay:
-                self.faults.counters.delayed_commands += 1
-            reason = ""
+            # judged by its stamp when it comes (a stamp ahead of the clock now would no
+            # longer be once the delay has passed), applied when the delay has
+            reason = self.actuator.screen(stamp_ns / NS_PER_S, self.now_s)
+            if not reason:
+                self.delay_line.send(torque_nm, stamp_ns, self.now_ns)
+                if self.injected_delay:
+                    self.faults.counters.delayed_commands += 1
         else:
             reason = self.actuator.command(torque_nm, stamp_ns / NS_PER_S, self.now_s)
             if not reason:

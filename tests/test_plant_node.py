@@ -244,3 +244,20 @@ def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_c
     assert min(delays_ms) >= 3.0
     assert plant.missed_periods <= 2         # a busy machine may stall one or two
     plant.destroy_node()
+
+
+def test_a_command_stamped_ahead_is_rejected_when_it_comes_not_after_the_delay(plant_params):
+    """With the lockstep delay, a command stamped ahead of the plant clock is refused on
+    arrival (after the delay its stamp would no longer be ahead), and so is one older than the
+    last; a proper one still acts after the delay."""
+    from sim_node.simulation import PlantSimulation
+
+    sim = PlantSimulation(plant_params, [0.0, 0.2, 0.0, 0.0], seed=1, command_delay_s=0.002)
+    assert "ahead of the plant clock" in sim.command(5.0, sim.now_ns + sim.step_ns)
+    sim.advance_period()
+    assert sim.command(1.0, sim.now_ns) == ""
+    assert "older" in sim.command(2.0, sim.now_ns - sim.period_ns)
+    sim.advance_period()
+    counters = sim.actuator.counters
+    assert counters.rejected_stamp_future == 1 and counters.rejected_stamp_backwards == 1
+    assert sim.applied_torque_nm == 1.0 and counters.accepted == 1

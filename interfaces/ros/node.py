@@ -210,7 +210,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         return 2
     finally:
         watch_exit()
-        close_node(node, executor)
+        close_node(node, executor, exit_on_hang=True)
 
 
 EXIT_HANG_S = 12.0     # wall: a shutdown taking longer prints every thread's stack and exits 1
@@ -240,9 +240,14 @@ def flush_publishers(node, timeout_s: float = FLUSH_S) -> bool:
                for pub in list(node.publishers))
 
 
-def close_node(node, executor) -> None:
-    """Writers flushed, then the executor, then the node, then rclpy: destroying a node an
-    executor still holds can hang the process at exit."""
+DESTROY_S = 3.0        # wall: how long the node's teardown may take before the process exits
+
+
+def close_node(node, executor, exit_on_hang: bool = False) -> None:
+    """Writers flushed, then the node taken out of its executor and the executor shut down,
+    then the node destroyed, then rclpy: destroying a node an executor still holds can hang
+    the process at exit. Should the teardown still not return within DESTROY_S (its samples
+    are delivered by then), a node process (exit_on_hang) exits without it."""
     if node is not None and rclpy.ok():
         try:
             flush_publishers(node)
@@ -250,10 +255,27 @@ def close_node(node, executor) -> None:
             pass
     if executor is not None:
         try:
+            if node is not None:
+                executor.remove_node(node)
             executor.shutdown(timeout_sec=2.0)
         except Exception:  # an executor that is already gone needs no shutdown
             pass
-    if node is not None:
-        node.destroy_node()
-    if rclpy.ok():
-        rclpy.shutdown()
+
+    def teardown() -> None:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+    import threading
+
+    done = threading.Thread(target=teardown, name="teardown", daemon=True)
+    done.start()
+    done.join(DESTROY_S)
+    if done.is_alive() and exit_on_hang:
+        import os
+
+        print(f"node teardown did not return within {DESTROY_S:g} s: exiting without it",
+              file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(0)

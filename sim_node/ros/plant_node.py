@@ -422,4 +422,4 @@ def main(args: list[str] | None = None) -> int:
         return 130
     finally:
         watch_exit()
-        close_node(node, executor)
+        close_node(node, executor, exit_on_hang=True)

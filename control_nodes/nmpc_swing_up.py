@@ -189,6 +189,10 @@ class NmpcSwingUp:
         zref, uref = self.window(self.phase, self.mirror, self.arm_offset)
         self.rti.prepare(zref, uref)
 
+    def restart(self) -> None:
+        """Choose the phase and the guess afresh at the next estimate (a new swing-up)."""
+        self._started = False
+
     def follow(self, z_hat: np.ndarray) -> float:
         """While another law is in charge: the plan's torque at its point nearest the estimate
         (no QP; the proposal a release would command for one period), and the next feedback

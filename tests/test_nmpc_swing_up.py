@@ -29,9 +29,7 @@ def bounds(plant_params):
 
 @pytest.fixture(scope="module")
 def nmpc_law(plant_params):
-    config = load_nmpc_swing_up_config(plant_params, SWING_UP_FILE)
-    first = NmpcSwingUp(plant_params, config)
-    return lambda: NmpcSwingUp(plant_params, config, plan=first.plan)
+    return NmpcSwingUp(plant_params, load_nmpc_swing_up_config(plant_params, SWING_UP_FILE))
 
 
 def test_bounds_agree_across_guesses_and_formulations(plant_params, bounds):
@@ -59,7 +57,8 @@ def test_no_swing_up_beats_the_bound(plant_params, bounds, nmpc_law):
     def caught(t, z):
         return abs(wrap_angle(z[1])) <= CATCH.angle_rad and abs(z[3]) <= CATCH.rate_rad_s
 
-    nmpc = nmpc_law()
+    nmpc = nmpc_law
+    nmpc.restart()
     for name, law in (("fuzzy", fuzzy), ("energy", energy), ("nmpc", nmpc)):
         traj = simulate_closed_loop(lambda t, z, law=law: law.torque(z), plant_params,
                                     HANGING, 10.0, plant_params.control_period_s, stop=caught)

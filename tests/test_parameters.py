@@ -52,8 +52,10 @@ def test_declared_parameters_are_the_settings_fields(built_node, name):
     declared = set(node._parameters) - BUILTIN
     assert declared == set(fields)
     plant = load_plant_params()
+    rate_bound = load_tnmpc_config(plant).pendulum_rate_bound_rad_s
     from_file = {"lockstep_timeout_s": plant.lockstep_timeout_s,
-                 "release_rate_rad_s": load_tnmpc_config(plant).pendulum_rate_bound_rad_s}
+                 "lockstep_command_delay_s": plant.lockstep_command_delay_s,
+                 "release_rate_rad_s": rate_bound, "catch_rate_rad_s": rate_bound}
     given = {"output"} if name == "recorder" else set()
     for key, f in fields.items():
         descriptor = node.describe_parameter(key)

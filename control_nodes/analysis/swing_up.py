@@ -62,11 +62,12 @@ class SwingUpRun:
     peak_torque_nm: float
 
 
-def nmpc_swing_up_run(make_law, plant: PlantParams, start, mass_scale: float, catch: CatchSet,
+def nmpc_swing_up_run(law, plant: PlantParams, start, mass_scale: float, catch: CatchSet,
                       seed: int, duration_s: float = 3.0) -> SwingUpRun:
-    """One swing-up of a fresh law (``make_law()``: an object with ``torque(z)``) on the model
-    with the pendulum mass scaled, answering a noisy estimate, until the catch set."""
-    law = make_law()
+    """One swing-up by ``law`` (an NmpcSwingUp, restarted: its phase and guess are chosen
+    afresh at the first estimate) on the model with the pendulum mass scaled, answering a
+    noisy estimate, until the catch set."""
+    law.restart()
     rng = np.random.default_rng(seed)
     noise = np.array(ESTIMATE_NOISE_STD)
 
@@ -77,7 +78,7 @@ def nmpc_swing_up_run(make_law, plant: PlantParams, start, mass_scale: float, ca
         return abs(wrap_angle(z[1])) <= catch.angle_rad and abs(z[3]) <= catch.rate_rad_s
 
     traj = simulate_closed_loop(controller, scaled_plant(plant, mass_scale), start, duration_s,
-                                plant.control_period_s, stop=caught)
+                                plant.control_period_s, substeps=5, stop=caught)
     done = caught(traj.t[-1], traj.z[-1])
     return SwingUpRun([float(v) for v in start], mass_scale,
                       float(traj.t[-1]) if done else None,

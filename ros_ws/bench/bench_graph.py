@@ -7,6 +7,9 @@ the same run.
 Latency is measured by the plant itself: from publishing a period's sensor samples to the
 arrival of the command stamped for them (wall clock).
 Targets: lockstep real-time factor ≥ 3; real time: latency p99 ≤ 5 ms, < 1 % periods missed.
+It also prints the applied delay, the T-NMPC's step inside the graph and, per hop of the loop,
+where a period's wall time goes (ros_ws.report.timeline), and with --json FILE writes the
+numbers for machines.
 Exits 1 when a target is missed (the normal-priority row is a comparison, not a target).
 """
 from __future__ import annotations
@@ -19,6 +22,7 @@ from pathlib import Path
 from ros_ws.bench.verdict import verdict
 from ros_ws.launcher import REALTIME_PRIORITY, run
 from ros_ws.report import write_report
+from ros_ws.report.timeline import timeline_table
 from ros_ws.scenario import load_scenario
 
 
@@ -68,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="also write the numbers as JSON to FILE")
     args = parser.parse_args(argv)
     scenario = load_scenario("stabilize_tnmpc")
-    rows, failures = [], []
+    rows, failures, timelines = [], [], []
     runs = (("lockstep", False, 0), ("real time", True, REALTIME_PRIORITY),
             ("real time, normal priority (baseline)", True, 0))
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
             m["cpu_share"] = {n: v / cpu["wall_s"] for n, v in cpu["cpu_s"].items()}
             m["scheduling"] = _loop_scheduling(result.out_dir)
             rows.append((mode, m))
+            if i < 2:       # where the period's time goes, lockstep and real time
+                timelines.append((mode, timeline_table(result.out_dir / "bag",
+                                                       scenario.stabilizer)))
     lock, real = rows[0][1], rows[1][1]
     print("| mode | loop nodes' scheduling | real-time factor | latency p50 ms | latency p99 ms "
           "| missed periods |")
@@ -91,6 +98,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{m['periods']} |")
     shares = ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(lock["cpu_share"].items()))
     print(f"CPU per node, lockstep (of one core, includes start-up): {shares}")
+    if real.get("applied_delay_ms_p50") is not None:
+        print(f"Real time: applied delay (samples' stamp to the physics step the command acted "
+              f"from) p50 {real['applied_delay_ms_p50']:.2f} ms, p99 "
+              f"{real['applied_delay_ms_p99']:.2f} ms, max {real['applied_delay_ms_max']:.2f} "
+              f"ms; T-NMPC step in the graph p50 {real['solve_time_us_p50']:.0f} µs, p99 "
+              f"{real['solve_time_us_p99']:.0f} µs")
+    for mode, table in timelines:
+        print(f"\nWhere the period goes, {mode}:\n\n{table}")
     if lock["real_time_factor"] < 3.0:
         failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
     if real["sensor_to_command_latency_ms_p99"] > 5.0:

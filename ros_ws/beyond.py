@@ -60,7 +60,8 @@ def beyond_section(out: Path, metrics: dict[str, dict]) -> list[str]:
     if push is not None:
         lines += ["", f"NMPC swing-up after the 6.1 push out of the zone "
                   f"(`swing_up_nmpc_push_outside`): {push['swing_up_reactivations']} "
-                  f"re-activation(s), recovered: {'yes' if push['recovered'] else 'no'}, "
+                  f"re-activation(s), handed over again {_f(push['swing_up_recatch_s'])} s "
+                  f"later, recovered: {'yes' if push['recovered'] else 'no'}, "
                   f"{push['constraint_violations']} constraint violations."]
     lines += ["", "The step times are the swing-up node's while in charge, wall clock inside "
               "the graph (its diagnostics windows: median of the medians, largest p99). The "

@@ -118,6 +118,8 @@ def _parameters() -> str:
     t = load_tnmpc_config(p)
     lm = load_lmpc_design(p)
     return (f"Plant: Table 1, physics {p.physics_rate_hz:g} Hz, control {p.control_rate_hz:g} Hz, "
+            f"lockstep computational delay {p.lockstep_command_delay_s * 1e3:g} ms (a command "
+            f"acts that long after its samples), "
             f"6.2 push {p.push_force_n} N × {p.push_duration_s} s on the tip, the same for "
             f"both stabilisers: half the smaller of their push margins on the model "
             f"(`furuta margins`), rounded down to 0.1 N. "

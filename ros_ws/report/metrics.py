@@ -164,12 +164,17 @@ def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
 
 
 def mode_metrics(run: RunData) -> dict:
-    """The supervisor's switches: re-activations of the swing-up after the first capture, safe
-    actions, fallbacks, and whether the run ends stabilised near upright."""
+    """The supervisor's switches: re-activations of the swing-up after the first capture (and
+    the time from the first one to the next hand-over), safe actions, fallbacks, and whether
+    the run ends stabilised near upright."""
     captured = capture_time(run)
     modes = modes_at_samples(run)
     final_mode = modes[-1] if len(modes) else "swing_up"
+    back = [e[0] for e in run.events if e[1] == "swing_up" and captured is not None
+            and e[0] > captured]
+    again = [e[0] for e in run.events if back and e[1] == "stabilize" and e[0] > back[0]]
     return {
+        "swing_up_recatch_s": again[0] - back[0] if again else None,
         "mode_switches": len(run.events),
         "swing_up_reactivations": sum(1 for e in run.events if e[1] == "swing_up"
                                       and captured is not None and e[0] > captured),

@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 6000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 6270
+  message_count: 6871
   topics_with_message_count:
   - topic_metadata:
       name: /clock
@@ -316,6 +316,28 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
     message_count: 601
   - topic_metadata:
+      name: /controllers/tnmpc/reference
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1000
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 601
+  - topic_metadata:
       name: /supervisor/mode
       type: std_msgs/msg/String
       serialization_format: cdr
@@ -413,6 +435,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 6000000000
-    message_count: 6270
+    message_count: 6871
   custom_data: {}
   ros_distro: jazzy

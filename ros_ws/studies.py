@@ -185,30 +185,42 @@ def swing_up_starts(out: Path, runs: int = 20, parallel: int = 2, seed: int = 20
                                description=f"NMPC swing-up from random start {i}")
         jobs.append((path, out / name))
     metrics = run_all(jobs, parallel)
+    text, summary = swing_up_starts_table(starts, metrics, seed)
+    (out / "swing_up_starts.md").write_text(
+        f"# NMPC swing-up from {runs} random starts near hanging (seed {seed}), graph, "
+        f"lockstep\n\n" + text + "\n")
+    (out / "swing_up_starts.json").write_text(json.dumps(summary, indent=2))
+    return text, summary
+
+
+def swing_up_starts_table(starts, metrics: list[dict], seed: int) -> tuple[str, dict]:
+    """(markdown, summary) of the runs: caught means handed over and balanced to the end;
+    re-activations (the stabiliser lost the bar and the swing-up caught it again) are
+    counted beside."""
     rows, table = [], []
     for i, (start, m) in enumerate(zip(starts, metrics)):
         t, bound = m["swing_up_time_s"], m["swing_up_bound_s"]
-        caught = t is not None and m["swing_up_reactivations"] == 0 and m["recovered"]
+        caught = t is not None and m["recovered"]
         rows.append({"start": [float(v) for v in start], "swing_up_time_s": t,
                      "swing_up_bound_s": bound, "caught": caught,
+                     "swing_up_reactivations": m["swing_up_reactivations"],
                      "constraint_violations": m["constraint_violations"],
                      "handover_peak_theta1_rad": m["handover_peak_theta1_rad"],
                      "swing_up_step_us_p99": m["swing_up_step_us_p99"]})
         table.append([str(i), str(np.round(start, 2).tolist()),
                       "–" if t is None else f"{t:.2f}", "–" if bound is None else f"{bound:.3f}",
                       "–" if t is None or not bound else f"{t / bound:.2f}",
-                      "yes" if caught else "no", str(m["constraint_violations"])])
+                      "yes" if caught else "no", str(m["swing_up_reactivations"]),
+                      str(m["constraint_violations"])])
     times = [r["swing_up_time_s"] for r in rows if r["caught"]]
-    summary = {"runs": runs, "seed": seed, "caught": len(times),
+    again = sum(1 for r in rows if r["swing_up_reactivations"])
+    summary = {"runs": len(rows), "seed": seed, "caught": len(times),
+               "with_reactivation": again,
                "median_s": float(np.median(times)) if times else None,
                "max_s": max(times) if times else None, "rows": rows}
     text = _table(["run", "start [θ0, θ1, θ̇0, θ̇1]", "hand-over s", "bound 2 s", "ratio",
-                   "caught, no re-activation, balanced", "violations"], table)
-    text += f"\n\n{len(times)}/{runs} caught"
+                   "caught and balanced to the end", "re-activations", "violations"], table)
+    text += f"\n\n{len(times)}/{len(rows)} caught ({again} after a re-activation)"
     if times:
-        text += f"; median {summary['median_s']:.2f} s, max {summary['max_s']:.2f} s."
-    (out / "swing_up_starts.md").write_text(
-        f"# NMPC swing-up from {runs} random starts near hanging (seed {seed}), graph, "
-        f"lockstep\n\n" + text + "\n")
-    (out / "swing_up_starts.json").write_text(json.dumps(summary, indent=2))
+        text += f"; hand-over median {summary['median_s']:.2f} s, max {summary['max_s']:.2f} s."
     return text, summary

@@ -130,8 +130,9 @@ class ControllerNode(Node, ABC):
             self.compensation.record(u if u is not None else applied)
         computed = time.perf_counter()
         self.pub.publish(torque_cdr(ns, u))
+        self.publish_extras(t)          # off the sensor-to-command path, as is the preparation
         prepare_start = time.perf_counter()
-        self.prepare_next(t)            # off the sensor-to-command path
+        self.prepare_next(t)
         self.solve_times_us.append(
             (computed - start + time.perf_counter() - prepare_start) * 1e6)
         self.count += 1
@@ -162,7 +163,11 @@ class ControllerNode(Node, ABC):
         return ""
 
     def prepare_next(self, t: float) -> None:
-        """Work for the next sample that can wait until this one's proposal is out."""
+        """Work for the next sample that can wait until this one's proposal is out (timed with
+        the computation: the solve time is the controller's, not its publishing)."""
+
+    def publish_extras(self, t: float) -> None:
+        """Messages of the controller's own beside its proposal, after the proposal."""
 
 
 class SwingUpNode(ControllerNode):
@@ -241,9 +246,8 @@ class TnmpcNode(ControllerNode):
                   "arm_rate_upper_rad_s": self.arm_rate_upper}
         return (out.u if out.plan_ok else None), health
 
-    def prepare_next(self, t):
-        """The decomposition (off the sensor-to-command path), then RTI's preparation phase:
-        linearise and condense for t + Ts."""
+    def publish_extras(self, t):
+        """The decomposition and the reference at this sample."""
         out = self._last
         self.decomposition.publish(joint_state_cdr(
             self.stamp_ns, (), effort=(out.u_ff, out.u_nm, out.u_co, out.input_upper_nm),
@@ -251,6 +255,9 @@ class TnmpcNode(ControllerNode):
         zr, ur = self.reference.at(np.array([t]))
         self.reference_pub.publish(joint_state_cdr(self.stamp_ns, zr[0, :2], zr[0, 2:],
                                                    (float(ur[0]), 0.0)))
+
+    def prepare_next(self, t):
+        """RTI's preparation phase: linearise and condense for t + Ts."""
         self.ctrl.prepare(t + self.ctrl.ts)
 
     def problem(self) -> str:

@@ -8,7 +8,8 @@ solution, over the very states the T-NMPC's nominal model visited (a second pass
 solver runs with the other's data in the caches).
 Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
 median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians); the NMPC
-swing-up's whole step (re-phasing included) p99 ≤ 3 ms.
+swing-up's whole step (re-phasing included) p99 ≤ 3 ms. The paced row (the T-NMPC asleep for
+the rest of each period, as in the graph) is a comparison, not a target.
 """
 from __future__ import annotations
 
@@ -166,6 +167,26 @@ def bench_simple(plant) -> dict:
     return out
 
 
+def bench_tnmpc_paced(plant, steps: int = 300) -> dict:
+    """The T-NMPC's whole step with the rest of each period spent asleep, as in the graph
+    (caches and the core go cold between steps), on the same closed loop from θ1 = 0.3."""
+    from interfaces.plant_model import rk4_step
+
+    c = TubeNmpc(plant, load_tnmpc_config(plant))
+    z, t, times = np.array(Z0, dtype=float), 0.0, []
+    c.reset(0.0, z)
+    for _ in range(steps):
+        start = time.perf_counter()
+        out = c.feedback(t, z)
+        c.prepare(t + c.ts)
+        took = time.perf_counter() - start
+        times.append(took)
+        z = rk4_step(z, out.u, c.ts, plant)
+        t += c.ts
+        time.sleep(max(0.0, c.ts - took))
+    return stats_us(times)
+
+
 def bench_nmpc_swing_up(plant) -> dict:
     """The NMPC swing-up from rest to the catch zone and on for 1 s: feedback and whole step."""
     from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
@@ -211,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
         print(row("nominal RTI step (qrqp)", nominal_qrqp["step"]))
         print(row("T-NMPC feedback phase", tn["feedback"]))
         print(row("T-NMPC whole step (tube, prep)", tn["whole"]))
+        if horizon == 20:
+            print(row("T-NMPC whole step, paced at Ts", bench_tnmpc_paced(plant)))
         print(row("IPOPT full solve, warm-started", tn["ipopt"]))
         ratio = tn["ipopt"]["median"] / tn["whole"]["median"]
         print(f"| T-NMPC vs IPOPT (medians)              | {ratio:8.1f}x |           |           |")

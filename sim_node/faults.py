@@ -114,7 +114,7 @@ class DelayLine:
                                 if self.jitter_s else 0.0)
         steps = max(0, round(delay * 1e9 / self.step_ns))
         apply_ns = max(stamp_ns + steps * self.step_ns,
-                       self._queue[-1][0] if self._queue else 0)
+                       self._queue[-1][0] if self._queue else 0, now_ns)
         self._queue.append((apply_ns, torque_nm, stamp_ns, now_ns))
 
     def due(self, now_ns: int) -> list[tuple[float, int, int]]:

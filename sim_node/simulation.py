@@ -87,6 +87,7 @@ class PlantSimulation:
         # the last commands: (stamp, plant time when given, plant time it acted from), ns
         self.effects: deque[tuple[int, int, int]] = deque(maxlen=EFFECTS_KEPT)
         self._taking_effect: list[tuple[int, int]] = []   # (stamp, given at) since the step
+        self._arriving: deque[tuple[int, float, int]] = deque()   # (arrived, torque, stamp)
 
     @property
     def now_ns(self) -> int:
@@ -108,15 +109,23 @@ class PlantSimulation:
         self.pushes.append(push)
         return push
 
-    def command(self, torque_nm: float, stamp_ns: int) -> str:
+    def command(self, torque_nm: float, stamp_ns: int, arrived_ns: int | None = None) -> str:
         """A torque command stamped stamp_ns: to the actuator now, or through the delay line.
-        Returns the actuator's reason for a rejection ("" when accepted or in flight)."""
-        if self.delay_line is not None:
+        ``arrived_ns``: when it came, on the simulation's time base, if that is ahead of the
+        physics (a real-time loop catching up after a stall): it acts from then, not from the
+        step the physics happens to be at. Returns the actuator's reason for a rejection (""
+        when accepted or in flight)."""
+        later = arrived_ns is not None and arrived_ns > self.now_ns
+        if self.delay_line is not None or later:
             # judged by its stamp when it comes (a stamp ahead of the clock now would no
             # longer be once the delay has passed), applied when the delay has
             reason = self.actuator.screen(stamp_ns / NS_PER_S, self.now_s)
             if not reason:
-                self.delay_line.send(torque_nm, stamp_ns, self.now_ns)
+                arrived = arrived_ns if later else self.now_ns
+                if self.delay_line is not None:
+                    self.delay_line.send(torque_nm, stamp_ns, arrived)
+                else:
+                    self._arriving.append((arrived, torque_nm, stamp_ns))
                 if self.injected_delay:
                     self.faults.counters.delayed_commands += 1
         else:
@@ -164,6 +173,11 @@ class PlantSimulation:
         """The torque for the next physics step: the actuator's at a period's start (its
         watchdog), or when a command has been given (or released by the delay line) since."""
         released = self.delay_line is not None and self._release_delayed()
+        while self._arriving and self._arriving[0][0] <= self.now_ns:
+            arrived, torque, stamp = self._arriving.popleft()
+            if not self.actuator.command(torque, stamp / NS_PER_S, self.now_s):
+                self._taking_effect.append((stamp, arrived))
+            released = True
         if self.step_index % self.steps_per_period == 0 or released or self._taking_effect:
             self.applied_torque_nm = self.actuator.torque(self.now_s)
         for stamp, given_ns in self._taking_effect:

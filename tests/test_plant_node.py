@@ -224,8 +224,9 @@ class SlowCommander(Commander):
 
 def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_context):
     """Real time, physics on the wall clock: a command that comes 3 ms after its samples acts
-    from the first physics step after its arrival (not from its samples' time, and not a
-    period later), and never before 3 ms; every period still gets its command."""
+    from the first physics step boundary after its arrival (not from its samples' time, and
+    not a period later), never before 3 ms, also when the physics thread was late and caught
+    up; every period still gets its command."""
     commander = SlowCommander(ros_context, 0.003)
 
     def setup(executor):
@@ -237,7 +238,8 @@ def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_c
     effects = list(plant.sim.effects)
     step_ns = plant.sim.step_ns
     assert len(effects) >= 190
-    assert all(applied == given + step_ns for _, given, applied in effects)
+    # (stamp, arrival on the simulated time base, the step boundary it acted from)
+    assert all(0 <= applied - arrived < step_ns for _, arrived, applied in effects)
     delays_ms = [(applied - stamp) / 1e6 for stamp, _, applied in effects]
     print(f"\napplied delay with a 3 ms controller: min {min(delays_ms):.0f}, median "
           f"{np.median(delays_ms):.0f}, max {max(delays_ms):.0f} ms")

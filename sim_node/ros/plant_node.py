@@ -143,6 +143,7 @@ class PlantNode(Node):
         self._lock = threading.Lock()         # the simulation, between the executor and the
         self._physics: threading.Thread | None = None     # real-time physics thread
         self.overruns = 0                     # real time: physics steps begun a step late
+        self._physics_start_ns = 0            # real time: the wall clock at simulated t = 0
         self._on_finished = on_finished
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
@@ -222,6 +223,7 @@ class PlantNode(Node):
     def _start(self) -> None:
         self.started = True
         self._wall_start = time.monotonic()
+        self._physics_start_ns = time.monotonic_ns()      # simulated t = 0 (real time)
         self._publish_samples(self.sim.initial_samples())
         self._waiting_since = time.monotonic()
         if not self.lockstep:
@@ -231,10 +233,11 @@ class PlantNode(Node):
 
     def _run_physics(self) -> None:
         """Real time: physics step k at wall time start + k·h (it integrates the step that ends
-        then, with the torque in force since the previous deadline), its samples published at
-        once, then the commands that came in act from the next step."""
+        then), its samples published at once; a command acts from the first step boundary at
+        or after its arrival (its arrival mapped onto the simulated time base), so a thread
+        that runs late and catches up does not apply a command before it came."""
         step_ns = self.sim.step_ns
-        start_ns = time.monotonic_ns()
+        start_ns = self._physics_start_ns
         with self._lock:
             self.sim.update_torque()
         k = 0
@@ -291,9 +294,14 @@ class PlantNode(Node):
             sent = self._published_wall.pop(stamp, None)
             if sent is not None:
                 self.latencies.add((time.monotonic() - sent) * 1e3)
-            if not self.lockstep and not self._commander:
-                self._commander = True       # a commander exists: the physics thread counts
-            reason = self.sim.command(float(msg.effort[0]), stamp)
+            arrived = None
+            if not self.lockstep:
+                if not self._commander:
+                    self._commander = True   # a commander exists: the physics thread counts
+                # its arrival on the physics' time base: should the physics thread be late,
+                # the command still acts only from the step at which it really came
+                arrived = time.monotonic_ns() - self._physics_start_ns
+            reason = self.sim.command(float(msg.effort[0]), stamp, arrived)
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}",
                                       throttle_duration_sec=1.0)

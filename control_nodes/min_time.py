@@ -61,6 +61,16 @@ def _reversals(rates: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(np.sign(moving)) != 0))
 
 
+def _solve_quietly(opti, max_iter: int):
+    """IPOPT on ``opti`` without its output; the solution, or None if it did not converge."""
+    opti.solver("ipopt", {"print_time": False},
+                {"print_level": 0, "max_iter": max_iter, "sb": "yes"})
+    try:
+        return opti.solve()
+    except RuntimeError:
+        return None
+
+
 def _solve_one(plant: PlantParams, start, target: CatchSet | None, torque_limit_nm: float,
                arm_rate_limit_rad_s: float, intervals: int, duration_s: float, direction: int):
     """One IPOPT solve from a guess: θ1 interpolated from the start to upright the way
@@ -96,11 +106,8 @@ def _solve_one(plant: PlantParams, start, target: CatchSet | None, torque_limit_
     opti.minimize(total)
     opti.set_initial(total, duration_s)
     opti.set_initial(z[1, :], np.linspace(start[1], up, intervals + 1))
-    opti.solver("ipopt", {"print_time": False},
-                {"print_level": 0, "max_iter": 1000, "sb": "yes"})
-    try:
-        sol = opti.solve()
-    except RuntimeError:
+    sol = _solve_quietly(opti, max_iter=1000)
+    if sol is None:
         return None
     return float(sol.value(total)), np.array(sol.value(z)).T, np.array(sol.value(u)).ravel()
 
@@ -162,11 +169,8 @@ def _plan_fixed(plant: PlantParams, ts: float, substeps: int, samples: int,
     # among the feasible plans of this length: the least effort and arm speed
     opti.minimize(1e-3 * ca.sumsqr(u) + 1e-4 * ca.sumsqr(z[2, :]))
     opti.set_initial(z[1, :], np.linspace(math.pi, 0.0, samples + 1))
-    opti.solver("ipopt", {"print_time": False},
-                {"print_level": 0, "max_iter": 2000, "sb": "yes"})
-    try:
-        sol = opti.solve()
-    except RuntimeError:
+    sol = _solve_quietly(opti, max_iter=2000)
+    if sol is None:
         return None
     return np.array(sol.value(z)).T, np.array(sol.value(u)).ravel()
 

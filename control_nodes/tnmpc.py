@@ -180,9 +180,7 @@ class CertifiedRegion:
 
     def resolve(self, settings):
         """SupervisorSettings with the unset (NaN) rates taken from the region."""
-        from dataclasses import replace as _replace
-
-        return _replace(settings, catch_rate_rad_s=self.catch_rate(settings.catch_rate_rad_s),
+        return replace(settings, catch_rate_rad_s=self.catch_rate(settings.catch_rate_rad_s),
                         release_rate_rad_s=self.release_rate(settings.release_rate_rad_s))
 
     def admits_catch_zone(self, catch_angle_rad: float, catch_rate_rad_s: float,

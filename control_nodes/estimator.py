@@ -127,7 +127,9 @@ class StateEstimator:
 
     # ---- the filter ------------------------------------------------------------------------
     def predict_to(self, stamp_ns: int, torque_nm: float) -> None:
-        """Propagate the estimate period by period up to stamp_ns."""
+        """Propagate the estimate period by period up to stamp_ns with the measured shaft
+        torque (the encoder's effort). The model's input is the command, which for a DC motor
+        is the shaft torque plus its back-EMF damping times θ̇0 (the model holds that damping)."""
         if self.stamp_ns is None:
             self.stamp_ns = stamp_ns
             return
@@ -135,7 +137,7 @@ class StateEstimator:
         f = self._predict
         while self.stamp_ns + period_ns // 2 < stamp_ns:
             f.inputs["z"][:] = self.z
-            f.inputs["tau"][0] = torque_nm
+            f.inputs["tau"][0] = torque_nm + self.plant.back_emf_damping_nms * self.z[2]
             f.inputs["p"][:] = self.p.ravel(order="F")
             f()
             self.z = f.outputs["z_next"].copy()

@@ -37,7 +37,7 @@ from interfaces.config import Section, load_yaml
 from interfaces.paths import LMPC_FILE
 from interfaces.plant_model import linearize
 from interfaces.plant_params import PlantParams
-from interfaces.units import wrap_angle
+from interfaces.units import of_limit, wrap_angle
 
 DEFAULT_LMPC_FILE = LMPC_FILE
 
@@ -161,22 +161,27 @@ class LinearMpc:
 
 
 def load_lmpc_design(plant: PlantParams, path: str | Path = DEFAULT_LMPC_FILE) -> LmpcDesign:
+    """lmpc.yaml on this rig: the torque magnitudes (limit, arm gains) are fractions of the rig
+    file's u_max, Γ is on (Δu / u_max)²."""
     root = Section(load_yaml(path), str(path))
     sec = root.section("lmpc")
+    u_max = plant.torque_limit_nm
     units = sec.choice("output_units", ("rad", "deg"))
     structure = sec.choice("structure", STRUCTURES)
     arm = {}
     if structure == "cascade":
-        arm = dict(arm_gain_nm_per_rad=sec.number("arm_gain_nm_per_rad", -1e3, 1e3),
-                   arm_damping_nms=sec.number("arm_damping_nms", -1e3, 1e3))
+        arm = dict(arm_gain_nm_per_rad=of_limit(sec.number("arm_gain_per_rad", -1e3, 1e3), u_max),
+                   arm_damping_nms=of_limit(sec.number("arm_damping_s_per_rad", -1e3, 1e3),
+                                            u_max))
     design = LmpcDesign(
         structure=structure, **arm,
         sample_time_s=sec.number("sample_time_s", 0.001, 1.0),
         horizon=sec.integer("horizon", 1, 200),
-        gamma=sec.positive("gamma", 1e6),
+        gamma=sec.positive("gamma_normalised", 1e8) / u_max**2,
         output_scale=180.0 / math.pi if units == "deg" else 1.0,
         output_weights=tuple(sec.numbers("output_weights", 2, 0.0, 1e6)),
-        torque_limit_nm=sec.number("torque_limit_nm", 0.0, plant.torque_limit_nm, lo_open=True),
+        torque_limit_nm=of_limit(sec.number("torque_limit_fraction", 0.0, 1.0, lo_open=True),
+                                 u_max),
     )
     root.finish()
     return design

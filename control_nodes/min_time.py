@@ -112,12 +112,28 @@ def _solve_one(plant: PlantParams, start, target: CatchSet | None, torque_limit_
     return float(sol.value(total)), np.array(sol.value(z)).T, np.array(sol.value(u)).ravel()
 
 
+def swing_up_limits(plant: PlantParams, torque_limit_nm: float | None = None,
+                    arm_rate_limit_rad_s: float | None = None) -> tuple[float, float]:
+    """(|τ0|, |θ̇0|) bounds of a swing-up on this rig: as given, else the swing-up laws'
+    torque limit (swing_up.yaml's fraction of u_max: 3 N·m on the paper's rig) and the rig's
+    arm rate limit."""
+    if torque_limit_nm is None:
+        from control_nodes.swing_up import load_swing_up
+
+        torque_limit_nm = load_swing_up(plant)[0].table.torque_limit_nm
+    return (torque_limit_nm, plant.arm_rate_limit_rad_s if arm_rate_limit_rad_s is None
+            else arm_rate_limit_rad_s)
+
+
 def solve_min_time(plant: PlantParams, *, target: CatchSet | None = None,
-                   start=HANGING, torque_limit_nm: float = 3.0,
-                   arm_rate_limit_rad_s: float = 15.0, intervals: int = 100,
+                   start=HANGING, torque_limit_nm: float | None = None,
+                   arm_rate_limit_rad_s: float | None = None, intervals: int = 100,
                    durations_s=GUESS_DURATIONS_S) -> MinTimeResult:
     """The minimum time from ``start`` to upright at rest (target None) or into ``target``,
-    best of the guesses (both directions × durations_s). RuntimeError if none converged."""
+    best of the guesses (both directions × durations_s), within ``swing_up_limits``.
+    RuntimeError if none converged."""
+    torque_limit_nm, arm_rate_limit_rad_s = swing_up_limits(plant, torque_limit_nm,
+                                                            arm_rate_limit_rad_s)
     best = None
     times: list[float | None] = []
     for direction in (1, -1):

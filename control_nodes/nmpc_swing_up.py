@@ -35,7 +35,7 @@ from control_nodes.min_time import SwingUpPlan, plan_swing_up
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
 from interfaces.config import Section, load_yaml
 from interfaces.plant_params import PlantParams
-from interfaces.units import wrap_angle
+from interfaces.units import of_limit, wrap_angle
 
 ARM_RATE_ROW = (2,)          # the soft state row: θ̇0
 GUESS_LIMIT = 1e3            # a guess with a state beyond this has diverged (rad, rad/s)
@@ -58,21 +58,23 @@ def load_nmpc_swing_up_config(plant: PlantParams, path: str | Path) -> NmpcSwing
     root.raw("fuzzy", dict)          # read by control_nodes.swing_up
     root.raw("energy", dict)
     n = root.section("nmpc")
-    torque = n.number("torque_limit_nm", 0.0, plant.torque_limit_nm, lo_open=True)
+    u_max = plant.torque_limit_nm
+    torque = of_limit(n.number("torque_limit_fraction", 0.0, 1.0, lo_open=True), u_max)
     plan_fraction = n.number("plan_torque_fraction", 0.1, 1.0)
     design = NmpcDesign(
         sample_time_s=plant.control_period_s,
         horizon=n.integer("horizon", 2, 200),
         substeps=n.integer("integrator_substeps", 1, 20),
         state_weights=tuple(n.numbers("state_weights", 4, 0.0, 1e6)),
-        input_weight=n.positive("input_weight", 1e6),
+        input_weight=n.positive("input_weight", 1e6) / u_max**2,
         terminal="stage", constrained_states=ARM_RATE_ROW,
         slack_weight_linear=n.positive("slack_weight_linear", 1e9),
         slack_weight_quadratic=n.positive("slack_weight_quadratic", 1e9),
     )
     config = NmpcSwingUpConfig(
         design=design, torque_limit_nm=torque, plan_torque_limit_nm=plan_fraction * torque,
-        arm_rate_limit_rad_s=n.positive("arm_rate_limit_rad_s", 1000.0),
+        arm_rate_limit_rad_s=plant.arm_rate_limit_rad_s
+        - n.number("arm_rate_margin_rad_s", 0.0, plant.arm_rate_limit_rad_s, ),
         funnel=n.positive("funnel", 1e6),
         phase_weights=(1.0, *n.numbers("phase_rate_weights", 2, 0.0, 10.0)),
         zone_angle_rad=n.number("zone_angle_rad", 0.0, math.pi, lo_open=True),

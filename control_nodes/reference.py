@@ -108,7 +108,7 @@ class ArmOscillation(Reference):
         th1, dth1, ddth1 = self.pendulum.eval(t)
         s1, c1 = np.sin(th1), np.cos(th1)
         j0, j1, mlr = p.arm_inertia_bar, p.pendulum_inertia_bar, p.coupling
-        u = ((j0 + j1 * s1**2) * ddth0 + mlr * c1 * ddth1 + p.arm.viscous_friction_nms * dth0
+        u = ((j0 + j1 * s1**2) * ddth0 + mlr * c1 * ddth1 + p.arm_damping_nms * dth0
              + 2.0 * j1 * s1 * c1 * dth0 * dth1 - mlr * s1 * dth1**2)
         return np.column_stack([th0, th1, dth0, dth1]), u
 

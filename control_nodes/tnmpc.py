@@ -59,7 +59,7 @@ from interfaces.config import Section, load_yaml
 from interfaces.paths import TNMPC_FILE
 from interfaces.plant_model import linearize
 from interfaces.plant_params import PlantParams
-from interfaces.units import wrap_angle
+from interfaces.units import of_limit, wrap_angle
 
 DEFAULT_TNMPC_FILE = TNMPC_FILE
 # θ1, θ̇0 and θ̇1 carry state constraints; θ0 is a continuous joint (no stop: Table 1's
@@ -105,15 +105,18 @@ class TnmpcStep:
 
 
 def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE) -> TnmpcConfig:
+    """tnmpc.yaml on this rig: its magnitudes are fractions of the rig file's limits (the
+    command's limit u_max, the arm and pendulum rate limits); the input weights are on u/u_max."""
     root = Section(load_yaml(path), str(path))
     n, c, a, t = (root.section(k) for k in ("nmpc", "constraints", "ancillary", "tube"))
-    torque = c.number("torque_limit_nm", 0.0, plant.torque_limit_nm, lo_open=True)
+    u_max = plant.torque_limit_nm
+    torque = of_limit(c.number("torque_limit_fraction", 0.0, 1.0, lo_open=True), u_max)
     design = NmpcDesign(
         sample_time_s=n.number("sample_time_s", 1e-3, 1.0),
         horizon=n.integer("horizon", 2, 200),
         substeps=n.integer("integrator_substeps", 1, 20),
         state_weights=tuple(n.numbers("state_weights", 4, 0.0, 1e6)),
-        input_weight=n.positive("input_weight", 1e6),
+        input_weight=n.positive("input_weight", 1e6) / u_max**2,
         terminal=n.choice("terminal_weight", ("lqr", "stage")),
         constrained_states=CONSTRAINED_STATES,
         slack_weight_linear=n.positive("slack_weight_linear", 1e9),
@@ -121,7 +124,8 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
         qp_solver=n.choice("qp_solver", ("daqp", "qrqp")),
     )
     limits = np.full(4, np.inf)
-    limits[2] = c.positive("arm_rate_limit_rad_s", 1000.0)
+    limits[2] = of_limit(c.number("arm_rate_limit_fraction", 0.0, 1.0, lo_open=True),
+                         plant.arm_rate_limit_rad_s)
     terminal_set = n.choice("terminal_set", ("maximal_admissible", "none"))
     angles = a.raw("pendulum_angle_grid_rad", list)
     if len(angles) < 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -132,20 +136,22 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
     mass = a.numbers("pendulum_mass_scale_range", 2, 0.1, 10.0)
     if not mass[0] < mass[1]:
         raise a.error("pendulum_mass_scale_range", f"must be an increasing pair, got {mass}")
-    rate_bound = t.positive("pendulum_rate_bound_rad_s", 100.0)
+    rate_bound = of_limit(t.number("pendulum_rate_bound_fraction", 0.0, 1.0, lo_open=True),
+                          plant.pendulum_rate_limit_rad_s)
     # the pendulum's constraints are the certified region: the grid's |θ1| and W_e's |θ̇1|
     limits[1], limits[3] = float(angles[-1]), rate_bound
     config = TnmpcConfig(
         nmpc=design, grid=SchedulingGrid(tuple(float(v) for v in angles), tuple(mass)),
         q_lqr=np.diag(a.numbers("q_lqr", 4, 0.0, 1e6)),
-        r_lqr=np.array([[a.positive("r_lqr", 1e6)]]),
-        input_budget_nm=a.positive("input_budget_nm", torque),
+        r_lqr=np.array([[a.positive("r_lqr", 1e6) / u_max**2]]),
+        input_budget_nm=of_limit(a.number("input_budget_fraction", 0.0, 1.0, lo_open=True),
+                                 torque),
         design_margin=a.number("design_margin", 0.0, 1.0),
         torque_limit_nm=torque, state_limits=limits, terminal_set=terminal_set != "none",
         disturbance_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
         pendulum_rate_bound_rad_s=rate_bound,
         estimate_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
-        input_reserve_nm=t.number("input_reserve_nm", 0.0, torque),
+        input_reserve_nm=of_limit(t.number("input_reserve_fraction", 0.0, 1.0), torque),
     )
     root.finish()
     return config

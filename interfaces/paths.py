@@ -26,12 +26,35 @@ def _data_dir(name: str) -> Path:
 
 CONFIG_DIR = _data_dir("config")
 SCENARIO_DIR = _data_dir("scenarios")
-PLANT_FILE = CONFIG_DIR / "plant.yaml"
+PLANT_FILE = CONFIG_DIR / "plant.yaml"          # the paper's rig, the default
+RIG_DIR = CONFIG_DIR / "rigs"                   # the other shipped rigs, one file each
 TNMPC_FILE = CONFIG_DIR / "tnmpc.yaml"
 LMPC_FILE = CONFIG_DIR / "lmpc.yaml"
 LMPC_TWO_OUTPUT_FILE = CONFIG_DIR / "lmpc_two_output.yaml"   # a labelled extra
 SWING_UP_FILE = CONFIG_DIR / "swing_up.yaml"
 GRAPH_FILE = CONFIG_DIR / "graph.yaml"
+
+
+def rig_names() -> list[str]:
+    """The shipped rigs, found by name: ``paper`` (plant.yaml) and rigs/<name>.yaml."""
+    return ["paper", *sorted(p.stem for p in RIG_DIR.glob("*.yaml"))]
+
+
+def rig_file(name_or_path: str) -> Path:
+    """A rig's parameter file from its name (``paper``, ``qube_servo2``) or a path to a YAML
+    file; ValueError (one line, with the known names) for anything else."""
+    if name_or_path == "paper":
+        return PLANT_FILE
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ValueError(f"{path}: rig file not found")
+        return path
+    path = RIG_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ValueError(f"unknown rig '{name_or_path}' (known: {', '.join(rig_names())}; or "
+                         "a path to a rig file)")
+    return path
 
 
 def cache_dir(kind: str) -> Path:

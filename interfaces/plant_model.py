@@ -22,7 +22,9 @@ d/dt ∂T/∂q̇ − ∂T/∂q + ∂V/∂q = τ − D q̇ + Q_ext, with D = diag
 
 (s1 = sin θ1, c1 = cos θ1). Q_ext are the generalised forces of an external force F applied at a
 point p_F of the bar: Q_i = F · ∂p_F/∂q_i. This corrects the paper's (4): its G(q) lacks g and
-its friction terms are missing. State z = [θ0, θ1, θ̇0, θ̇1], input u = τ0 (N·m).
+its friction terms are missing. State z = [θ0, θ1, θ̇0, θ̇1], input u = τ0 (N·m), the command.
+For a DC-motor rig d0 includes the back-EMF k_t k_m / R_m (``PlantParams.arm_damping_nms``):
+the shaft torque is the command minus it times θ̇0.
 """
 from __future__ import annotations
 
@@ -41,7 +43,7 @@ def _accelerations(z: Sequence[Any], tau: Any, p: PlantParams, sin: Any, cos: An
     _, th1, dth0, dth1 = z[0], z[1], z[2], z[3]
     s1, c1 = sin(th1), cos(th1)
     j0, j1, mlr = p.arm_inertia_bar, p.pendulum_inertia_bar, p.coupling
-    d0, d1 = p.arm.viscous_friction_nms, p.pendulum.viscous_friction_nms
+    d0, d1 = p.arm_damping_nms, p.pendulum.viscous_friction_nms
     mgr = p.pendulum.mass_kg * p.gravity_m_s2 * p.pendulum.com_m
     m00 = j0 + j1 * s1 * s1
     m01 = mlr * c1

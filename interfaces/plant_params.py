@@ -1,11 +1,23 @@
-"""The plant's parameters (Table 1 of the paper and the rig around it), read from plant.yaml."""
+"""The plant's parameters (Table 1 of the paper and the rig around it), read from a rig file.
+
+A rig file (``plant.yaml`` for the paper's rig, ``rigs/<name>.yaml`` for the others) is the
+single source of truth: the URDF, the models and every controller are built from it. Its
+actuator is one of two kinds:
+
+* ``torque``: the command is the arm torque, within ``torque_limit_nm`` (the paper's rig);
+* ``dc_motor``: a voltage-driven DC motor, τ = k_t (V − k_m θ̇0) / R_m (armature inductance
+  neglected), |V| ≤ ``voltage_limit_v``. The command is the torque demand at standstill,
+  k_t V / R_m (the driver applies V = R_m τ / k_t), so its limit is the stall torque
+  k_t V_max / R_m and the back-EMF is arm damping k_t k_m / R_m in every model.
+"""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from interfaces.config import Section, load_yaml
-from interfaces.paths import PLANT_FILE
+from interfaces.paths import PLANT_FILE, rig_file
 from interfaces.settings import setting
 
 DEFAULT_PLANT_FILE = PLANT_FILE
@@ -27,6 +39,31 @@ class BodyParams:
     length_m: float
     com_m: float
     viscous_friction_nms: float
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """A DC motor: τ = k_t (V − k_m θ̇0) / R_m with |V| ≤ voltage_limit_v."""
+
+    resistance_ohm: float
+    torque_constant_nm_per_a: float
+    back_emf_v_s_per_rad: float
+    voltage_limit_v: float
+
+    @property
+    def torque_per_volt(self) -> float:
+        """k_t / R_m in N·m/V: the torque one volt gives at standstill."""
+        return self.torque_constant_nm_per_a / self.resistance_ohm
+
+    @property
+    def back_emf_damping_nms(self) -> float:
+        """k_t k_m / R_m in N·m·s/rad: the back-EMF as viscous damping on the arm."""
+        return self.torque_per_volt * self.back_emf_v_s_per_rad
+
+    @property
+    def stall_torque_nm(self) -> float:
+        """k_t V_max / R_m."""
+        return self.torque_per_volt * self.voltage_limit_v
 
 
 @dataclass(frozen=True)
@@ -62,6 +99,10 @@ class PlantParams:
 
     J̄0 = J0 + m0·r0² + m1·l0² (arm and the pendulum's point mass about the vertical axis),
     J̄1 = J1 + m1·r1² (pendulum about its joint), and the coupling m1·l0·r1.
+
+    ``torque_limit_nm`` is the command's limit (for a DC motor: its stall torque); the rates'
+    limits are the rig's operating range, which the controllers' constraints and domains are
+    fractions of.
     """
 
     arm: BodyParams
@@ -70,6 +111,8 @@ class PlantParams:
     pivot_height_m: float
     torque_limit_nm: float
     command_timeout_s: float
+    arm_rate_limit_rad_s: float
+    pendulum_rate_limit_rad_s: float
     physics_rate_hz: float
     control_rate_hz: float
     lockstep_timeout_s: float
@@ -80,6 +123,36 @@ class PlantParams:
     push_duration_s: float
     push_force_n: float
     source: str = "<memory>"
+    name: str = "paper"
+    motor: MotorParams | None = None      # None: a torque actuator
+
+    @property
+    def actuator_kind(self) -> str:
+        return "torque" if self.motor is None else "dc_motor"
+
+    @property
+    def back_emf_damping_nms(self) -> float:
+        """The actuator's own damping on the arm (0 for a torque actuator)."""
+        return 0.0 if self.motor is None else self.motor.back_emf_damping_nms
+
+    @property
+    def arm_damping_nms(self) -> float:
+        """d0 + the back-EMF damping: the arm's viscous damping as every model sees it."""
+        return self.arm.viscous_friction_nms + self.back_emf_damping_nms
+
+    def shaft_torque_nm(self, command_nm: float, arm_rate_rad_s: float) -> float:
+        """The torque on the arm for a (clamped) command at arm rate θ̇0: the command for a
+        torque actuator; k_t (V − k_m θ̇0) / R_m with V = R_m τ / k_t for a DC motor."""
+        return command_nm - self.back_emf_damping_nms * arm_rate_rad_s
+
+    def command_voltage_v(self, command_nm: float) -> float:
+        """V = R_m τ / k_t (NaN for a torque actuator)."""
+        return math.nan if self.motor is None else command_nm / self.motor.torque_per_volt
+
+    @property
+    def pendulum_gravity_nm(self) -> float:
+        """m1 g r1 in N·m (J): the bar's gravity torque scale, and its energy scale."""
+        return self.pendulum.mass_kg * self.gravity_m_s2 * self.pendulum.com_m
 
     @property
     def arm_inertia_bar(self) -> float:
@@ -117,6 +190,30 @@ class PlantParams:
         )
 
 
+def rig_file_or_exit(name_or_path: str) -> Path:
+    """``paths.rig_file`` with its error as a ConfigError (the commands print it in one line)."""
+    from interfaces.config import ConfigError
+
+    try:
+        return rig_file(name_or_path)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _actuator(act: Section) -> tuple[MotorParams | None, float]:
+    """(motor, the command's limit in N·m) of the actuator section."""
+    kind = act.choice("kind", ("torque", "dc_motor"))
+    if kind == "torque":
+        return None, act.positive("torque_limit_nm", 1000.0)
+    motor = MotorParams(
+        resistance_ohm=act.positive("resistance_ohm", 1e4),
+        torque_constant_nm_per_a=act.positive("torque_constant_nm_per_a", 100.0),
+        back_emf_v_s_per_rad=act.positive("back_emf_v_s_per_rad", 100.0),
+        voltage_limit_v=act.positive("voltage_limit_v", 1000.0),
+    )
+    return motor, motor.stall_torque_nm
+
+
 def _body(sec: Section) -> BodyParams:
     return BodyParams(
         mass_kg=sec.positive("mass_kg", 100.0),
@@ -146,13 +243,16 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
                             ("actuator", "simulation", "sensors", "disturbance"))
     enc, imu, rtk = sens.section("encoder"), sens.section("imu"), sens.section("rtk")
     physics = sim.number("physics_rate_hz", 100.0, 20000.0)
+    motor, torque_limit = _actuator(act)
     params = PlantParams(
         arm=_body(arm),
         pendulum=_body(pend),
         gravity_m_s2=root.number("gravity_m_s2", 0.0, 30.0),
         pivot_height_m=root.number("pivot_height_m", 0.0, 10.0),
-        torque_limit_nm=act.positive("torque_limit_nm", 10.0),
+        torque_limit_nm=torque_limit,
         command_timeout_s=act.positive("command_timeout_s", 10.0),
+        arm_rate_limit_rad_s=arm.positive("rate_limit_rad_s", 1000.0),
+        pendulum_rate_limit_rad_s=pend.positive("rate_limit_rad_s", 1000.0),
         physics_rate_hz=physics,
         control_rate_hz=sim.number("control_rate_hz", 1.0, physics),
         lockstep_timeout_s=sim.positive("lockstep_timeout_s", 600.0),
@@ -181,6 +281,8 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
         push_duration_s=dist.positive("push_duration_s", 60.0),
         push_force_n=dist.number("push_force_n", 0.0, 1000.0),
         source=source,
+        name=root.raw("name", str),
+        motor=motor,
     )
     root.finish()
     for name, rate in (("simulation.control_rate_hz", params.control_rate_hz),

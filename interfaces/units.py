@@ -1,7 +1,9 @@
-"""Small conversions every layer uses, written once: angle wrapping and time in nanoseconds."""
+"""Small conversions every layer uses, written once: angle wrapping, time in nanoseconds and
+fractions of a rig's limits."""
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -22,3 +24,9 @@ def ns_from_s(seconds: float) -> int:
 def ns_from_stamp(stamp) -> int:
     """Nanoseconds of a builtin_interfaces/Time (or anything with ``sec`` and ``nanosec``)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def of_limit(fraction: float, limit: float) -> float:
+    """fraction × limit, with the fraction read as the decimal it is written as (0.4 × 15 = 6
+    exactly): a configuration's fractions of a rig's limits give the round values they mean."""
+    return float(Fraction(repr(float(fraction))) * Fraction(float(limit)))

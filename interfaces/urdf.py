@@ -66,7 +66,7 @@ def furuta_urdf(p: PlantParams) -> str:
         '    <parent link="base_link"/><child link="arm_link"/>\n'
         f'    <origin xyz="0 0 {p.pivot_height_m!r}" rpy="0 0 0"/>\n'
         '    <axis xyz="0 0 1"/>\n'
-        f'    <limit effort="{p.torque_limit_nm!r}" velocity="100"/>\n'
+        f'    <limit effort="{p.torque_limit_nm!r}" velocity="{p.arm_rate_limit_rad_s!r}"/>\n'
         '  </joint>\n'
         '  <link name="pendulum_link">\n'
         + _inertial(pend.mass_kg, (0.0, 0.0, pend.com_m),

@@ -24,31 +24,44 @@ def bounds_for(limits) -> dict:
                                                   limits.catch_rate_rad_s))
 
 
-def beyond_section(out: Path, metrics: dict[str, dict]) -> list[str]:
-    """Markdown lines (and out/beyond.png) for the runs in ``metrics`` that it knows."""
+def beyond_section(out: Path, metrics: dict[str, dict], plant_file=None) -> list[str]:
+    """Markdown lines (and out/beyond.png) for the runs in ``metrics`` that it knows; a run
+    that failed is listed as failed, a bound no guess reached is said to be missing."""
+    from control_nodes.min_time import swing_up_limits
+    from interfaces.paths import PLANT_FILE
     from ros_ws.report import run_limits
 
     if not all(name in metrics for name in SWING_UPS.values()):
         return []
-    limits = run_limits(out / "swing_up_nmpc")
+    ran = [name for name in SWING_UPS.values() if not metrics[name].get("run_failed")]
+    limits = run_limits(out / (ran[0] if ran else "swing_up_nmpc"), plant_file or PLANT_FILE)
+    torque_nm = swing_up_limits(limits.plant)[0]
     b = bounds_for(limits)
     up, catch = b["upright"], b["catch"]
+
+    def bound(r: dict) -> str:
+        if r["time_s"] is None:
+            return f"none found (no guess of {r['guesses']} converged)"
+        return f"{r['time_s']:.3f} s ({r['agreeing']}/{r['guesses']} guesses agree within 1 %)"
+
     lines = ["", "## Beyond the paper: swing-up at the physical limit", "",
-             f"Minimum time with |τ0| ≤ 3 N·m and |θ̇0| ≤ {limits.arm_rate_limit_rad_s:g} rad/s "
-             f"(`control_nodes.min_time`, IPOPT from {catch['guesses']} initial guesses): "
-             f"**bound 1**, rest to upright at rest, {up['time_s']:.3f} s "
-             f"({up['agreeing']}/{up['guesses']} guesses agree within 1 %); **bound 2**, rest "
+             f"Minimum time with |τ0| ≤ {torque_nm:.4g} N·m and |θ̇0| ≤ "
+             f"{limits.arm_rate_limit_rad_s:g} rad/s (`control_nodes.min_time`, IPOPT): "
+             f"**bound 1**, rest to upright at rest, {bound(up)}; **bound 2**, rest "
              f"to the catch set (|θ1| ≤ {limits.catch_angle_rad:.3f} rad, |θ̇1| ≤ "
              f"{limits.catch_rate_rad_s:g} rad/s, where the supervisor hands over), "
-             f"{catch['time_s']:.3f} s ({catch['agreeing']}/{catch['guesses']}). Each swing-up "
-             "time below is to the first hand-over, so it is compared with bound 2.", "",
+             f"{bound(catch)}. Each swing-up time below is to the first hand-over, so it is "
+             "compared with bound 2.", "",
              "| swing-up | time to hand-over | swing reversals | × bound 2 | peak \\|θ̇0\\| "
              "before | motor work before | step µs p50/p99 | hand-over: peak \\|θ1\\|, "
              "\\|u\\| in 0.5 s |", "|---|---|---|---|---|---|---|---|"]
     for label, name in SWING_UPS.items():
         m = metrics[name]
+        if m.get("run_failed"):
+            lines.append(f"| {label} | run failed: {m['run_failed']} |||||||")
+            continue
         t = m["swing_up_time_s"]
-        ratio = _f(t / catch["time_s"]) if t is not None else "–"
+        ratio = _f(t / catch["time_s"]) if t is not None and catch["time_s"] else "–"
         steps = (f"{_f(m['swing_up_step_us_p50'], 0)}/{_f(m['swing_up_step_us_p99'], 0)}"
                  if label == "NMPC" else "–")
         lines.append(f"| {label} | {_f(t)} s | {m['swings']} | {ratio} | "
@@ -57,7 +70,10 @@ def beyond_section(out: Path, metrics: dict[str, dict]) -> list[str]:
                      f"{_f(m['handover_peak_theta1_rad'])} rad, "
                      f"{_f(m['handover_peak_torque_nm'], 1)} N·m |")
     push = metrics.get("swing_up_nmpc_push_outside")
-    if push is not None:
+    if push is not None and push.get("run_failed"):
+        lines += ["", f"NMPC swing-up after the 6.1 push out of the zone: run failed: "
+                  f"{push['run_failed']}"]
+    elif push is not None:
         lines += ["", f"NMPC swing-up after the 6.1 push out of the zone "
                   f"(`swing_up_nmpc_push_outside`): {push['swing_up_reactivations']} "
                   f"re-activation(s), handed over again {_f(push['swing_up_recatch_s'])} s "
@@ -67,11 +83,11 @@ def beyond_section(out: Path, metrics: dict[str, dict]) -> list[str]:
               "the graph (its diagnostics windows: median of the medians, largest p99). The "
               "fuzzy and energy laws are a few microseconds.", "",
               "![the three swing-ups and the minimum-time trajectories](beyond.png)"]
-    plot_beyond(out, b, out / "beyond.png")
+    plot_beyond(out, b, out / "beyond.png", [n for n in SWING_UPS.values() if n in ran])
     return lines
 
 
-def plot_beyond(out: Path, bounds: dict, path: Path) -> None:
+def plot_beyond(out: Path, bounds: dict, path: Path, runs=tuple(SWING_UPS.values())) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,12 +98,16 @@ def plot_beyond(out: Path, bounds: dict, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(8, 3.6))
     for label, name in SWING_UPS.items():
+        if name not in runs:
+            continue
         run = load_run(out / name / "bag")
         keep = run.t <= 3.0
         ax.plot(run.t[keep], np.abs(wrap_angle(run.z[keep, 1])), lw=1.2, label=label)
     for key, style, label in (("upright", "k--", "minimum time to upright at rest (bound 1)"),
                               ("catch", "k:", "minimum time into the catch set (bound 2)")):
         b = bounds[key]
+        if b["time_s"] is None:
+            continue
         ax.plot(b["t"], np.abs(wrap_angle(np.array(b["theta1"]))), style, lw=1.2, label=label)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("|θ1| (rad), 0 upright")

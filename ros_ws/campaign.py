@@ -1,4 +1,8 @@
-"""``furuta campaign``: every paper scenario, one folder each, and report.md beside the paper."""
+"""``furuta campaign``: every paper scenario, one folder each, and report.md beside the paper.
+
+``--plant`` runs it on another rig: the same scenarios (their pushes scaled to the rig), the
+same controller files (their magnitudes fractions of the rig's limits). A run that fails (a
+node that cannot start on the rig, say) is reported as failed, and the campaign goes on."""
 from __future__ import annotations
 
 import json
@@ -6,9 +10,9 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from interfaces.paths import new_run_dir
+from interfaces.paths import PLANT_FILE, new_run_dir
 from ros_ws.beyond import BEYOND_SCENARIOS, beyond_section
-from ros_ws.launcher import run
+from ros_ws.launcher import LaunchError, run
 from ros_ws.report import write_report
 from ros_ws.scenario import load_scenario
 
@@ -71,7 +75,8 @@ def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
         ("6.1 push out of the zone", "swing-up re-activates and recovers",
          f"{pout['swing_up_reactivations']} re-activation(s), recovered: "
          f"{_fmt(pout['recovered'])}",
-         MATCHES if pout["swing_up_reactivations"] >= 1 and pout["recovered"] else DIFFERS),
+         MATCHES if (pout["swing_up_reactivations"] or 0) >= 1 and pout["recovered"]
+         else DIFFERS),
         (f"6.2 max |e_θ1| after a {push_n} N push, T-NMPC vs LMPC", "1.10 vs 1.55 rad",
          f"{_fmt(tn['max_abs_e_theta1_rad'], 3)} vs {_fmt(lm['max_abs_e_theta1_rad'], 3)} rad",
          _ordering(tn["max_abs_e_theta1_rad"], lm["max_abs_e_theta1_rad"])),
@@ -109,39 +114,88 @@ def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
     ]
 
 
-def _parameters() -> str:
+class RunMetrics(dict):
+    """A run's metrics; a key the run has not (a failed run has none) reads as None."""
+
+    def __missing__(self, key):
+        return None
+
+
+def _rig(p) -> str:
+    if p.motor is None:
+        return f"{p.name} (torque actuator, |τ0| ≤ {p.torque_limit_nm:g} N·m)"
+    m = p.motor
+    return (f"{p.name} (DC motor, ±{m.voltage_limit_v:g} V, R_m = {m.resistance_ohm:g} Ω, "
+            f"k_t = {m.torque_constant_nm_per_a:g} N·m/A, k_m = {m.back_emf_v_s_per_rad:g} "
+            f"V·s/rad: stall torque {p.torque_limit_nm:.4g} N·m, back-EMF damping "
+            f"{p.back_emf_damping_nms:.3g} N·m·s/rad)")
+
+
+def _pushes(out: Path, names) -> str:
+    import yaml
+
+    found = []
+    for name in names:
+        path = out / name / "scenario.yaml"
+        if path.is_file():
+            pushes = yaml.safe_load(path.read_text()).get("pushes") or []
+            found += [f"{name} {p['force_n']:.4g} N" for p in pushes]
+    return ", ".join(found) or "none"
+
+
+def _parameters(plant_file: Path = PLANT_FILE) -> str:
     from control_nodes.lmpc import load_lmpc_design
+    from control_nodes.min_time import swing_up_limits
     from control_nodes.tnmpc import load_tnmpc_config
     from interfaces.plant_params import load_plant_params
 
-    p = load_plant_params()
+    p = load_plant_params(plant_file)
     t = load_tnmpc_config(p)
     lm = load_lmpc_design(p)
-    return (f"Plant: Table 1, physics {p.physics_rate_hz:g} Hz, control {p.control_rate_hz:g} Hz, "
+    swing_nm = swing_up_limits(p)[0]
+    table = "Table 1" if p.name == "paper" else p.source
+    return (f"Rig: {_rig(p)}; {table}, physics {p.physics_rate_hz:g} Hz, control "
+            f"{p.control_rate_hz:g} Hz, "
             f"lockstep computational delay {p.lockstep_command_delay_s * 1e3:g} ms (a command "
             f"acts that long after its samples), "
             f"6.2 push {p.push_force_n} N × {p.push_duration_s} s on the tip, the same for "
             f"both stabilisers: half the smaller of their push margins on the model "
-            f"(`furuta margins`), rounded down to 0.1 N. "
+            f"(`furuta margins --plant {p.name}`), rounded down to its force step. "
             f"T-NMPC: Ts = {t.nmpc.sample_time_s} s, N = {t.nmpc.horizon}, "
-            f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight}, terminal weight "
+            f"Q = {list(t.nmpc.state_weights)}, R = {t.nmpc.input_weight:.4g}, terminal weight "
             f"{t.nmpc.terminal}, terminal set "
-            f"{'maximal admissible' if t.terminal_set else 'none'}, |τ0| ≤ {t.torque_limit_nm} "
-            f"N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, |θ1| ≤ {t.state_limits[1]} rad, "
+            f"{'maximal admissible' if t.terminal_set else 'none'}, |τ0| ≤ "
+            f"{t.torque_limit_nm:.4g} N·m, |θ̇0| ≤ {t.state_limits[2]} rad/s, "
+            f"|θ1| ≤ {t.state_limits[1]} rad, "
             f"|θ̇1| ≤ {t.state_limits[3]} rad/s (the certified region; the supervisor hands back "
             f"beyond it), mass box {list(t.grid.pendulum_mass_scale)}. "
             f"LMPC: Ts = {lm.sample_time_s} s, "
-            f"N = {lm.horizon}, Γ = {lm.gamma}. Swing-up: fuzzy (Table 2 completed), |τ0| ≤ 3 N·m.")
+            f"N = {lm.horizon}, Γ = {lm.gamma:.4g}, K_p = {lm.arm_gain_nm_per_rad:.4g} N·m/rad, "
+            f"K_d = {lm.arm_damping_nms:.4g} N·m·s/rad. Swing-up: fuzzy (Table 2 completed), "
+            f"|τ0| ≤ {swing_nm:.4g} N·m.")
 
 
-def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
-    lines = ["# Campaign report", "",
+def write_campaign_report(out: Path, metrics: dict[str, dict],
+                          plant_file: Path = PLANT_FILE) -> Path:
+    from interfaces.plant_params import load_plant_params
+
+    metrics = {name: RunMetrics(m) for name, m in metrics.items()}
+    rig = load_plant_params(plant_file)
+    title = "# Campaign report" + ("" if rig.name == "paper" else f": rig {rig.name}")
+    lines = [title, "",
              f"Generated {datetime.now(UTC):%Y-%m-%d %H:%M UTC} from the bags in this "
              "folder (`furuta report` recomputes any row).", "",
              "Verdicts: *matches* (within the tolerance stated), *same ordering* (T-NMPC vs "
              "LMPC as in the paper; the paper's push is not given, so absolute values are not "
              "compared), *better than the paper*, *differs* (ours / paper).", "",
+             *([] if rig.name == "paper" else [
+                 f"This campaign ran on the rig `{rig.name}` ({rig.source}), not the paper's: "
+                 "the paper column is the paper's rig, so only orderings, and bounds in degrees, "
+                 "read across; pushes are scaled to the rig (below).", ""]),
+             *[f"**Run failed**: {name}: {m['run_failed']}" for name, m in metrics.items()
+               if m["run_failed"]],
              "| claim | paper | this run | verdict |", "|---|---|---|---|"]
+
     def cell(text) -> str:       # a "|" inside a cell (|θ1|) would split the column
         return str(text).replace("|", "\\|")
 
@@ -155,35 +209,48 @@ def write_campaign_report(out: Path, metrics: dict[str, dict]) -> Path:
     rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]
     lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
            if m.get("sensor_to_command_latency_ms_p99")]
-    lines += ["", f"Lockstep real-time factor: {min(rtf):.2f}–{max(rtf):.2f}. "
-              f"Sensor-to-command latency p99 (measured by the plant): up to {max(lat):.1f} ms.",
-              "", "Parameters: " + _parameters(), "",
+    lines += ["", f"Lockstep real-time factor: {min(rtf, default=0):.2f}–"
+              f"{max(rtf, default=0):.2f}. Sensor-to-command latency p99 (measured by the "
+              f"plant): up to {max(lat, default=0):.1f} ms.",
+              "", "Parameters: " + _parameters(plant_file), "",
+              f"Pushes on this rig: {_pushes(out, metrics)}.", "",
               "| scenario | swing-up s | max e_θ1 rad | max e_θ̇1 rad/s | switches | violations | "
               "solve µs p50/p99 | RTF |", "|---|---|---|---|---|---|---|---|"]
     for name, m in metrics.items():
+        if m["run_failed"]:
+            lines.append(f"| {name} | run failed: {cell(m['run_failed'])} |||||||")
+            continue
         lines.append(f"| [{name}]({name}/figure.png) | {_fmt(m['swing_up_time_s'])} | "
                      f"{_fmt(m['max_abs_e_theta1_rad'], 3)} | "
                      f"{_fmt(m['max_abs_e_dtheta1_rad_s'], 3)} | {m['mode_switches']} | "
                      f"{m['constraint_violations']} | "
                      f"{_fmt(m['solve_time_us_p50'], 0)}/{_fmt(m['solve_time_us_p99'], 0)} | "
                      f"{_fmt(m['real_time_factor'])} |")
-    lines += beyond_section(out, metrics)
+    lines += beyond_section(out, metrics, plant_file)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
 def run_campaign(out: Path | None = None,
-                 scenarios=PAPER_SCENARIOS + BEYOND_SCENARIOS) -> Path:
+                 scenarios=PAPER_SCENARIOS + BEYOND_SCENARIOS,
+                 plant_file: Path = PLANT_FILE) -> Path:
     out = Path(out) if out else new_run_dir("campaign")
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}
     for i, name in enumerate(scenarios, 1):
-        scenario = load_scenario(name)
+        scenario = load_scenario(name, plant_file=plant_file)
         print(f"[{i}/{len(scenarios)}] {name}: {scenario.description}", flush=True)
         start = time.monotonic()
-        result = run(scenario, out / name)
+        try:
+            result = run(scenario, out / name)
+        except LaunchError as exc:
+            if str(exc) == "interrupted":
+                raise
+            metrics[name] = {"run_failed": str(exc)}
+            print(f"      failed: {exc}", flush=True)
+            continue
         metrics[name] = write_report(result.out_dir)
         print(f"      done in {time.monotonic() - start:.0f} s", flush=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    return write_campaign_report(out, metrics)
+    return write_campaign_report(out, metrics, plant_file)

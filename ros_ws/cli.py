@@ -29,6 +29,27 @@ def _plant(args: argparse.Namespace) -> int:
     return plant_node.main(["furuta_plant", *ros_args, *extra])
 
 
+def _rig(args: argparse.Namespace) -> Path:
+    """The plant file of ``--plant NAME_OR_PATH``."""
+    from interfaces.plant_params import rig_file_or_exit
+
+    return rig_file_or_exit(args.plant)
+
+
+def _rig_name(plant_file: str | Path) -> str:
+    from interfaces.plant_params import load_plant_params
+
+    return load_plant_params(plant_file).name
+
+
+def _plant_option(parser: argparse.ArgumentParser) -> None:
+    from interfaces.paths import rig_names
+
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
+                        help=f"the rig: a shipped one ({', '.join(rig_names())}) or a rig file "
+                        "(default paper)")
+
+
 def _check(args: argparse.Namespace) -> int:
     from ros_ws.check import run_check
 
@@ -40,7 +61,14 @@ def _bench(args: argparse.Namespace) -> int:
 
     which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag,
              "soak": soak, "codec": bench_codec}
-    return which[args.which].main(args.extra)
+    extra = args.extra
+    if args.plant != "paper":
+        if args.which not in ("controllers", "graph"):
+            print(f"furuta bench {args.which}: --plant applies to bench controllers and "
+                  "bench graph", file=sys.stderr)
+            return 2
+        extra = [*extra, "--plant", args.plant]
+    return which[args.which].main(extra)
 
 
 def _measurements(args: argparse.Namespace) -> int:
@@ -54,21 +82,24 @@ def _measurements(args: argparse.Namespace) -> int:
 
 
 def _certify(args: argparse.Namespace) -> int:
-    from interfaces.paths import PLANT_FILE, TNMPC_FILE
+    from interfaces.paths import TNMPC_FILE
     from ros_ws.certify import certify
 
     return certify(Path(args.json) if args.json else None,
-                   Path(args.plant_file or PLANT_FILE), Path(args.tnmpc_file or TNMPC_FILE))
+                   Path(args.plant_file) if args.plant_file else _rig(args),
+                   Path(args.tnmpc_file or TNMPC_FILE))
 
 
 def _margins(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.margins import run_margins
 
-    if not (0.0 < args.step <= args.max_force <= 100.0):
+    step, top = args.step, args.max_force
+    if step is not None and not 0.0 < step <= 100.0 or top is not None and not (
+            0.0 < top <= 100.0 and (step is None or step <= top)):
         raise ConfigError("margins: need 0 < --step <= --max-force <= 100 N")
     out = _study_dir(args, "margins")
-    record = run_margins(out, args.max_force, args.step)
+    record = run_margins(out, args.max_force, args.step, plant_file=_rig(args))
     for name, m in record["stabilizers"].items():
         print(f"{name}: largest push survived {m['largest_push_survived_n']} N, within "
               f"constraints {m['largest_push_within_constraints_n']} N")
@@ -87,7 +118,7 @@ def _lmpc_design(args: argparse.Namespace) -> int:
     )
     from interfaces.plant_params import load_plant_params
 
-    plant = load_plant_params()
+    plant = load_plant_params(_rig(args))
     d = load_lmpc_design(plant)
     gains = lmpc_gains(plant, d)
     print(f"{d.structure} LMPC: Ts = {d.sample_time_s} s, N = {d.horizon}, Gamma = {d.gamma}, "
@@ -151,7 +182,8 @@ def _foxglove(args: argparse.Namespace, env: dict):
 
     bridge = subprocess.Popen(
         [sys.executable, "-m", "ros_ws.cli", "foxglove", "--port", str(args.foxglove),
-         "--host", args.foxglove_host], env=configure_environment(env),
+         "--host", args.foxglove_host, "--plant", str(_rig(args))],
+        env=configure_environment(env),
         stdout=subprocess.PIPE, text=True)
     line = bridge.stdout.readline().strip()
     if not line.startswith("foxglove: serving"):
@@ -168,7 +200,7 @@ def _foxglove(args: argparse.Namespace, env: dict):
 def _foxglove_serve(args: argparse.Namespace) -> int:
     from ros_ws.foxglove_bridge import main
 
-    return main(args.host, args.port)
+    return main(args.host, args.port, str(_rig(args)))
 
 
 def _rerun(args: argparse.Namespace) -> int:
@@ -232,7 +264,7 @@ def _run(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from interfaces.ros_env import check_domain_id, private_domain_id
 
-    scenario = load_scenario(args.scenario, seed=args.seed)
+    scenario = load_scenario(args.scenario, seed=args.seed, plant_file=_rig(args))
     network = _network(args)
     env = dict(os.environ)
     shell = env.get("ROS_DOMAIN_ID", "").strip()
@@ -249,7 +281,8 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     env["ROS_DOMAIN_ID"] = str(domain)
-    print(f"{scenario.name}: {scenario.description}", flush=True)
+    print(f"{scenario.name}: {scenario.description} (rig: {_rig_name(scenario.plant_file)})",
+          flush=True)
     print(f"graph on ROS domain {domain}; to attach: ROS_DOMAIN_ID={domain} "
           f"ROS_AUTOMATIC_DISCOVERY_RANGE={network.discovery_range} <command>", flush=True)
     try:
@@ -373,7 +406,7 @@ def _campaign(args: argparse.Namespace) -> int:
     from ros_ws.launcher import LaunchError
 
     try:
-        report = run_campaign(args.out)
+        report = run_campaign(args.out, plant_file=_rig(args))
     except LaunchError as exc:
         print(f"furuta campaign: {exc}", file=sys.stderr)
         return 1
@@ -431,6 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
     fox.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any)")
     fox.add_argument("--host", default="127.0.0.1",
                      help="address to bind (default 127.0.0.1: this machine only)")
+    _plant_option(fox)
     fox.set_defaults(func=_foxglove_serve)
 
     again = sub.add_parser("rerun", help="a bag's sensors through fresh estimator, controller "
@@ -474,10 +508,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--node-prefix", action="append", default=[], metavar="NODE=COMMAND",
                      help="start NODE under COMMAND, e.g. plant='ip netns exec rig'")
     _foxglove_options(run)
+    _plant_option(run)
     run.set_defaults(func=_run)
 
     campaign = sub.add_parser("campaign", help="run every paper scenario and write report.md")
     campaign.add_argument("--out", default=None, help="folder (default bags/campaign-<UTC>)")
+    _plant_option(campaign)
     campaign.set_defaults(func=_campaign)
 
     delays = sub.add_parser("delays", help="the 6.2 test with a command delay of 2 ± 1 ms and "
@@ -525,20 +561,26 @@ def build_parser() -> argparse.ArgumentParser:
                              "exit 1 if it does not hold")
     certify.add_argument("--json", default=None, metavar="FILE",
                          help="write what the certificate rests on (P, vertex models, gains)")
-    certify.add_argument("--plant-file", default=None, help="default: the shipped plant.yaml")
+    certify.add_argument("--plant-file", default=None, help="a rig file (as --plant PATH)")
+    _plant_option(certify)
     certify.add_argument("--tnmpc-file", default=None, help="default: the shipped tnmpc.yaml")
     certify.set_defaults(func=_certify)
 
     margins = sub.add_parser("margins", help="push margins of every stabiliser on the model: "
                              "margins.json and margins.png")
     margins.add_argument("--out", default=None, help="folder (default bags/margins-<UTC>)")
-    margins.add_argument("--max-force", type=float, default=3.0, help="N (default 3)")
-    margins.add_argument("--step", type=float, default=0.1, help="N (default 0.1)")
+    margins.add_argument("--max-force", type=float, default=None,
+                         help="N (default 30 steps)")
+    margins.add_argument("--step", type=float, default=None,
+                         help="N (default: the rig's m1 g / 10 to one digit: 0.1 N on the "
+                         "paper's rig)")
+    _plant_option(margins)
     margins.set_defaults(func=_margins)
 
     lmpc_design = sub.add_parser("lmpc-design", help="the cascade LMPC's closed-loop "
                                  "eigenvalues at its sample time, and why its arm loop has a "
                                  "derivative term")
+    _plant_option(lmpc_design)
     lmpc_design.set_defaults(func=_lmpc_design)
 
     params = sub.add_parser("params", help="every node parameter: default, allowed values, "
@@ -555,6 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
                                          "exit 1 on a missed target (e.g. bench soak --minutes 30)")
     bench.add_argument("which", nargs="?", default="controllers",
                        choices=("controllers", "graph", "bag", "soak", "codec"))
+    _plant_option(bench)
     bench.set_defaults(func=_bench, takes_extra=True)
 
     measurements = sub.add_parser("measurements", help="run the benchmarks and write their "

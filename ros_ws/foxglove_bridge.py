@@ -19,7 +19,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from interfaces.plant_params import load_plant_params
+from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 from interfaces.ros import contract as c
 from ros_ws.bag.recorder import TYPE_NAMES, leads_with_stamp, serialized_stamp_ns
 from ros_ws.bag.tf import TF_TYPE, FrameTree, waiting
@@ -35,7 +35,8 @@ def _never_called(_msg) -> None:
 
 
 class FoxgloveBridge(Node):
-    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, **kwargs) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
+                 plant_file: str | None = None, **kwargs) -> None:
         import foxglove
 
         super().__init__("foxglove", **kwargs)
@@ -58,7 +59,7 @@ class FoxgloveBridge(Node):
                 self._stamped.add(name)
         self.tf = channel(c.TF_NAME, TF_TYPE)
         self.tf_static = channel(c.TF_STATIC_NAME, TF_TYPE)
-        self.frame_tree = FrameTree(load_plant_params())
+        self.frame_tree = FrameTree(load_plant_params(plant_file or DEFAULT_PLANT_FILE))
         self.static_bytes = self.frame_tree.static_message()
         self.description: bytes | None = None
         self.now_ns = 0
@@ -100,13 +101,14 @@ class FoxgloveBridge(Node):
         self.server.stop()
 
 
-def main(host: str = "127.0.0.1", port: int = DEFAULT_PORT) -> int:
+def main(host: str = "127.0.0.1", port: int = DEFAULT_PORT,
+         plant_file: str | None = None) -> int:
     """Serve until SIGINT or SIGTERM."""
     stop = {"flag": False}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
-    bridge = FoxgloveBridge(host, port)
+    bridge = FoxgloveBridge(host, port, plant_file)
     print(f"foxglove: serving ws://{host}:{bridge.port} (open it in Foxglove: Open connection, "
           f"Foxglove WebSocket; layout docs/foxglove-layout.json)", flush=True)
     try:

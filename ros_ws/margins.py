@@ -15,12 +15,14 @@ from control_nodes.analysis.margins import (
     margin_curve,
     mismatch_sweep,
     push_at_fraction,
+    push_step_n,
 )
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.lqr import Lqr
 from control_nodes.reference import ArmOscillation, Reference, Upright
 from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import CertifiedRegion, TubeNmpc, load_tnmpc_config
+from interfaces.paths import PLANT_FILE
 from interfaces.plant_params import load_plant_params
 
 PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
@@ -68,8 +70,13 @@ def plot(margins: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dict:
-    plant = load_plant_params()
+def run_margins(out: Path, max_force_n: float | None = None, step_n: float | None = None,
+                plant_file: Path = PLANT_FILE) -> dict:
+    """Margins of every stabiliser on this rig's model; the forces step by ``step_n`` (default
+    ``push_step_n``) up to ``max_force_n`` (default 30 steps)."""
+    plant = load_plant_params(plant_file)
+    step_n = push_step_n(plant) if step_n is None else step_n
+    max_force_n = 30 * step_n if max_force_n is None else max_force_n
     config = load_tnmpc_config(plant)
     release = SupervisorSettings().release_angle_rad
     release_rate = CertifiedRegion.of(config).release_rate(
@@ -84,7 +91,7 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
                                     release_rate_rad_s=release_rate)
         print(f"{name}: survives pushes up to {result[name]['largest_push_survived_n']} N "
               f"({time.monotonic() - start:.0f} s)", file=sys.stderr, flush=True)
-    push = push_at_fraction(result, PUSH_FRACTION)
+    push = push_at_fraction(result, PUSH_FRACTION, step_n=step_n)
     mismatch = {name: mismatch_sweep(stab, plant, push, float(config.state_limits[2]), release,
                                      release_rate)
                 for name, stab in stabilisers(plant, Upright()).items()}
@@ -96,7 +103,8 @@ def run_margins(out: Path, max_force_n: float = 3.0, step_n: float = 0.1) -> dic
     record = {"stabilizers": result, "mismatch": {"push_n": push, "cases": mismatch},
               "delay_compensation": {"push_n": push, "rows": compensation},
               "rule": f"6.2 push = {PUSH_FRACTION} x the smaller of the T-NMPC's and the "
-                      "LMPC's largest survived push, rounded down to 0.1 N",
+                      f"LMPC's largest survived push, rounded down to {step_n:g} N",
+              "rig": plant.name, "step_n": step_n,
               "push_for_6_2_n": push,
               "noise_half_widths": noise.tolist(), "release_angle_rad": release,
               "release_rate_rad_s": release_rate}

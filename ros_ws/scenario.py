@@ -1,5 +1,9 @@
 """Scenarios (ros_ws/scenarios/*.yaml): initial state, duration, stabiliser, reference, pushes,
-seed; and the per-run parameter file the launcher hands every node (--params-file)."""
+seed; and the per-run parameter file the launcher hands every node (--params-file).
+
+A scenario is loaded for one rig (its plant file, ``paper`` by default): a push written as
+``force_scale`` is that multiple of the rig's ``disturbance.push_force_n`` (the 6.2 push), so
+the same scenario pushes every rig in proportion; ``force_n`` is an absolute force."""
 from __future__ import annotations
 
 import math
@@ -9,8 +13,9 @@ from pathlib import Path
 import yaml
 
 from interfaces.config import ConfigError, Section, load_yaml
-from interfaces.paths import GRAPH_FILE, SCENARIO_DIR
+from interfaces.paths import GRAPH_FILE, PLANT_FILE, SCENARIO_DIR
 from interfaces.ros import contract as c
+from interfaces.units import of_limit
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,7 @@ class Scenario:
     fallback: str | None = None          # a second stabiliser the supervisor falls back to
     faults: FaultSpec = field(default_factory=FaultSpec)
     parameters: dict = field(default_factory=dict)   # node -> {parameter: value}, over graph.yaml
+    plant_file: str = str(PLANT_FILE)    # the rig every node of the run is built for
 
     @property
     def tracking(self) -> bool:
@@ -85,8 +91,13 @@ def resolve(name_or_path: str) -> Path:
     return path
 
 
-def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
+def load_scenario(name_or_path: str, seed: int | None = None,
+                  plant_file: str | Path = PLANT_FILE) -> Scenario:
+    """The scenario for the rig in ``plant_file`` (its pushes in newtons on that rig)."""
+    from interfaces.plant_params import load_plant_params
+
     path = resolve(name_or_path)
+    rig_push_n = load_plant_params(plant_file).push_force_n
     root = Section(load_yaml(path), str(path))
     description = root.raw("description", str)
     duration = root.number("duration_s", 0.01, 3600.0)
@@ -104,8 +115,11 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     pushes = []
     for i, item in enumerate(root.raw("pushes", list)):
         p = Section(item, str(path), f"pushes[{i}].")
-        pushes.append(TipPushSpec(p.number("time_s", 0.0, duration),
-                                  p.number("force_n", -100.0, 100.0),
+        if p.has("force_n") == p.has("force_scale"):
+            raise p.error("force_n", "or 'force_scale' (x the rig's push_force_n): give one")
+        force = (p.number("force_n", -100.0, 100.0) if p.has("force_n")
+                 else of_limit(p.number("force_scale", -1000.0, 1000.0), rig_push_n))
+        pushes.append(TipPushSpec(p.number("time_s", 0.0, duration), force,
                                   p.number("duration_s", 0.001, 10.0)))
         p.finish()
     value = root.integer("seed", 0, 2**31 - 1)
@@ -121,7 +135,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     root.finish()
     return Scenario(path.stem, description, duration, list(z0), stabilizer, reference,
                     pushes, value if seed is None else seed, str(path), fallback, faults,
-                    parameters)
+                    parameters, str(plant_file))
 
 
 def _faults(sec: Section, duration: float) -> FaultSpec:
@@ -164,6 +178,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
 
     def node(name: str) -> dict:
         return params.setdefault(name, {"ros__parameters": {}})["ros__parameters"]
+
+    for name in c.NODE_NAMES:           # every node models the same rig
+        node(name)["plant_file"] = scenario.plant_file
 
     plant = node("plant")
     plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,

@@ -76,7 +76,9 @@ class PlantSimulation:
         self._div_rtk = _divisor(rate, params.rtk.rate_hz)
         self._div_truth = self.steps_per_period
         self.step_index = 0
-        self.applied_torque_nm = 0.0
+        self.applied_torque_nm = 0.0     # the command in force (N·m)
+        self.shaft_torque_nm = 0.0       # what it gives on the shaft (a DC motor: less its
+                                         # back-EMF); the encoder's effort reads it
         self.faults = SensorFaults(faults, seed)
         self.injected_delay = faults.delay_s > 0.0
         delay = faults.delay_s + command_delay_s
@@ -151,7 +153,7 @@ class PlantSimulation:
             out.append(Sample(self.now_ns, TrueState(state.q.copy(), state.dq.copy(),
                                                      np.array([self.applied_torque_nm, 0.0]))))
         if n % self._div_encoder == 0:
-            reading = self.encoder.measure(state.q, self.applied_torque_nm)
+            reading = self.encoder.measure(state.q, self.shaft_torque_nm)
             if self.faults.settings.any:
                 reading = self.faults.apply(reading, self.now_s)
             if reading is not None:
@@ -189,7 +191,9 @@ class PlantSimulation:
         """One physics step with the torque in force; the samples due at its end."""
         theta0 = float(self.physics.state.q[0])
         forces = [p.world_force(theta0) for p in self.pushes if p.active(self.now_s)]
-        state = self.physics.step(self.applied_torque_nm, forces)
+        self.shaft_torque_nm = self.params.shaft_torque_nm(self.applied_torque_nm,
+                                                           float(self.physics.state.dq[0]))
+        state = self.physics.step(self.shaft_torque_nm, forces)
         self.step_index += 1
         return self._samples(state)
 

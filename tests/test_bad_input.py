@@ -57,12 +57,12 @@ def test_bad_plant_file_stops_the_run_before_any_node(tmp_path, ros_domain, case
 
 
 def test_controller_torque_limit_above_the_actuator_is_refused(tmp_path, ros_domain):
-    bad = edited(tmp_path, "tnmpc.yaml", "torque_limit_nm: 10.0", "torque_limit_nm: 12.0")
+    bad = edited(tmp_path, "tnmpc.yaml", "torque_limit_fraction: 1.0", "torque_limit_fraction: 1.2")
     scenario = scenario_file(tmp_path, "s", initial_state=UPRIGHT, duration_s=1.0,
                              parameters={"tnmpc": {"tnmpc_file": str(bad)}})
     line = one_error_line(furuta_run(tmp_path, scenario, ros_domain))
-    assert str(bad) in line and "'constraints.torque_limit_nm' = 12.0 is outside the allowed " \
-        "range (0, 10]" in line, line
+    assert str(bad) in line and "'constraints.torque_limit_fraction' = 1.2 is outside the " \
+        "allowed range (0, 1]" in line, line
 
 
 @pytest.mark.parametrize("values, expected", [

@@ -95,3 +95,38 @@ def test_generalized_force_matches_virtual_work(plant_params):
               - pm.bar_point_world(z, plant_params, d))
         q0, q1 = pm.generalized_force(z, f, plant_params, d)
         assert q0 * dq[0] + q1 * dq[1] == pytest.approx(float(f @ dp), rel=1e-4, abs=1e-12)
+
+
+def driven_trajectories(p, z0, command):
+    """CasADi RK4 (the model: the command, the back-EMF as arm damping) and PyBullet driven by
+    the simulated actuator's shaft torque, both at the physics step, for command(t) in N·m."""
+    dt = 1.0 / p.physics_rate_hz
+    step = pm.casadi_rk4(p, dt)
+    sim = PybulletPlant(p, z0)
+    ref, out = [np.asarray(z0, dtype=float)], [sim.state.z]
+    for k in range(int(round(DURATION_S / dt))):
+        u = command(k * dt)
+        ref.append(np.array(step(ref[-1], u)).ravel())
+        out.append(sim.step(p.shaft_torque_nm(u, float(sim.state.dq[0]))).z)
+    sim.close()
+    return np.array(ref), np.array(out)
+
+
+@pytest.mark.parametrize("name", INITIAL_STATES)
+def test_pybullet_follows_the_casadi_model_on_the_qube(name):
+    """The second rig's DC motor, driven at half its stall torque: the model (command in,
+    back-EMF as damping) and PyBullet (shaft torque k_t (V − k_m θ̇0) / R_m) agree as the paper
+    rig's do."""
+    from interfaces.paths import RIG_DIR
+    from interfaces.plant_params import load_plant_params
+
+    p = load_plant_params(RIG_DIR / "qube_servo2.yaml")
+    amplitude = 0.5 * p.torque_limit_nm
+    ref, sim = driven_trajectories(p, INITIAL_STATES[name],
+                                   lambda t: amplitude * np.sin(2.0 * np.pi * t))
+    dev = np.abs(sim - ref).max(axis=0)
+    print(f"\n{name}: largest |PyBullet - CasADi| on the QUBE over {DURATION_S} s: "
+          f"angles {dev[:2]} rad, rates {dev[2:]} rad/s")
+    assert np.abs(ref[:, 2]).max() > 1.0          # the motor did drive the arm
+    assert dev[0] < ANGLE_TOL_RAD and dev[1] < ANGLE_TOL_RAD
+    assert dev[2] < RATE_TOL_RAD_S and dev[3] < RATE_TOL_RAD_S

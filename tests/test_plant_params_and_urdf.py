@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from interfaces.config import ConfigError
+from interfaces.paths import RIG_DIR, rig_file, rig_names
 from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 from interfaces.urdf import furuta_urdf
 from sim_node.physics import PybulletPlant
@@ -37,8 +38,10 @@ def test_default_file_holds_table_1(plant_params):
     (lambda d: d["arm"].pop("mass_kg"), "missing key 'arm.mass_kg'"),
     (lambda d: d["arm"].update(mass_kg="heavy"), "'arm.mass_kg' must be a number"),
     (lambda d: d["pendulum"].update(mass_kg=-1.0), "'pendulum.mass_kg' = -1.0 is outside"),
-    (lambda d: d["actuator"].update(torque_limit_nm=12.0),
-     "'actuator.torque_limit_nm' = 12.0 is outside the allowed range (0, 10]"),
+    (lambda d: d["actuator"].update(torque_limit_nm=0.0),
+     "'actuator.torque_limit_nm' = 0.0 is outside the allowed range (0, 1000]"),
+    (lambda d: d["actuator"].update(kind="hydraulic"),
+     "'actuator.kind' = 'hydraulic' is not one of torque, dc_motor"),
     (lambda d: d["sensors"]["imu"].update(gyro_noize=1.0), "unknown key 'sensors.imu.gyro_noize'"),
     (lambda d: d["sensors"]["rtk"].update(rate_hz=3.0), "must divide simulation.physics_rate_hz"),
     (lambda d: d["sensors"]["encoder"].update(counts_per_rev=100.5),
@@ -91,3 +94,46 @@ def test_pybullet_loads_the_urdf_inertias(plant_params):
     assert bar_info[0] == pytest.approx(plant_params.pendulum.mass_kg)
     assert bar_info[2][0] == pytest.approx(plant_params.pendulum.inertia_kg_m2)
     sim.close()
+
+
+QUBE_FILE = RIG_DIR / "qube_servo2.yaml"
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("voltage_limit_v", 0.0, "'actuator.voltage_limit_v' = 0.0 is outside the allowed range (0, "),
+    ("resistance_ohm", -8.4, "'actuator.resistance_ohm' = -8.4 is outside the allowed range (0, "),
+    ("torque_constant_nm_per_a", "strong", "'actuator.torque_constant_nm_per_a' must be a number"),
+])
+def test_bad_dc_motor_values_name_the_rig_file_and_key(tmp_path, key, value, message):
+    data = yaml.safe_load(QUBE_FILE.read_text())
+    data["actuator"][key] = value
+    path = tmp_path / "qube.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as err:
+        load_plant_params(path)
+    text = str(err.value)
+    assert message in text and str(path) in text and "\n" not in text, text
+
+
+def test_qube_rig_derives_the_motor_from_its_file():
+    """The QUBE's command limit is its stall torque k_t V / R_m, its back-EMF is arm damping in
+    the model, and the simulated shaft torque is k_t (V − k_m θ̇0) / R_m for V = R_m τ / k_t."""
+    q = load_plant_params(QUBE_FILE)
+    assert q.name == "qube_servo2" and q.actuator_kind == "dc_motor"
+    assert q.torque_limit_nm == pytest.approx(0.042 * 10.0 / 8.4)
+    assert q.arm_damping_nms == pytest.approx(0.0015 + 0.042 * 0.042 / 8.4)
+    volts = q.command_voltage_v(0.03)
+    assert volts == pytest.approx(0.03 * 8.4 / 0.042)
+    assert q.shaft_torque_nm(0.03, 7.0) == pytest.approx(0.042 * (volts - 0.042 * 7.0) / 8.4)
+    assert q.arm_inertia_bar == pytest.approx(0.095 * 0.085**2 / 3 + 0.024 * 0.085**2)
+    assert q.pendulum_inertia_bar == pytest.approx(0.024 * 0.129**2 / 3)
+
+
+def test_rigs_are_found_by_name_or_path(tmp_path):
+    assert rig_file("paper") == DEFAULT_PLANT_FILE and rig_file("qube_servo2") == QUBE_FILE
+    assert "paper" in rig_names() and "qube_servo2" in rig_names()
+    assert rig_file(str(QUBE_FILE)) == QUBE_FILE
+    with pytest.raises(ValueError, match="unknown rig 'qube3' .known: paper, qube_servo2"):
+        rig_file("qube3")
+    with pytest.raises(ValueError, match="rig file not found"):
+        rig_file(str(tmp_path / "none.yaml"))

@@ -112,12 +112,21 @@ def margin_curve(stab: Stabiliser, plant: PlantParams, *, max_force_n: float = 3
             "curve": curve}
 
 
-def push_at_fraction(margins: dict, fraction: float, compared=("tnmpc", "lmpc")) -> float:
+def push_step_n(plant: PlantParams) -> float:
+    """The margin curves' force step on this rig: m1 g / 10 to one significant digit (0.1 N on
+    the paper's rig)."""
+    weight = plant.pendulum.mass_kg * plant.gravity_m_s2 / 10.0
+    digit = 10.0 ** math.floor(math.log10(weight))
+    return round(digit * round(weight / digit), 12)
+
+
+def push_at_fraction(margins: dict, fraction: float, compared=("tnmpc", "lmpc"),
+                     step_n: float = 0.1) -> float:
     """The push the 6.2 comparison uses: ``fraction`` of the smaller of the compared
-    stabilisers' largest survived pushes (a rule that favours neither), rounded down to
-    0.1 N."""
+    stabilisers' largest survived pushes (a rule that favours neither), rounded down to the
+    curves' force step (0.1 N on the paper's rig)."""
     smaller = min(margins[name]["largest_push_survived_n"] for name in compared)
-    return math.floor(10 * fraction * smaller + 1e-9) / 10
+    return round(math.floor(fraction * smaller / step_n + 1e-9) * step_n, 12)
 
 
 MISMATCH_CASES = (

@@ -27,7 +27,7 @@ from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.rti import NominalRti, build_rti_functions
 from control_nodes.swing_up import load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
-from interfaces.plant_params import load_plant_params
+from interfaces.plant_params import load_plant_params, rig_file_or_exit
 from ros_ws.bench.verdict import verdict
 
 DURATION_S = 3.0
@@ -215,9 +215,11 @@ def row(name: str, s: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--horizons", type=int, nargs="+", default=[20, 40])
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
+                        help="the rig (default paper)")
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
-    plant = load_plant_params()
+    plant = load_plant_params(rig_file_or_exit(args.plant))
     print("Controller step times on this machine, µs (closed loop on the model, Ts = 10 ms)\n")
     print("| step                                   |    median |       p99 |       max |")
     print("|----------------------------------------|-----------|-----------|-----------|")

@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from interfaces.plant_params import rig_file_or_exit
 from ros_ws.bench.verdict import verdict
 from ros_ws.launcher import REALTIME_PRIORITY, run
 from ros_ws.report import write_report
@@ -70,8 +71,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="furuta bench graph", description=__doc__.splitlines()[0])
     parser.add_argument("--json", metavar="FILE", default=None,
                         help="also write the numbers as JSON to FILE")
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
+                        help="the rig (default paper)")
     args = parser.parse_args(argv)
-    scenario = load_scenario("stabilize_tnmpc")
+    scenario = load_scenario("stabilize_tnmpc", plant_file=rig_file_or_exit(args.plant))
     rows, failures, timelines = [], [], []
     runs = (("lockstep", False, 0), ("real time", True, REALTIME_PRIORITY),
             ("real time, normal priority (baseline)", True, 0))

@@ -14,7 +14,7 @@ lmpc:
   structure: two_output
   sample_time_s: 0.04
   horizon: 10
-  gamma: 0.8
+  gamma_normalised: 80.0          # Γ on (Δu / u_max)^2: the paper's 0.8 per (N*m)^2 on its rig
   output_units: deg
   output_weights: [0.3, 1.0]
-  torque_limit_nm: 10.0
+  torque_limit_fraction: 1.0      # of the rig's u_max

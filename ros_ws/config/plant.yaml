@@ -4,26 +4,35 @@
 # the disturbance defaults. interfaces.plant_params loads and validates this file; the URDF that
 # PyBullet loads, the CasADi and numpy models and every controller are built from it.
 #
+# Every rig file has this layout (rigs/qube_servo2.yaml is a second rig); `--plant NAME_OR_PATH`
+# selects one, `paper` is this file.
+#
 # Angles: theta0 is the arm angle about +z (counter-clockwise seen from above, REP 103);
 # theta1 is the pendulum angle, 0 upright, +-pi hanging, positive when the bar tips towards the
 # direction of increasing theta0.
 
+name: paper
 arm:
   mass_kg: 0.08                   # m0
   inertia_kg_m2: 3.127e-2         # J0, about the arm's centre of mass, vertical axis
   length_m: 0.15                  # l0, arm pivot to pendulum joint
   com_m: 0.1                      # r0, arm pivot to the arm's centre of mass
   viscous_friction_nms: 0.0475    # d0, N*m*s/rad
+  rate_limit_rad_s: 15.0          # the arm's operating range |dtheta0| (ours: Table 1 has none)
 pendulum:
   mass_kg: 0.098                  # m1
   inertia_kg_m2: 2.619e-3         # J1, about the bar's centre of mass, perpendicular to the bar
   length_m: 0.215                 # l1, joint to tip
   com_m: 0.148                    # r1, joint to the bar's centre of mass
   viscous_friction_nms: 0.00128   # d1, N*m*s/rad
+  rate_limit_rad_s: 15.0          # the bar's operating range |dtheta1|: Table 2's e_dtheta1
+                                  # domain [-15, 15] rad/s
 gravity_m_s2: 9.8
 pivot_height_m: 0.25              # height of the arm above the world origin (geometry only)
 
 actuator:
+  kind: torque                    # torque (this rig) or dc_motor (voltage-driven: see
+                                  # interfaces/plant_params.py and rigs/qube_servo2.yaml)
   torque_limit_nm: 10.0           # |tau0| <= 10 N*m (Table 1)
   command_timeout_s: 0.05         # the actuator's own watchdog: zero torque without a fresh command
 

@@ -1,4 +1,8 @@
 # Swing-up controllers. Read by control_nodes.swing_up and control_nodes.nmpc_swing_up.
+# Magnitudes are fractions of the rig file's limits (u_max = actuator.torque_limit_nm or a DC
+# motor's stall torque; arm.rate_limit_rad_s; pendulum.rate_limit_rad_s) and energies are in
+# units of the bar's m1 g r1 (0.1421 J on the paper's rig), so one file serves every rig; the
+# paper's rig values are in the comments.
 #
 # Fuzzy swing-up (paper section 3, Table 2): a zero-order Takagi-Sugeno controller.
 #   Inputs are errors to the upright reference (reference minus measurement, as the paper says):
@@ -25,19 +29,20 @@
 # Not in the paper: arm_rate_gain_nms adds  -k * dtheta0  to the table's torque (then the limit).
 # Table 2 has no arm input, and without it the arm spins up to 10-19 rad/s while pumping, faster
 # than any stabiliser here can catch the bar from (tests/test_controllers.py). With k = 0.1 the
-# bar is caught at ~2 s with the arm under 5 rad/s.
+# bar is caught at ~2 s with the arm under 5 rad/s (k = arm_rate_gain_fraction x u_max / arm rate
+# limit = 0.1 N*m*s/rad on the paper's rig).
 # Also not in the paper: energy_guard_j. Table 2 has nothing for a bar spinning over the top
 # after a hard push, and the table keeps pumping there; when the bar's energy exceeds the upright
 # energy by this much, the graph's swing-up brakes with the energy law below instead.
 fuzzy:
-  torque_limit_nm: 3.0
-  arm_rate_gain_nms: 0.1
-  energy_guard_j: 0.03
+  torque_limit_fraction: 0.3     # 3 N*m on the paper's rig
+  arm_rate_gain_fraction: 0.15
+  energy_guard_of_mgr: 0.211      # 0.03 J
   angle_error_domain_rad: [0.5235987755982988, 5.759586531581287]
   angle_error_sets: [NA, ND, NS, Z, PS, PD, PA]
-  rate_error_domain_rad_s: [-15.0, 15.0]
+  rate_error_domain_fraction: [-1.0, 1.0]   # [-15, 15] rad/s (Table 2's)
   rate_error_sets: [N, Z, P]
-  output_sets_nm: {NB: -3.0, N: -2.0, NS: -1.0, Z: 0.0, PS: 1.0, P: 2.0, PB: 3.0}
+  output_sets_fraction: {NB: -0.3, N: -0.2, NS: -0.1, Z: 0.0, PS: 0.1, P: 0.2, PB: 0.3}   # x u_max
   rules:
     #   NA   ND  NS   Z    PS   PD  PA
     P: [NS,  Z,  NB,  N,   NB,  NS, Z]
@@ -56,25 +61,25 @@ fuzzy:
 #   E = 1/2 J1bar dtheta1^2 + m1 g r1 (cos(theta1) - 1)   (0 upright at rest)
 #   tau0 = sat( k_energy (E_ref - E) sign(-dtheta1 cos(theta1)) - k_arm_rate dtheta0 )
 energy:
-  torque_limit_nm: 3.0
-  gain_nm_per_j: 40.0
-  energy_ref_j: 0.0
-  arm_rate_gain_nms: 0.0
-  kick_nm: 1.0                  # applied when the bar hangs still (no swing to pump yet)
+  torque_limit_fraction: 0.3
+  gain_of_limit_per_mgr: 0.5686   # k = this x u_max / (m1 g r1): 40 N*m/J on the paper's rig
+  energy_ref_of_mgr: 0.0
+  arm_rate_gain_fraction: 0.0
+  kick_fraction: 0.1            # applied when the bar hangs still (no swing to pump yet)
 
 # NMPC swing-up (not in the paper; control_nodes.nmpc_swing_up): a tracking NMPC by RTI around
 # the minimum-time plan from rest to upright (control_nodes.min_time), sampled at the control
 # period. The plan uses plan_torque_fraction of the limit, so the tracking law keeps torque to
 # correct with (noise, +-10 % pendulum mass); the limit is a hard bound of every QP.
 nmpc:
-  torque_limit_nm: 3.0              # the paper's swing-up limit
+  torque_limit_fraction: 0.3        # the paper's swing-up limit (3 N*m)
   plan_torque_fraction: 0.9
-  arm_rate_limit_rad_s: 14.0        # soft bound on the predicted |dtheta0| (and the plan's):
-                                    # 1 rad/s under the stabiliser's 15 for the noise
+  arm_rate_margin_rad_s: 1.0        # soft bound on the predicted |dtheta0| (and the plan's):
+                                    # this under the rig's arm rate limit, for the noise
   horizon: 25                       # 0.25 s
   integrator_substeps: 2
   state_weights: [2.0, 60.0, 0.2, 2.0]    # Q on the error to the plan
-  input_weight: 0.05
+  input_weight: 5.0                 # on (u / u_max)^2
   slack_weight_linear: 1000.0
   slack_weight_quadratic: 10000.0
   funnel: 1.0                       # d^2 = dtheta1^2 + w_a ddtheta0^2 + w_p ddtheta1^2 above

@@ -33,11 +33,12 @@ def _node(params: dict, name: str) -> dict:
     return (params.get(name) or {}).get("ros__parameters") or {}
 
 
-def run_limits(run_dir: Path) -> RunLimits:
-    """The limits of the run in ``run_dir`` (its params.yaml; the defaults where it has none)."""
+def run_limits(run_dir: Path, plant_file: str | Path = DEFAULT_PLANT_FILE) -> RunLimits:
+    """The limits of the run in ``run_dir`` (its params.yaml; the defaults, on the rig of
+    ``plant_file``, where it has none)."""
     path = Path(run_dir) / "params.yaml"
     params = yaml.safe_load(path.read_text()) if path.is_file() else {}
-    plant = load_plant_params(_node(params, "plant").get("plant_file", DEFAULT_PLANT_FILE))
+    plant = load_plant_params(_node(params, "plant").get("plant_file", plant_file))
     tnmpc = load_tnmpc_config(plant, _node(params, "tnmpc").get("tnmpc_file",
                                                                 DEFAULT_TNMPC_FILE))
     fields = {f.name for f in dataclasses.fields(SupervisorSettings)}

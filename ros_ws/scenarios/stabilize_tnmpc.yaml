@@ -4,5 +4,5 @@ initial_state: [0.0, 0.0, 0.0, 0.0]
 stabilizer: tnmpc
 reference: {type: upright}
 pushes:
-  - {time_s: 5.0, force_n: 0.6, duration_s: 0.1}    # plant.yaml: disturbance.push_force_n
+  - {time_s: 5.0, force_scale: 1.0, duration_s: 0.1}    # x the rig's disturbance.push_force_n
 seed: 4

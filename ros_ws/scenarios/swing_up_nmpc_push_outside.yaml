@@ -4,7 +4,7 @@ initial_state: [0.0, -3.141592653589793, 0.0, 0.0]
 stabilizer: tnmpc
 reference: {type: upright}
 pushes:
-  - {time_s: 8.0, force_n: 3.0, duration_s: 0.1}
+  - {time_s: 8.0, force_scale: 5.0, duration_s: 0.1}    # 3 N on the paper's rig
 seed: 3
 parameters:
   swing_up: {controller: nmpc}

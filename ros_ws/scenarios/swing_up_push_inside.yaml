@@ -4,5 +4,5 @@ initial_state: [0.0, -3.141592653589793, 0.0, 0.0]
 stabilizer: tnmpc
 reference: {type: upright}
 pushes:
-  - {time_s: 30.0, force_n: 0.4, duration_s: 0.1}
+  - {time_s: 30.0, force_scale: 0.6667, duration_s: 0.1}    # 0.4 N on the paper's rig
 seed: 2

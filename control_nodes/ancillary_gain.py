@@ -169,7 +169,7 @@ class AncillaryGain:
 
 
 def _cache_key(vertices, grid: SchedulingGrid, q, r, input_budget_nm, margin) -> str:
-    h = hashlib.sha256(b"grid-all-pairs-v1")
+    h = hashlib.sha256(b"grid-all-pairs-v2")
     for a, b in vertices:
         h.update(np.round(a, 12).tobytes())
         h.update(np.round(b, 12).tobytes())
@@ -181,9 +181,17 @@ def _cache_key(vertices, grid: SchedulingGrid, q, r, input_budget_nm, margin) ->
 def solve_lmi(vertices, grid: SchedulingGrid, q: np.ndarray, r: np.ndarray,
               input_budget_nm: float, design_margin: float) -> tuple[np.ndarray, np.ndarray]:
     """max trace(W) s.t. (17) for every certified pair and the input LMI for every grid gain;
-    P = W⁻¹, κ_j = Y_j W⁻¹."""
+    P = W⁻¹, κ_j = Y_j W⁻¹.
+
+    Solved in the input scaled by the budget (ũ = u / budget: B̃ = B budget, R̃ = R budget²,
+    |K̃ e| ≤ 1, K = budget K̃), the same problem, so a rig whose inputs are small numbers (a
+    0.05 N·m motor) is as well conditioned as one of 10 N·m."""
     import cvxpy as cp
 
+    scale = float(input_budget_nm)
+    vertices = [(a, b * scale) for a, b in vertices]
+    r = r * scale**2
+    input_budget_nm = 1.0
     n, m = vertices[0][1].shape
     w = cp.Variable((n, n), symmetric=True)
     ys = [cp.Variable((m, n)) for _ in grid.pendulum_angle_rad]
@@ -210,7 +218,7 @@ def solve_lmi(vertices, grid: SchedulingGrid, q: np.ndarray, r: np.ndarray,
         raise RuntimeError(f"the ancillary-gain LMI is {problem.status}: widen the weights, "
                            "refine or shorten the scheduling grid, or shrink the mass box")
     p = np.linalg.inv(w.value)
-    gains = np.array([(y.value @ p).ravel() for y in ys])
+    gains = scale * np.array([(y.value @ p).ravel() for y in ys])
     return 0.5 * (p + p.T), gains
 
 

@@ -202,8 +202,13 @@ def plan_swing_up(plant: PlantParams, sample_time_s: float, substeps: int,
     if use_cache and path.is_file():
         data = np.load(path)
         return SwingUpPlan(sample_time_s, data["z"], data["u"])
-    bound = solve_min_time(plant, torque_limit_nm=torque_limit_nm,
-                           arm_rate_limit_rad_s=arm_rate_limit_rad_s, durations_s=(1.0,))
+    try:
+        bound = solve_min_time(plant, torque_limit_nm=torque_limit_nm,
+                               arm_rate_limit_rad_s=arm_rate_limit_rad_s, durations_s=(1.0,))
+    except RuntimeError as exc:
+        raise RuntimeError(f"no swing-up plan on the rig '{plant.name}' within |tau0| <= "
+                           f"{torque_limit_nm:.4g} N*m, |dtheta0| <= {arm_rate_limit_rad_s:g} "
+                           f"rad/s: {exc}") from None
     first = max(2, math.ceil(bound.time_s / sample_time_s - 1e-9))
     for samples in range(first, first + 20):
         got = _plan_fixed(plant, sample_time_s, substeps, samples, torque_limit_nm,

@@ -18,15 +18,21 @@ from control_nodes.certificate import applied_gain_margins, check
 from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.config import ConfigError
+from interfaces.paths import rig_file
 
 
-@pytest.fixture(scope="module")
-def record(tmp_path_factory):
+@pytest.fixture(scope="module", params=["paper", "qube_servo2"])
+def record(tmp_path_factory, request):
+    """The certificate of each shipped rig: the same checks hold for the second rig's LMI and
+    tube, built from its file alone."""
     path = tmp_path_factory.mktemp("cert") / "certificate.json"
-    done = subprocess.run([sys.executable, "-m", "ros_ws.cli", "certify", "--json", str(path)],
+    done = subprocess.run([sys.executable, "-m", "ros_ws.cli", "certify", "--json", str(path),
+                           "--plant", request.param],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
-    return json.loads(path.read_text())
+    data = json.loads(path.read_text())
+    data["_plant_file"] = str(rig_file(request.param))     # (not in the file: the test's note)
+    return data
 
 
 def test_condition_15_holds_for_every_applied_gain(record):
@@ -81,9 +87,11 @@ def test_a_wider_catch_zone_than_the_certificate_covers_is_refused(record, ros_c
     beyond = region["theta1_abs_rad"][1] + 0.05
     with pytest.raises(ConfigError, match="must not exceed the certified"):
         SupervisorNode(context=ros_context, parameter_overrides=[
+            Parameter("plant_file", value=record["_plant_file"]),
             Parameter("release_angle_rad", value=beyond)])
     with pytest.raises(ConfigError, match="release rate"):
         SupervisorNode(context=ros_context, parameter_overrides=[
+            Parameter("plant_file", value=record["_plant_file"]),
             Parameter("release_rate_rad_s", value=region["dtheta1_abs_rad_s"][1] + 1.0)])
 
 

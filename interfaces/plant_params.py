@@ -26,8 +26,9 @@ DEFAULT_PLANT_FILE = PLANT_FILE
 @dataclass(frozen=True)
 class PlantFileSetting:
     """The parameter every node that models the rig takes: which plant file it reads."""
-    plant_file: str = setting(str(PLANT_FILE), "the rig's parameter file (the single source of "
-                              "truth for the URDF, the models and every controller)")
+    plant_file: str = setting("paper", "the rig: a shipped rig's name (paper, qube_servo2) or "
+                              "its parameter file (the single source of truth for the URDF, "
+                              "the models and every controller)")
 
 
 @dataclass(frozen=True)
@@ -235,7 +236,10 @@ def _integer_divisor(source: str, name: str, rate: float, physics: float) -> Non
 
 
 def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
-    """Load and validate plant.yaml; raises ConfigError (file, key, allowed range) on bad input."""
+    """Load and validate a rig file, given by path or by a shipped rig's name (``paper``,
+    ``qube_servo2``); raises ConfigError (file, key, allowed range) on bad input."""
+    if Path(path).suffix not in (".yaml", ".yml"):
+        path = rig_file_or_exit(str(path))
     source = str(path)
     root = Section(load_yaml(path), source)
     arm, pend = root.section("arm"), root.section("pendulum")

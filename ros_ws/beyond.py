@@ -87,7 +87,7 @@ def beyond_section(out: Path, metrics: dict[str, dict], plant_file=None) -> list
     return lines
 
 
-def plot_beyond(out: Path, bounds: dict, path: Path, runs=tuple(SWING_UPS.values())) -> None:
+def plot_beyond(out: Path, bounds: dict, path: Path, runs=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,7 +98,7 @@ def plot_beyond(out: Path, bounds: dict, path: Path, runs=tuple(SWING_UPS.values
 
     fig, ax = plt.subplots(figsize=(8, 3.6))
     for label, name in SWING_UPS.items():
-        if name not in runs:
+        if runs is not None and name not in runs:
             continue
         run = load_run(out / name / "bag")
         keep = run.t <= 3.0

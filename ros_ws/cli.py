@@ -29,11 +29,13 @@ def _plant(args: argparse.Namespace) -> int:
     return plant_node.main(["furuta_plant", *ros_args, *extra])
 
 
-def _rig(args: argparse.Namespace) -> Path:
-    """The plant file of ``--plant NAME_OR_PATH``."""
+def _rig(args: argparse.Namespace) -> str:
+    """``--plant NAME_OR_PATH``, checked: a shipped rig's name as it is (a run's params.yaml
+    then names the rig, not a path on this machine), a rig file as its path."""
     from interfaces.plant_params import rig_file_or_exit
 
-    return rig_file_or_exit(args.plant)
+    rig_file_or_exit(args.plant)
+    return args.plant
 
 
 def _rig_name(plant_file: str | Path) -> str:
@@ -82,11 +84,11 @@ def _measurements(args: argparse.Namespace) -> int:
 
 
 def _certify(args: argparse.Namespace) -> int:
-    from interfaces.paths import TNMPC_FILE
+    from interfaces.paths import TNMPC_FILE, rig_file
     from ros_ws.certify import certify
 
     return certify(Path(args.json) if args.json else None,
-                   Path(args.plant_file) if args.plant_file else _rig(args),
+                   Path(args.plant_file) if args.plant_file else Path(rig_file(_rig(args))),
                    Path(args.tnmpc_file or TNMPC_FILE))
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import yaml
 
 from interfaces.config import ConfigError, Section, load_yaml
-from interfaces.paths import GRAPH_FILE, PLANT_FILE, SCENARIO_DIR
+from interfaces.paths import GRAPH_FILE, SCENARIO_DIR
 from interfaces.ros import contract as c
 from interfaces.units import of_limit
 
@@ -60,7 +60,7 @@ class Scenario:
     fallback: str | None = None          # a second stabiliser the supervisor falls back to
     faults: FaultSpec = field(default_factory=FaultSpec)
     parameters: dict = field(default_factory=dict)   # node -> {parameter: value}, over graph.yaml
-    plant_file: str = str(PLANT_FILE)    # the rig every node of the run is built for
+    plant_file: str = "paper"            # the rig every node is built for: name or rig file
 
     @property
     def tracking(self) -> bool:
@@ -92,7 +92,7 @@ def resolve(name_or_path: str) -> Path:
 
 
 def load_scenario(name_or_path: str, seed: int | None = None,
-                  plant_file: str | Path = PLANT_FILE) -> Scenario:
+                  plant_file: str | Path = "paper") -> Scenario:
     """The scenario for the rig in ``plant_file`` (its pushes in newtons on that rig)."""
     from interfaces.plant_params import load_plant_params
 

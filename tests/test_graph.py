@@ -38,12 +38,14 @@ def scenario_file(tmp_path: Path, name: str, **fields) -> str:
     return str(path)
 
 
-def run_scenario(tmp_path: Path, name: str, realtime: bool = False, **fields) -> dict:
+def run_scenario(tmp_path: Path, name: str, realtime: bool = False, plant_file=None,
+                 **fields) -> dict:
     """One graph run and its metrics. Every T-NMPC run here (the campaign's T-NMPC scenarios,
     shortened) checks that the T-NMPC's torque never needed its final clip to the actuator
     limit (its own count, from its diagnostics in the bag): u = ū + sat_V(K e) stayed inside
     the limit by the tube's budget, as the certificate says, in every scenario."""
-    scenario = load_scenario(scenario_file(tmp_path, name, **fields))
+    rig = {} if plant_file is None else {"plant_file": plant_file}
+    scenario = load_scenario(scenario_file(tmp_path, name, **fields), **rig)
     result = run(scenario, tmp_path / f"run_{name}", progress=False, realtime=realtime)
     metrics = write_report(result.out_dir)
     assert metrics["bag_complete"], metrics
@@ -108,6 +110,30 @@ def test_both_stabilisers_ride_out_the_campaign_push(tmp_path):
           f" / {base['max_abs_e_dtheta1_rad_s']:.3f}")
     assert ours["recovered"] and base["recovered"]
     assert ours["constraint_violations"] == 0 and ours["torque_requests_over_limit"] == 0
+
+
+def test_the_second_rig_balances_and_rides_out_its_push_in_the_graph(tmp_path):
+    """The QUBE-Servo 2, from its rig file alone (DC motor, its own LMI, tube and gains): both
+    stabilisers in the graph catch it from 0.1 rad and ride out its 6.2 push (the scenario's
+    force_scale x its push_force_n), the T-NMPC within every constraint."""
+    from interfaces.paths import RIG_DIR
+    from interfaces.plant_params import load_plant_params
+
+    qube = RIG_DIR / "qube_servo2.yaml"
+    push = [{"time_s": 3.0, "force_scale": 1.0, "duration_s": 0.1}]
+    start = [0.0, 0.1, 0.0, 0.0]
+    ours = run_scenario(tmp_path, "qube_tn", plant_file=qube, duration_s=6.0,
+                        initial_state=start, pushes=push)
+    base = run_scenario(tmp_path, "qube_lm", plant_file=qube, duration_s=6.0,
+                        initial_state=start, pushes=push, stabilizer="lmpc")
+    print(f"\nQUBE 6.2 ({ours['push_force_n']} N): T-NMPC {ours['max_abs_e_theta1_rad']:.3f} "
+          f"rad, LMPC {base['max_abs_e_theta1_rad']:.3f} rad")
+    assert ours["push_force_n"] == load_plant_params(qube).push_force_n
+    assert ours["recovered"] and base["recovered"]
+    assert ours["constraint_violations"] == 0 and ours["mode_switches"] == 1
+    params = yaml.safe_load((tmp_path / "run_qube_tn" / "params.yaml").read_text())
+    assert all(section["ros__parameters"]["plant_file"] == str(qube)
+               for section in params.values())
 
 
 # lockstep models the graph's computational delay (plant.yaml), so a real-time run of the same

@@ -1,5 +1,6 @@
 plant:
   ros__parameters:
+    plant_file: paper
     initial_state:
     - 0.0
     - -3.141592653589793
@@ -15,19 +16,25 @@ plant:
     command_delay_s: 0.0
     command_jitter_s: 0.0
 estimator:
-  ros__parameters: {}
+  ros__parameters:
+    plant_file: paper
 swing_up:
-  ros__parameters: {}
+  ros__parameters:
+    plant_file: paper
 tnmpc:
   ros__parameters:
+    plant_file: paper
     reference: upright
 lmpc:
   ros__parameters:
+    plant_file: paper
     reference: upright
 supervisor:
   ros__parameters:
+    plant_file: paper
     stabilizer: tnmpc
 recorder:
   ros__parameters:
-    output: bags/reference/bag
+    plant_file: paper
+    output: /tmp/q/ref/bag
     sim_time: true

@@ -22,3 +22,4 @@ faults:
   command_jitter_ms: 0.0
   kills: []
 parameters: {}
+plant_file: paper

@@ -1,0 +1,105 @@
+"""Every controller is built from the rig file: its magnitudes follow the rig's limits, and the
+second rig's swing-up limit is the rig's own, measured."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from control_nodes.analysis.closed_loop import simulate_closed_loop
+from control_nodes.lmpc import load_lmpc_design
+from control_nodes.min_time import swing_up_limits
+from control_nodes.nmpc_swing_up import load_nmpc_swing_up_config
+from control_nodes.swing_up import load_swing_up_laws
+from control_nodes.tnmpc import load_tnmpc_config
+from interfaces.paths import RIG_DIR, SWING_UP_FILE
+from interfaces.plant_params import load_plant_params
+
+QUBE_FILE = RIG_DIR / "qube_servo2.yaml"
+
+
+def magnitudes(p) -> dict[str, float]:
+    """Every torque and rate magnitude the controller files give on rig p."""
+    t = load_tnmpc_config(p)
+    lm = load_lmpc_design(p)
+    fuzzy, energy, guarded = load_swing_up_laws(p)
+    nmpc = load_nmpc_swing_up_config(p, SWING_UP_FILE)
+    return {
+        "tnmpc torque": t.torque_limit_nm, "tnmpc budget": t.input_budget_nm,
+        "tnmpc reserve": t.input_reserve_nm, "tnmpc arm rate": float(t.state_limits[2]),
+        "tnmpc pendulum rate": t.pendulum_rate_bound_rad_s,
+        "tnmpc R": t.nmpc.input_weight, "lqr R": float(t.r_lqr[0, 0]),
+        "lmpc torque": lm.torque_limit_nm, "lmpc K_p": lm.arm_gain_nm_per_rad,
+        "lmpc K_d": lm.arm_damping_nms, "lmpc gamma": lm.gamma,
+        "fuzzy torque": fuzzy.table.torque_limit_nm,
+        "fuzzy outputs": float(np.abs(fuzzy.table.consequents_nm).max()),
+        "fuzzy rate domain": float(fuzzy.table.rate_centres_rad_s[-1]),
+        "fuzzy arm gain": fuzzy.table.arm_rate_gain_nms,
+        "energy torque": energy.torque_limit_nm, "energy kick": energy.kick_nm,
+        "energy gain": energy.gain_nm_per_j, "energy guard": guarded.energy_guard_j,
+        "nmpc torque": nmpc.torque_limit_nm, "nmpc arm rate": nmpc.arm_rate_limit_rad_s,
+        "bound torque": swing_up_limits(p)[0], "bound arm rate": swing_up_limits(p)[1],
+    }
+
+
+@pytest.mark.parametrize("rig", [None, QUBE_FILE], ids=["paper", "qube_servo2"])
+def test_every_controller_magnitude_follows_the_rig_file(rig):
+    """Doubling the rig's command limit doubles every torque magnitude (and quarters the input
+    weights); doubling its rate limits doubles every rate bound: nothing is written for one
+    rig in the controller files."""
+    p = load_plant_params() if rig is None else load_plant_params(rig)
+    base = magnitudes(p)
+    stronger = replace(p, torque_limit_nm=2 * p.torque_limit_nm)
+    faster = replace(p, arm_rate_limit_rad_s=2 * p.arm_rate_limit_rad_s,
+                     pendulum_rate_limit_rad_s=2 * p.pendulum_rate_limit_rad_s)
+    torque = magnitudes(stronger)
+    rates = magnitudes(faster)
+    for key in ("tnmpc torque", "tnmpc budget", "tnmpc reserve", "lmpc torque", "lmpc K_p",
+                "lmpc K_d", "fuzzy torque", "fuzzy outputs", "energy torque", "energy kick",
+                "energy gain", "nmpc torque", "bound torque"):
+        assert torque[key] == pytest.approx(2 * base[key]), key
+    for key in ("tnmpc R", "lqr R", "lmpc gamma"):
+        assert torque[key] == pytest.approx(base[key] / 4), key
+    for key in ("tnmpc arm rate", "tnmpc pendulum rate", "fuzzy rate domain", "bound arm rate"):
+        assert rates[key] == pytest.approx(2 * base[key]), key
+    assert rates["nmpc arm rate"] == pytest.approx(base["nmpc arm rate"]
+                                                   + p.arm_rate_limit_rad_s)
+    assert rates["fuzzy arm gain"] == pytest.approx(base["fuzzy arm gain"] / 2)
+
+
+def test_the_paper_rig_keeps_its_published_values():
+    m = magnitudes(load_plant_params())
+    assert (m["tnmpc torque"], m["tnmpc budget"], m["tnmpc arm rate"],
+            m["tnmpc pendulum rate"]) == (10.0, 2.0, 15.0, 6.0)
+    assert (m["lmpc K_p"], m["lmpc K_d"], m["lmpc gamma"]) == (-1.0, -0.3, 0.8)
+    assert (m["fuzzy torque"], m["fuzzy outputs"], m["fuzzy rate domain"]) == (3.0, 3.0, 15.0)
+    assert m["fuzzy arm gain"] == pytest.approx(0.1) and m["nmpc arm rate"] == 14.0
+    assert m["energy gain"] == pytest.approx(40.0, rel=1e-3)
+
+
+def pumped_closest_to_upright_rad(p, duration_s: float = 6.0) -> float:
+    """The phase-optimal energy pump at the rig's full command, bang-bang:
+    u = u_max sgn(−θ̇1 cos θ1), from just off hanging; the smallest |θ1| it reaches."""
+    u_max = p.torque_limit_nm
+
+    def pump(t, z):
+        drive = -z[3] * math.cos(z[1])
+        return u_max * (math.copysign(1.0, drive) if abs(drive) > 1e-3 else 1.0)
+
+    traj = simulate_closed_loop(pump, p, [0.0, -math.pi + 0.01, 0.0, 0.0], duration_s, 0.01)
+    return float(np.abs((traj.z[:, 1] + math.pi) % (2 * math.pi) - math.pi).min())
+
+
+def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
+    """Measured, not proven: at ±10 V the published pendulum damping D_p = 0.0005 N·m·s/rad
+    takes as much energy per swing as the motor gives, and the bar stalls below horizontal;
+    with a freer bearing (D_p = 0.0002) the same pump takes it over the top. The swing-up
+    scenarios on this rig are reported as not caught, not tuned until they are."""
+    q = load_plant_params(QUBE_FILE)
+    freer = replace(q, pendulum=replace(q.pendulum, viscous_friction_nms=0.0002))
+    stalled, free = pumped_closest_to_upright_rad(q), pumped_closest_to_upright_rad(freer)
+    print(f"\nQUBE phase-optimal pump at {q.motor.voltage_limit_v:g} V: closest to upright "
+          f"{stalled:.2f} rad (D_p 0.0005), {free:.2f} rad (D_p 0.0002)")
+    assert stalled > 1.2 > math.pi / 6 > free

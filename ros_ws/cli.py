@@ -335,6 +335,48 @@ def _timeline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _swing_up_limit(args: argparse.Namespace) -> int:
+    import math
+    from dataclasses import replace
+
+    from control_nodes.analysis.swing_up import pump_closest_to_upright_rad, swing_up_bounds
+    from control_nodes.min_time import CatchSet, swing_up_limits
+    from control_nodes.supervisor import SupervisorSettings
+    from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
+    from interfaces.config import ConfigError
+    from interfaces.plant_params import load_plant_params
+
+    p = load_plant_params(_rig(args))
+    if args.pendulum_damping is not None:
+        if args.pendulum_damping < 0:
+            raise ConfigError("swing-up-limit: --pendulum-damping must be >= 0")
+        p = replace(p, pendulum=replace(p.pendulum, viscous_friction_nms=args.pendulum_damping))
+    if args.voltage is not None:
+        if p.motor is None or args.voltage <= 0:
+            raise ConfigError("swing-up-limit: --voltage > 0 needs a dc_motor rig")
+        motor = replace(p.motor, voltage_limit_v=args.voltage)
+        p = replace(p, motor=motor, torque_limit_nm=motor.stall_torque_nm)
+    region = CertifiedRegion.of(load_tnmpc_config(p))
+    settings = region.resolve(SupervisorSettings())
+    catch = CatchSet(settings.catch_angle_rad, settings.catch_rate_rad_s)
+    swing_nm, rate = swing_up_limits(p)
+    print(f"rig {p.name}: command limit {p.torque_limit_nm:.4g} N*m, pendulum damping "
+          f"{p.pendulum.viscous_friction_nms:g} N*m*s/rad; catch set |theta1| <= "
+          f"{catch.angle_rad:.3f} rad, |dtheta1| <= {catch.rate_rad_s:g} rad/s")
+    found = True
+    for label, torque in (("the swing-up laws' limit", swing_nm),
+                          ("the full command limit", p.torque_limit_nm)):
+        b = swing_up_bounds(p, catch, torque_limit_nm=torque, arm_rate_limit_rad_s=rate)
+        times = ", ".join("none found" if b[k]["time_s"] is None else f"{b[k]['time_s']:.3f} s"
+                          for k in ("upright", "catch"))
+        pump = pump_closest_to_upright_rad(p, torque_limit_nm=torque)
+        print(f"|tau0| <= {torque:.4g} N*m ({label}): minimum time to upright, to the catch "
+              f"set: {times}; the bang-bang energy pump comes within {pump:.2f} rad of "
+              f"upright{'' if pump <= catch.angle_rad else ' (short of the catch set)'}")
+        found = found and b["catch"]["time_s"] is not None
+    return 0 if found and not math.isnan(swing_nm) else 1
+
+
 def _swing_up_starts(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.studies import swing_up_starts
@@ -539,6 +581,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --model: a Dask scheduler (default: a local cluster of "
                     "--parallel workers)")
     mc.set_defaults(func=_montecarlo)
+
+    limit = sub.add_parser("swing-up-limit", help="can this rig swing up from rest: the "
+                           "minimum times to upright and to the catch set, and how close the "
+                           "bang-bang energy pump gets, at the swing-up's and the full torque; "
+                           "exit 1 if no swing-up into the catch set was found")
+    _plant_option(limit)
+    limit.add_argument("--pendulum-damping", type=float, default=None, metavar="NMS",
+                       help="instead of the rig file's D_p (N*m*s/rad)")
+    limit.add_argument("--voltage", type=float, default=None, metavar="V",
+                       help="a dc_motor rig's voltage limit instead of the rig file's")
+    limit.set_defaults(func=_swing_up_limit)
 
     starts = sub.add_parser("swing-up-starts", help="the NMPC swing-up from seeded random "
                             "starts near hanging, graph runs; exit 1 unless every run is "

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from control_nodes.analysis.closed_loop import simulate_closed_loop
+from control_nodes.analysis.swing_up import pump_closest_to_upright_rad
 from control_nodes.lmpc import load_lmpc_design
 from control_nodes.min_time import swing_up_limits
 from control_nodes.nmpc_swing_up import load_nmpc_swing_up_config
@@ -79,19 +79,6 @@ def test_the_paper_rig_keeps_its_published_values():
     assert m["energy gain"] == pytest.approx(40.0, rel=1e-3)
 
 
-def pumped_closest_to_upright_rad(p, duration_s: float = 6.0) -> float:
-    """The phase-optimal energy pump at the rig's full command, bang-bang:
-    u = u_max sgn(−θ̇1 cos θ1), from just off hanging; the smallest |θ1| it reaches."""
-    u_max = p.torque_limit_nm
-
-    def pump(t, z):
-        drive = -z[3] * math.cos(z[1])
-        return u_max * (math.copysign(1.0, drive) if abs(drive) > 1e-3 else 1.0)
-
-    traj = simulate_closed_loop(pump, p, [0.0, -math.pi + 0.01, 0.0, 0.0], duration_s, 0.01)
-    return float(np.abs((traj.z[:, 1] + math.pi) % (2 * math.pi) - math.pi).min())
-
-
 def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
     """Measured, not proven: at ±10 V the published pendulum damping D_p = 0.0005 N·m·s/rad
     takes as much energy per swing as the motor gives, and the bar stalls below horizontal;
@@ -99,7 +86,7 @@ def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
     scenarios on this rig are reported as not caught, not tuned until they are."""
     q = load_plant_params(QUBE_FILE)
     freer = replace(q, pendulum=replace(q.pendulum, viscous_friction_nms=0.0002))
-    stalled, free = pumped_closest_to_upright_rad(q), pumped_closest_to_upright_rad(freer)
+    stalled, free = pump_closest_to_upright_rad(q), pump_closest_to_upright_rad(freer)
     print(f"\nQUBE phase-optimal pump at {q.motor.voltage_limit_v:g} V: closest to upright "
           f"{stalled:.2f} rad (D_p 0.0005), {free:.2f} rad (D_p 0.0002)")
     assert stalled > 1.2 > math.pi / 6 > free

@@ -103,3 +103,22 @@ def nmpc_swing_up_run(law, plant: PlantParams, start, mass_scale: float, catch: 
                       float(traj.t[-1]) if done else None,
                       float(np.abs(traj.z[:, 2]).max()),
                       float(np.abs(traj.applied).max()) if len(traj.applied) else 0.0)
+
+
+def pump_closest_to_upright_rad(plant: PlantParams, duration_s: float = 6.0,
+                                torque_limit_nm: float | None = None) -> float:
+    """The phase-optimal energy pump, bang-bang at the rig's full command (or the torque given):
+    u = u_max sgn(−θ̇1 cos θ1) (the sign that feeds the bar energy), from just off hanging; the
+    smallest |θ1| it reaches in duration_s. Above the catch angle: no pumping law of this
+    torque lifts the bar there (measured on the model, not proven)."""
+    import math
+
+    u_max = plant.torque_limit_nm if torque_limit_nm is None else torque_limit_nm
+
+    def pump(t, z):
+        drive = -z[3] * math.cos(z[1])
+        return u_max * (math.copysign(1.0, drive) if abs(drive) > 1e-3 else 1.0)
+
+    traj = simulate_closed_loop(pump, plant, [0.0, -math.pi + 0.01, 0.0, 0.0], duration_s,
+                                plant.control_period_s)
+    return float(np.abs(wrap_angle(traj.z[:, 1])).min())

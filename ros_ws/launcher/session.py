@@ -78,8 +78,13 @@ class _Session:
             getattr(graph, action)(name, probe.sim_s)
         dead = graph.dead()
         if dead:
-            raise LaunchError(f"node '{dead[0]}' died (exit {graph.procs[dead[0]].returncode}): "
-                              f"{graph.last_log_line(dead[0])}")
+            name, line = dead[0], graph.last_log_line(dead[0])
+            if probe.sim_s <= 0.0:      # before the first period: it failed starting up
+                raise LaunchError(f"node '{name}' exited at start-up (exit "
+                                  f"{graph.procs[name].returncode}): {line}"
+                                  f"{parameter_origin(line, graph.scenario, name)}")
+            raise LaunchError(f"node '{name}' died (exit {graph.procs[name].returncode}): "
+                              f"{line}")
         now = time.monotonic()
         if now >= self.next_memory:
             self.next_memory = now + MEMORY_SAMPLE_S

@@ -30,7 +30,7 @@ DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
 def _write_scenario(path: Path, base: str, **changes) -> Path:
     scenario = dataclasses.replace(load_scenario(base), **changes)
     data = dataclasses.asdict(scenario)
-    for key in ("name", "source"):
+    for key in ("name", "source", "plant_file"):     # (the studies run on the paper's rig)
         data.pop(key)
     if not data["fallback"]:
         data.pop("fallback")

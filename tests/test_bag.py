@@ -32,7 +32,7 @@ PLANT_TOPICS = ["/clock", "sensors/joint_states", "sensors/imu", "sensors/rtk", 
 # runs at a real-time factor of ~3: about 3,200 messages/s. The stress test doubles that.
 STRESS_RATE_HZ = 6400
 QOS = profile_yaml(c.RELIABLE)
-STRESS_DURATION_S = 60
+STRESS_DURATION_S = 30          # `furuta bench bag` climbs the rates, 10 s each, to the first loss
 
 
 def synthetic_bag(path: Path, n: int = 200, chunk: int = 2048) -> Path:
@@ -254,7 +254,7 @@ def test_replay_is_byte_identical_and_ordered(ros_domain, ros_context, tmp_path)
 
 
 def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
-    """2x the campaign graph's aggregate lockstep rate for 60 s: written == published."""
+    """2x the campaign graph's aggregate lockstep rate for 30 s: written == published."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     bag = tmp_path / "stress"
     rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--topics",

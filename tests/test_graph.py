@@ -113,24 +113,22 @@ def test_both_stabilisers_ride_out_the_campaign_push(tmp_path):
 
 
 def test_the_second_rig_balances_and_rides_out_its_push_in_the_graph(tmp_path):
-    """The QUBE-Servo 2, from its rig file alone (DC motor, its own LMI, tube and gains): both
-    stabilisers in the graph catch it from 0.1 rad and ride out its 6.2 push (the scenario's
-    force_scale x its push_force_n), the T-NMPC within every constraint."""
+    """The QUBE-Servo 2, from its rig file alone (DC motor, its own LMI, tube and gains): the
+    graph catches it from 0.1 rad and the T-NMPC rides out its 6.2 push (the scenario's
+    force_scale x its push_force_n) within every constraint; every node got the rig. (The
+    LMPC on the QUBE: tests/test_rigs.py on the model, and the QUBE's campaign.)"""
     from interfaces.paths import RIG_DIR
     from interfaces.plant_params import load_plant_params
 
     qube = RIG_DIR / "qube_servo2.yaml"
-    push = [{"time_s": 3.0, "force_scale": 1.0, "duration_s": 0.1}]
-    start = [0.0, 0.1, 0.0, 0.0]
     ours = run_scenario(tmp_path, "qube_tn", plant_file=qube, duration_s=6.0,
-                        initial_state=start, pushes=push)
-    base = run_scenario(tmp_path, "qube_lm", plant_file=qube, duration_s=6.0,
-                        initial_state=start, pushes=push, stabilizer="lmpc")
+                        initial_state=[0.0, 0.1, 0.0, 0.0],
+                        pushes=[{"time_s": 3.0, "force_scale": 1.0, "duration_s": 0.1}])
     print(f"\nQUBE 6.2 ({ours['push_force_n']} N): T-NMPC {ours['max_abs_e_theta1_rad']:.3f} "
-          f"rad, LMPC {base['max_abs_e_theta1_rad']:.3f} rad")
+          f"rad, {ours['max_abs_e_dtheta1_rad_s']:.3f} rad/s")
     assert ours["push_force_n"] == load_plant_params(qube).push_force_n
-    assert ours["recovered"] and base["recovered"]
-    assert ours["constraint_violations"] == 0 and ours["mode_switches"] == 1
+    assert ours["recovered"] and ours["mode_switches"] == 1
+    assert ours["constraint_violations"] == 0 and ours["torque_requests_over_limit"] == 0
     params = yaml.safe_load((tmp_path / "run_qube_tn" / "params.yaml").read_text())
     assert all(section["ros__parameters"]["plant_file"] == str(qube)
                for section in params.values())

@@ -90,3 +90,22 @@ def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
     print(f"\nQUBE phase-optimal pump at {q.motor.voltage_limit_v:g} V: closest to upright "
           f"{stalled:.2f} rad (D_p 0.0005), {free:.2f} rad (D_p 0.0002)")
     assert stalled > 1.2 > math.pi / 6 > free
+
+
+def test_both_stabilisers_ride_out_the_qube_push_on_its_model():
+    """The LMPC, like the T-NMPC, built for the QUBE from the shared files, rides out the
+    QUBE's 6.2 push at rest on its model (with the estimate's noise)."""
+    from control_nodes.analysis.margins import push_run
+    from control_nodes.reference import Upright
+    from control_nodes.supervisor import SupervisorSettings
+    from control_nodes.tnmpc import CertifiedRegion
+    from ros_ws.margins import stabilisers
+
+    q = load_plant_params(QUBE_FILE)
+    config = load_tnmpc_config(q)
+    release_rate = CertifiedRegion.of(config).release_rate(math.nan)
+    for name, stab in stabilisers(q, Upright()).items():
+        out = push_run(stab, q, Upright(), q.push_force_n, 0.0, 4.0, config.estimate_half,
+                       SupervisorSettings().release_angle_rad, float(config.state_limits[2]),
+                       seed=0, release_rate_rad_s=release_rate)
+        assert out.survived and out.violations == 0, (name, out)

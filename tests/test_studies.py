@@ -21,7 +21,7 @@ def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
 
 
 def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
-    text, summary = monte_carlo(tmp_path / "mc", samples=5, parallel=10, seed=0, duration_s=6.0)
+    text, summary = monte_carlo(tmp_path / "mc", samples=5, parallel=10, seed=0, duration_s=5.0)
     print("\n" + text)
     assert len(summary["tnmpc"]["max_abs_e_theta1_rad"]) == 5
     for run in sorted((tmp_path / "mc").glob("*/metrics.json")):

@@ -153,7 +153,7 @@ def _parameters(plant_file: Path = PLANT_FILE) -> str:
     t = load_tnmpc_config(p)
     lm = load_lmpc_design(p)
     swing_nm = swing_up_limits(p)[0]
-    table = "Table 1" if p.name == "paper" else p.source
+    table = "Table 1" if p.name == "paper" else Path(p.source).name
     return (f"Rig: {_rig(p)}; {table}, physics {p.physics_rate_hz:g} Hz, control "
             f"{p.control_rate_hz:g} Hz, "
             f"lockstep computational delay {p.lockstep_command_delay_s * 1e3:g} ms (a command "
@@ -189,9 +189,11 @@ def write_campaign_report(out: Path, metrics: dict[str, dict],
              "LMPC as in the paper; the paper's push is not given, so absolute values are not "
              "compared), *better than the paper*, *differs* (ours / paper).", "",
              *([] if rig.name == "paper" else [
-                 f"This campaign ran on the rig `{rig.name}` ({rig.source}), not the paper's: "
-                 "the paper column is the paper's rig, so only orderings, and bounds in degrees, "
-                 "read across; pushes are scaled to the rig (below).", ""]),
+                 f"This campaign ran on the rig `{rig.name}` ({Path(rig.source).name}), not "
+                 "the paper's: the paper column is the paper's rig, so only orderings, and "
+                 "bounds in degrees, read across; pushes are scaled to the rig (below). Where "
+                 "no swing-up reaches the catch zone, `furuta swing-up-limit --plant "
+                 f"{rig.name}` says how close the rig can get.", ""]),
              *[f"**Run failed**: {name}: {m['run_failed']}" for name, m in metrics.items()
                if m["run_failed"]],
              "| claim | paper | this run | verdict |", "|---|---|---|---|"]
@@ -199,11 +201,12 @@ def write_campaign_report(out: Path, metrics: dict[str, dict],
     def cell(text) -> str:       # a "|" inside a cell (|θ1|) would split the column
         return str(text).replace("|", "\\|")
 
-    pushes = {metrics[k].get("push_force_n") for k in ("stabilize_tnmpc", "stabilize_lmpc")}
+    pushes = {metrics[k]["push_force_n"] for k in ("stabilize_tnmpc", "stabilize_lmpc")
+              if not metrics[k]["run_failed"]}
     if len(pushes) != 1:
         raise ValueError(f"the 6.2 scenarios push differently ({sorted(map(str, pushes))}): "
                          "the comparison needs the same push")
-    push_n = pushes.pop()
+    push_n = pushes.pop() if pushes else None
     lines += [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {cell(d)} |"
               for a, b, c_, d in _rows(metrics, push_n)]
     rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]

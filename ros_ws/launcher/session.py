@@ -104,6 +104,21 @@ class _Session:
         sys.stderr.flush()
 
 
+HANG_MARK = "Timeout (0:00:"     # faulthandler's header when a node's exit hung (node.py)
+
+
+def plant_done(graph: Graph) -> bool:
+    """The plant ran its whole scenario and exited 0: the run itself is complete."""
+    return graph.procs["plant"].poll() == 0
+
+
+def _teardown_hangs(graph: Graph, codes: dict) -> list[str]:
+    """Nodes that exited 1 because their own exit hung (the stack dump of interfaces.ros.node's
+    watch_exit in their log), after the plant had finished."""
+    return [name for name, code in codes.items() if code == 1 and name != "plant"
+            and graph.last_log_line(name, HANG_MARK) != "(no output)"]
+
+
 def _timed_faults(scenario: Scenario) -> list[tuple[float, str, str]]:
     kills = scenario.faults.kills
     return sorted([(k.time_s, "kill", k.node) for k in kills]
@@ -156,12 +171,19 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         if out_dir.is_dir():
             artifacts.write_usage(out_dir, wall, cpu, session.memory)
         codes = graph.stop()
+        hung = _teardown_hangs(graph, codes) if plant_done(graph) else []
+        for name in hung:
+            note = (f"node '{name}': its teardown hung after the run had ended (rclpy's "
+                    f"destroy_node; its log has every thread's stack): the run stands")
+            graph.fault_log.append(note)
+            print(f"furuta run: {note}", file=sys.stderr, flush=True)
         if out_dir.is_dir():
             artifacts.write_fault_log(out_dir, graph.fault_log)
         session.probe.close()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    failed = [n for n, code in codes.items() if code not in (0, None) and n not in graph.killed]
+    failed = [n for n, code in codes.items() if code not in (0, None) and n not in graph.killed
+              and n not in hung]
     if failed:
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")

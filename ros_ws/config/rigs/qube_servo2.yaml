@@ -64,6 +64,7 @@ sensors:
 
 disturbance:
   push_duration_s: 0.1
-  push_force_n: 0.01              # the 6.2 push, by the paper rig's rule: half the smaller of
+  push_force_n: 0.04              # the 6.2 push, by the paper rig's rule: half the smaller of
                                   # the two stabilisers' push margins (`furuta margins --plant
-                                  # qube_servo2`), rounded down to 2 significant digits
+                                  # qube_servo2`: T-NMPC 0.08 N, LMPC 0.1 N), rounded down to
+                                  # its force step (m1 g / 10 to one digit: 0.02 N)

@@ -1,0 +1,26 @@
+"""A node whose own exit hung after the run had ended is noted, not taken for a failed run;
+any other non-zero exit still fails it."""
+from __future__ import annotations
+
+from ros_ws.launcher.session import HANG_MARK, _teardown_hangs
+
+
+class FakeGraph:
+    def __init__(self, logs: dict[str, str]) -> None:
+        self.logs = logs
+
+    def last_log_line(self, name: str, containing: str = "") -> str:
+        lines = [line for line in self.logs[name].splitlines() if containing in line]
+        return lines[-1] if lines else "(no output)"
+
+
+def test_only_a_hung_exit_is_forgiven():
+    graph = FakeGraph({
+        "supervisor": f"[INFO] stabilize\n{HANG_MARK}12)!\nThread 0x1 (most recent call first):",
+        "lmpc": "Traceback (most recent call last):\nRuntimeError: boom",
+        "estimator": "",
+        "plant": f"{HANG_MARK}12)!",
+    })
+    codes = {"supervisor": 1, "lmpc": 1, "estimator": 0, "plant": 1}
+    assert _teardown_hangs(graph, codes) == ["supervisor"]
+    assert _teardown_hangs(graph, {"supervisor": 2}) == []    # a config error is no hang

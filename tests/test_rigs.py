@@ -109,3 +109,17 @@ def test_both_stabilisers_ride_out_the_qube_push_on_its_model():
                        SupervisorSettings().release_angle_rad, float(config.state_limits[2]),
                        seed=0, release_rate_rad_s=release_rate)
         assert out.survived and out.violations == 0, (name, out)
+
+
+@pytest.mark.parametrize("command", [["run", "stabilize_tnmpc"], ["campaign"], ["margins"],
+                                     ["bench", "graph"], ["certify"]])
+def test_an_unknown_rig_is_one_line_naming_the_known_ones(tmp_path, command):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "ros_ws.cli", *command, "--plant", "qube3"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1, done.stderr
+    assert "unknown rig 'qube3' (known: paper, qube_servo2" in lines[0]
+    assert not any(tmp_path.iterdir())                     # nothing written

@@ -251,11 +251,15 @@ def main(argv: list[str] | None = None) -> int:
     simple = bench_simple(plant)
     print(row("LMPC step", simple["lmpc"]))
     print(row("fuzzy swing-up step", simple["fuzzy"]))
-    swing = bench_nmpc_swing_up(plant)
-    print(row("NMPC swing-up feedback phase", swing["feedback"]))
-    print(row("NMPC swing-up whole step", swing["whole"]))
-    failures += [name for name, ok in (
-        ("NMPC swing-up whole p99 <= 3000 us", swing["whole"]["p99"] <= 3000),) if not ok]
+    try:
+        swing = bench_nmpc_swing_up(plant)
+    except RuntimeError as exc:        # a rig with no minimum-time swing-up has no NMPC one
+        print(f"| NMPC swing-up: not on this rig ({exc})")
+    else:
+        print(row("NMPC swing-up feedback phase", swing["feedback"]))
+        print(row("NMPC swing-up whole step", swing["whole"]))
+        failures += [name for name, ok in (
+            ("NMPC swing-up whole p99 <= 3000 us", swing["whole"]["p99"] <= 3000),) if not ok]
     print()
     return verdict(failures)
 

@@ -40,21 +40,27 @@ def rig_names() -> list[str]:
     return ["paper", *sorted(p.stem for p in RIG_DIR.glob("*.yaml"))]
 
 
+def named_yaml(name_or_path: str, folder: Path, kind: str, known: list[str],
+               hint: str = "") -> Path:
+    """A YAML file given by path (it must exist) or by its name in ``folder``; ValueError (one
+    line: the kind, and the known names) for anything else."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ValueError(f"{path}: {kind} file not found")
+        return path
+    path = folder / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ValueError(f"unknown {kind} '{name_or_path}' (known: {', '.join(known)}{hint})")
+    return path
+
+
 def rig_file(name_or_path: str) -> Path:
     """A rig's parameter file from its name (``paper``, ``qube_servo2``) or a path to a YAML
     file; ValueError (one line, with the known names) for anything else."""
     if name_or_path == "paper":
         return PLANT_FILE
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.is_file():
-            raise ValueError(f"{path}: rig file not found")
-        return path
-    path = RIG_DIR / f"{name_or_path}.yaml"
-    if not path.is_file():
-        raise ValueError(f"unknown rig '{name_or_path}' (known: {', '.join(rig_names())}; or "
-                         "a path to a rig file)")
-    return path
+    return named_yaml(name_or_path, RIG_DIR, "rig", rig_names(), "; or a path to a rig file")
 
 
 def cache_dir(kind: str) -> Path:

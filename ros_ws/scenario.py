@@ -13,7 +13,7 @@ from pathlib import Path
 import yaml
 
 from interfaces.config import ConfigError, Section, load_yaml
-from interfaces.paths import GRAPH_FILE, SCENARIO_DIR
+from interfaces.paths import GRAPH_FILE, SCENARIO_DIR, named_yaml
 from interfaces.ros import contract as c
 from interfaces.units import of_limit
 
@@ -79,16 +79,10 @@ def scenario_names() -> list[str]:
 
 
 def resolve(name_or_path: str) -> Path:
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.is_file():
-            raise ConfigError(f"{path}: scenario file not found")
-        return path
-    path = SCENARIO_DIR / f"{name_or_path}.yaml"
-    if not path.is_file():
-        known = ", ".join(scenario_names())
-        raise ConfigError(f"unknown scenario '{name_or_path}' (known: {known})")
-    return path
+    try:
+        return named_yaml(name_or_path, SCENARIO_DIR, "scenario", scenario_names())
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def load_scenario(name_or_path: str, seed: int | None = None,

@@ -12,7 +12,6 @@ actuator is one of two kinds:
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -146,10 +145,6 @@ class PlantParams:
         torque actuator; k_t (V − k_m θ̇0) / R_m with V = R_m τ / k_t for a DC motor."""
         return command_nm - self.back_emf_damping_nms * arm_rate_rad_s
 
-    def command_voltage_v(self, command_nm: float) -> float:
-        """V = R_m τ / k_t (NaN for a torque actuator)."""
-        return math.nan if self.motor is None else command_nm / self.motor.torque_per_volt
-
     @property
     def pendulum_gravity_nm(self) -> float:
         """m1 g r1 in N·m (J): the bar's gravity torque scale, and its energy scale."""
@@ -179,6 +174,12 @@ class PlantParams:
     @property
     def physics_steps_per_period(self) -> int:
         return round(self.physics_rate_hz / self.control_rate_hz)
+
+    def with_motor(self, motor: MotorParams) -> PlantParams:
+        """A copy driven by another DC motor; the command's limit is its stall torque."""
+        from dataclasses import replace
+
+        return replace(self, motor=motor, torque_limit_nm=motor.stall_torque_nm)
 
     def with_friction(self, arm_nms: float, pendulum_nms: float) -> PlantParams:
         """A copy with other viscous friction coefficients (e.g. zero, for energy checks)."""

@@ -84,11 +84,12 @@ def _measurements(args: argparse.Namespace) -> int:
 
 
 def _certify(args: argparse.Namespace) -> int:
-    from interfaces.paths import TNMPC_FILE, rig_file
+    from interfaces.paths import TNMPC_FILE
+    from interfaces.plant_params import rig_file_or_exit
     from ros_ws.certify import certify
 
     return certify(Path(args.json) if args.json else None,
-                   Path(args.plant_file) if args.plant_file else Path(rig_file(_rig(args))),
+                   Path(args.plant_file) if args.plant_file else rig_file_or_exit(args.plant),
                    Path(args.tnmpc_file or TNMPC_FILE))
 
 
@@ -336,7 +337,6 @@ def _timeline(args: argparse.Namespace) -> int:
 
 
 def _swing_up_limit(args: argparse.Namespace) -> int:
-    import math
     from dataclasses import replace
 
     from control_nodes.analysis.swing_up import pump_closest_to_upright_rad, swing_up_bounds
@@ -349,13 +349,12 @@ def _swing_up_limit(args: argparse.Namespace) -> int:
     p = load_plant_params(_rig(args))
     if args.pendulum_damping is not None:
         if args.pendulum_damping < 0:
-            raise ConfigError("swing-up-limit: --pendulum-damping must be >= 0")
+            raise ConfigError("--pendulum-damping must be >= 0")
         p = replace(p, pendulum=replace(p.pendulum, viscous_friction_nms=args.pendulum_damping))
     if args.voltage is not None:
         if p.motor is None or args.voltage <= 0:
-            raise ConfigError("swing-up-limit: --voltage > 0 needs a dc_motor rig")
-        motor = replace(p.motor, voltage_limit_v=args.voltage)
-        p = replace(p, motor=motor, torque_limit_nm=motor.stall_torque_nm)
+            raise ConfigError("--voltage > 0 needs a dc_motor rig")
+        p = p.with_motor(replace(p.motor, voltage_limit_v=args.voltage))
     region = CertifiedRegion.of(load_tnmpc_config(p))
     settings = region.resolve(SupervisorSettings())
     catch = CatchSet(settings.catch_angle_rad, settings.catch_rate_rad_s)
@@ -374,7 +373,7 @@ def _swing_up_limit(args: argparse.Namespace) -> int:
               f"set: {times}; the bang-bang energy pump comes within {pump:.2f} rad of "
               f"upright{'' if pump <= catch.angle_rad else ' (short of the catch set)'}")
         found = found and b["catch"]["time_s"] is not None
-    return 0 if found and not math.isnan(swing_nm) else 1
+    return 0 if found else 1
 
 
 def _swing_up_starts(args: argparse.Namespace) -> int:

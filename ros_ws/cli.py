@@ -59,15 +59,22 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from ros_ws.bench import bench_bag, bench_codec, bench_controllers, bench_graph, soak
+    from ros_ws.bench import (
+        bench_bag,
+        bench_codec,
+        bench_controllers,
+        bench_graph,
+        loop_floor,
+        soak,
+    )
 
     which = {"controllers": bench_controllers, "graph": bench_graph, "bag": bench_bag,
-             "soak": soak, "codec": bench_codec}
+             "soak": soak, "codec": bench_codec, "floor": loop_floor}
     extra = args.extra
     if args.plant != "paper":
-        if args.which not in ("controllers", "graph"):
-            print(f"furuta bench {args.which}: --plant applies to bench controllers and "
-                  "bench graph", file=sys.stderr)
+        if args.which not in ("controllers", "graph", "floor"):
+            print(f"furuta bench {args.which}: --plant applies to bench controllers, "
+                  "bench graph and bench floor", file=sys.stderr)
             return 2
         extra = [*extra, "--plant", args.plant]
     return which[args.which].main(extra)
@@ -647,10 +654,11 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("name", choices=sorted(NODES))
     node.set_defaults(func=_node, takes_extra=True)
 
-    bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, bag, soak; "
-                                         "exit 1 on a missed target (e.g. bench soak --minutes 30)")
+    bench = sub.add_parser("bench", help="benchmarks: controllers (default), graph, floor (the "
+                                         "loop's lower bound), bag, soak; exit 1 on a missed "
+                                         "target (e.g. bench soak --minutes 30)")
     bench.add_argument("which", nargs="?", default="controllers",
-                       choices=("controllers", "graph", "bag", "soak", "codec"))
+                       choices=("controllers", "graph", "floor", "bag", "soak", "codec"))
     _plant_option(bench)
     bench.set_defaults(func=_bench, takes_extra=True)
 

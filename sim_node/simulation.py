@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from interfaces.histogram import LatencyHistogram
 from interfaces.plant_params import PlantParams
 from interfaces.units import NS_PER_S
 from sim_node.actuator import Actuator
 from sim_node.faults import DelayLine, FaultSettings, SensorFaults
-from sim_node.latency import LatencyHistogram
 from sim_node.physics import PhysicsState, Push, PybulletPlant
 from sim_node.sensors import (
     EncoderModel,

@@ -152,6 +152,13 @@ def test_lockstep_and_real_time_agree_on_the_campaign_push(tmp_path):
     assert lock["recovered"] and real["recovered"]
     for key, tolerance in LOCKSTEP_VS_REAL_TIME.items():
         assert real[key] == pytest.approx(lock[key], rel=tolerance), key
+    # the T-NMPC's step times cover every step in charge, wall and its thread's CPU time: CPU
+    # time never exceeds the wall time it ran in, up to the rates of the two kernel clocks
+    # (CLOCK_THREAD_CPUTIME_ID ran ~2 % fast of CLOCK_MONOTONIC on this virtual machine)
+    for m in (lock, real):
+        assert 0 < m["solve_cpu_us_p50"] <= 1.05 * m["solve_time_us_p50"]
+        assert m["solve_cpu_us_p99"] <= 1.05 * m["solve_time_us_p99"]
+        assert m["solve_time_us_p50"] <= m["solve_time_us_p99"]
 
 
 def test_tracking_bounds_hold(tmp_path):

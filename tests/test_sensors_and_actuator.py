@@ -180,7 +180,7 @@ def test_actuator_rejects_stamps_going_backwards_or_from_the_future():
 
 
 def test_latency_histogram_percentiles_within_one_bin():
-    from sim_node.latency import LatencyHistogram
+    from interfaces.histogram import LatencyHistogram
 
     rng = np.random.default_rng(0)
     values = rng.gamma(4.0, 0.6, 20000)

@@ -21,6 +21,7 @@ from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
 from control_nodes.reference import ReferenceSettings
 from control_nodes.swing_up import load_swing_up_laws
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from interfaces.histogram import StepTimeHistogram
 from interfaces.paths import LMPC_FILE, SWING_UP_FILE, TNMPC_FILE
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
@@ -87,6 +88,9 @@ class ControllerNode(Node, ABC):
         self.realtime_priority = 0        # SCHED_FIFO priority granted (start_spinning), or 0
         self._ranked_active: bool | None = None     # in charge, as its priority says
         self.solve_times_us: deque[float] = deque(maxlen=DIAGNOSTICS_EVERY)
+        # every step while in charge, over the run: wall time, and the thread's CPU time in
+        # the same intervals (wall above CPU: the step waited for a core)
+        self.step_wall_us, self.step_cpu_us = StepTimeHistogram(), StepTimeHistogram()
         self.count = 0
         delay = getattr(self.parameters, "delay_compensation_s", 0.0)
         self.compensation = (DelayCompensation(self.plant, self.plant.control_period_s, delay)
@@ -121,31 +125,46 @@ class ControllerNode(Node, ABC):
         ns = self.stamp_ns = msg.stamp_ns
         z = np.array([*msg.position[:2], *msg.velocity[:2]], dtype=float)
         applied = msg.effort[0] if msg.effort else 0.0
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         t = ns / 1e9
         if self.compensation is not None:       # answer for when the command will act
             z, t = self.compensation.predict(z), t + self.compensation.delay_s
         u, health = self.compute(t, z, applied)
         if self.compensation is not None:
             self.compensation.record(u if u is not None else applied)
-        computed = time.perf_counter()
+        computed, cpu_computed = time.perf_counter(), time.thread_time()
         self.pub.publish(torque_cdr(ns, u))
         self.publish_extras(t)          # off the sensor-to-command path, as is the preparation
-        prepare_start = time.perf_counter()
+        prepare_start, cpu_prepare_start = time.perf_counter(), time.thread_time()
         self.prepare_next(t)
-        self.solve_times_us.append(
-            (computed - start + time.perf_counter() - prepare_start) * 1e6)
+        wall_us = (computed - start + time.perf_counter() - prepare_start) * 1e6
+        self.solve_times_us.append(wall_us)
+        if self.active:
+            self.step_wall_us.add(wall_us)
+            self.step_cpu_us.add((cpu_computed - cpu_start + time.thread_time()
+                                  - cpu_prepare_start) * 1e6)
         self.count += 1
         if self.count % DIAGNOSTICS_EVERY == 0:
             times = np.array(self.solve_times_us)
             values = {"solve_time_us_p50": float(np.percentile(times, 50)),
                       "solve_time_us_p99": float(np.percentile(times, 99)),
                       "solve_time_us_max": float(times.max()), "window_samples": len(times),
-                      "active": self.active, **health}
+                      "active": self.active, **self._run_step_times(), **health}
             problem = self.problem()
             self.diag.publish(diagnostics(
                 ns, self.kind, values, message=problem or "ok",
                 level=DiagnosticStatus.WARN if problem else DiagnosticStatus.OK))
+
+    def _run_step_times(self) -> dict:
+        """Percentiles of every step while in charge so far (the window's p99 above is its
+        largest sample or near it: a run's p99 needs the whole run)."""
+        if not self.step_wall_us.count:
+            return {}
+        return {"run_step_us_p50": self.step_wall_us.percentile(50),
+                "run_step_us_p99": self.step_wall_us.percentile(99),
+                "run_step_cpu_us_p50": self.step_cpu_us.percentile(50),
+                "run_step_cpu_us_p99": self.step_cpu_us.percentile(99),
+                "run_steps": self.step_wall_us.count}
 
     @abstractmethod
     def setup(self) -> None:

@@ -1,25 +1,31 @@
-"""The whole graph's speed: lockstep real-time factor, and real-time latency and missed periods.
+"""The whole graph's speed against its targets: lockstep real-time factor, real-time latency,
+missed periods, and the T-NMPC's step inside the graph against the same step on the bench.
 
-Runs stabilize_tnmpc (10 s, a push at 5 s) through the launcher, every node its own process,
-in lockstep and in real time as `furuta run` runs them (real time: the loop's nodes at
-SCHED_FIFO where permitted), then in real time at normal priority: the baseline, measured in
-the same run.
-Latency is measured by the plant itself: from publishing a period's sensor samples to the
-arrival of the command stamped for them (wall clock).
-Targets: lockstep real-time factor ≥ 3; real time: latency p99 ≤ 5 ms, < 1 % periods missed.
-It also prints the applied delay, the T-NMPC's step inside the graph and, per hop of the loop,
-where a period's wall time goes (ros_ws.report.timeline), and with --json FILE writes the
-numbers for machines.
-Exits 1 when a target is missed (the normal-priority row is a comparison, not a target).
+Runs stabilize_tnmpc (a push at 5 s) through the launcher, every node its own process: in
+lockstep (10 s), in real time as `furuta run` runs it (the loop's nodes at SCHED_FIFO where
+permitted; --periods control periods, 10,000 by default), and in real time at normal priority
+(10 s). Latency is measured by the plant itself: from publishing a period's sensor samples to
+the arrival of the command stamped for them (wall clock). The T-NMPC's whole step (feedback and
+preparation) is timed in the graph by its node and, in this process, on the bench
+(bench_controllers, hot).
+Targets: lockstep real-time factor ≥ 8; at SCHED_FIFO latency p50 ≤ 1.2 ms, p99 ≤ 2 ms and no
+missed period; at normal priority p99 ≤ 4 ms; the in-graph T-NMPC step within 1.5× of the
+bench's, at p50 and at p99.
+It also prints the applied delay, the per-hop timeline of a period (ros_ws.report.timeline) and
+the loop's floor on this machine (ros_ws.bench.loop_floor): a missed target the floor already
+excludes says so. --json FILE writes the numbers for machines.
+Exits 1 when a target is missed.
 """
 from __future__ import annotations
 
 import json
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 from interfaces.plant_params import rig_file_or_exit
+from ros_ws.bench.loop_floor import floor_table, loop_floor
 from ros_ws.bench.verdict import verdict
 from ros_ws.launcher import REALTIME_PRIORITY, run
 from ros_ws.report import write_report
@@ -60,9 +66,71 @@ def summary(rows: list[tuple[str, dict]]) -> dict:
             "normal_priority_latency_ms_p99": get(normal, "sensor_to_command_latency_ms_p99"),
             "tnmpc_step_us_p50": get(real, "solve_time_us_p50"),
             "tnmpc_step_us_p99": get(real, "solve_time_us_p99"),
+            "tnmpc_step_cpu_us_p50": get(real, "solve_cpu_us_p50"),
+            "tnmpc_step_cpu_us_p99": get(real, "solve_cpu_us_p99"),
+            "tnmpc_step_us_p50_lockstep": get(lock, "solve_time_us_p50"),
+            "tnmpc_step_us_p99_lockstep": get(lock, "solve_time_us_p99"),
+            "tnmpc_step_cpu_us_p50_lockstep": get(lock, "solve_cpu_us_p50"),
+            "tnmpc_step_cpu_us_p99_lockstep": get(lock, "solve_cpu_us_p99"),
             "applied_delay_ms_p50": get(real, "applied_delay_ms_p50"),
             "applied_delay_ms_p99": get(real, "applied_delay_ms_p99"),
             "realtime_scheduling": real["scheduling"]}
+
+
+LOCKSTEP_RTF_MIN = 8.0
+FIFO_LATENCY_MS_P50_MAX = 1.2
+FIFO_LATENCY_MS_P99_MAX = 2.0
+NORMAL_LATENCY_MS_P99_MAX = 4.0
+TNMPC_IN_GRAPH_RATIO_MAX = 1.5
+REALTIME_PERIODS = 10_000
+SHORT_RUN_S = 10.0
+
+
+def bench_tnmpc_step_us(plant_file: Path) -> dict:
+    """The T-NMPC's whole step on the bench, hot (bench_controllers' closed loop), µs."""
+    from control_nodes.tnmpc import load_tnmpc_config
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.bench.bench_controllers import bench_tnmpc
+
+    plant = load_plant_params(plant_file)
+    return bench_tnmpc(plant, load_tnmpc_config(plant).nmpc.horizon, False)["whole"]
+
+
+def missed_targets(record: dict) -> list[str]:
+    """Each missed target as a line; where the loop's floor already excludes it, it says so."""
+    failures, floor = [], record.get("floor") or {}
+
+    def below_floor(text: str, excluded: bool, bound: str) -> str:
+        return text + (f" (excluded by the loop's floor here: {bound})" if excluded else "")
+
+    rtf = record["lockstep_rtf"]
+    if rtf < LOCKSTEP_RTF_MIN:
+        cap = floor.get("real_time_factor", float("inf"))
+        failures.append(below_floor(f"lockstep real-time factor {rtf:.2f} < {LOCKSTEP_RTF_MIN:g}",
+                                    cap < LOCKSTEP_RTF_MIN, f"at most {cap:.1f}"))
+    for key, limit, floor_key in (("realtime_latency_ms_p50", FIFO_LATENCY_MS_P50_MAX,
+                                   "latency_ms_p50"),
+                                  ("realtime_latency_ms_p99", FIFO_LATENCY_MS_P99_MAX,
+                                   "latency_ms_p99")):
+        if record[key] > limit:
+            low = floor.get(floor_key, 0.0)
+            failures.append(below_floor(f"real-time (SCHED_FIFO) {key.split('_')[-1]} latency "
+                                        f"{record[key]:.2f} ms > {limit:g} ms", low > limit,
+                                        f"at least {low:.2f} ms"))
+    if record["realtime_missed_periods"] > 0:
+        failures.append(f"{record['realtime_missed_periods']} of {record['periods']} periods "
+                        "missed in real time (target: none)")
+    normal = record["normal_priority_latency_ms_p99"]
+    if normal > NORMAL_LATENCY_MS_P99_MAX:
+        failures.append(f"normal-priority latency p99 {normal:.2f} ms > "
+                        f"{NORMAL_LATENCY_MS_P99_MAX:g} ms")
+    for q in ("p50", "p99"):
+        graph, bench = record[f"tnmpc_step_us_{q}"], record[f"tnmpc_bench_step_us_{q}"]
+        if graph > TNMPC_IN_GRAPH_RATIO_MAX * bench:
+            failures.append(f"T-NMPC step in the graph {q} {graph:.0f} µs > "
+                            f"{TNMPC_IN_GRAPH_RATIO_MAX:g} × the bench's {bench:.0f} µs "
+                            f"({graph / bench:.1f}×)")
+    return failures
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,13 +141,20 @@ def main(argv: list[str] | None = None) -> int:
                         help="also write the numbers as JSON to FILE")
     parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
                         help="the rig (default paper)")
+    parser.add_argument("--periods", type=int, default=REALTIME_PERIODS,
+                        help=f"control periods of the SCHED_FIFO run (default {REALTIME_PERIODS})")
     args = parser.parse_args(argv)
-    scenario = load_scenario("stabilize_tnmpc", plant_file=rig_file_or_exit(args.plant))
-    rows, failures, timelines = [], [], []
-    runs = (("lockstep", False, 0), ("real time", True, REALTIME_PRIORITY),
-            ("real time, normal priority (baseline)", True, 0))
+    if args.periods < 600:
+        parser.error("--periods must be at least 600 (the push comes at 5 s)")
+    plant_file = rig_file_or_exit(args.plant)
+    short = load_scenario("stabilize_tnmpc", plant_file=plant_file)
+    short = replace(short, duration_s=SHORT_RUN_S)
+    long = replace(short, duration_s=round(args.periods * 0.01, 6))
+    rows, timelines = [], []
+    runs = (("lockstep", short, False, 0), ("real time", long, True, REALTIME_PRIORITY),
+            ("real time, normal priority", short, True, 0))
     with tempfile.TemporaryDirectory() as tmp:
-        for i, (mode, realtime, priority) in enumerate(runs):
+        for i, (mode, scenario, realtime, priority) in enumerate(runs):
             result = run(scenario, Path(tmp) / str(i), realtime=realtime, progress=False,
                          realtime_priority=priority)
             m = write_report(result.out_dir)
@@ -101,24 +176,32 @@ def main(argv: list[str] | None = None) -> int:
               f"{m['periods']} |")
     shares = ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(lock["cpu_share"].items()))
     print(f"CPU per node, lockstep (of one core, includes start-up): {shares}")
+    record = summary(rows)
+    bench = bench_tnmpc_step_us(plant_file)
+    record["tnmpc_bench_step_us_p50"], record["tnmpc_bench_step_us_p99"] = \
+        bench["median"], bench["p99"]
     if real.get("applied_delay_ms_p50") is not None:
         print(f"Real time: applied delay (samples' stamp to the physics step the command acted "
               f"from) p50 {real['applied_delay_ms_p50']:.2f} ms, p99 "
               f"{real['applied_delay_ms_p99']:.2f} ms, max {real['applied_delay_ms_max']:.2f} "
-              f"ms; T-NMPC step in the graph p50 {real['solve_time_us_p50']:.0f} µs, p99 "
-              f"{real['solve_time_us_p99']:.0f} µs")
+              f"ms.")
+    print("T-NMPC whole step (feedback and preparation), µs p50 / p99, wall (its thread's CPU "
+          f"time): real time {real['solve_time_us_p50']:.0f} / {real['solve_time_us_p99']:.0f} "
+          f"({real['solve_cpu_us_p50']:.0f} / {real['solve_cpu_us_p99']:.0f}), lockstep "
+          f"{lock['solve_time_us_p50']:.0f} / {lock['solve_time_us_p99']:.0f} "
+          f"({lock['solve_cpu_us_p50']:.0f} / {lock['solve_cpu_us_p99']:.0f}); on the bench "
+          f"{bench['median']:.0f} / {bench['p99']:.0f}")
     for mode, table in timelines:
         print(f"\nWhere the period goes, {mode}:\n\n{table}")
-    if lock["real_time_factor"] < 3.0:
-        failures.append(f"lockstep real-time factor {lock['real_time_factor']:.2f} < 3")
-    if real["sensor_to_command_latency_ms_p99"] > 5.0:
-        failures.append(f"real-time latency p99 {real['sensor_to_command_latency_ms_p99']:.2f}"
-                        f" > 5 ms{_unscheduled(real)}")
-    if real["missed_periods"] > 0.01 * real["periods"]:
-        failures.append(f"{real['missed_periods']} missed periods >= 1 %")
+    record["floor"] = loop_floor(str(plant_file))
+    print(f"\nThe loop's floor on this machine (ros_ws.bench.loop_floor):\n\n"
+          f"{floor_table(record['floor'])}")
+    failures = missed_targets(record)
+    if real["scheduling"] and not real["scheduling"].startswith("SCHED_FIFO"):
+        failures = [f + _unscheduled(real) if "SCHED_FIFO" in f else f for f in failures]
     if args.json:
-        record = {**summary(rows), "failures": failures}
-        Path(args.json).write_text(json.dumps(record, indent=2) + "\n")
+        Path(args.json).write_text(json.dumps({**record, "failures": failures}, indent=2)
+                                   + "\n")
     return verdict(failures)
 
 

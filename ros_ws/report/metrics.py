@@ -186,14 +186,23 @@ def mode_metrics(run: RunData) -> dict:
 
 
 def timing_metrics(run: RunData, scenario: dict) -> dict:
-    """The stabiliser's solve times while in charge (from its diagnostics windows of ten
-    samples: the median of the windows' medians, the largest window p99), the plant's
+    """The stabiliser's step times while in charge (feedback and preparation, wall and its
+    thread's CPU time: percentiles over every step, from its last diagnostics; a bag without
+    them: the median of its ten-step windows' medians and the largest window p99), the plant's
     sensor-to-command latency (its samples published to the command for them arriving, wall
     clock) and applied delay (the samples' stamp to the physics step the command acted from),
     missed periods, real-time factor."""
-    solve = run.solve_us.get(scenario["stabilizer"], [])
-    out = {"solve_time_us_p50": _percentile([w[0] for w in solve], 50),
-           "solve_time_us_p99": max((w[1] for w in solve), default=None)}
+    last = run.controllers.get(scenario["stabilizer"], {})
+    if "run_step_us_p99" in last:       # the node's percentiles over every step in charge
+        out = {"solve_time_us_p50": float(last["run_step_us_p50"]),
+               "solve_time_us_p99": float(last["run_step_us_p99"]),
+               "solve_cpu_us_p50": float(last["run_step_cpu_us_p50"]),
+               "solve_cpu_us_p99": float(last["run_step_cpu_us_p99"])}
+    else:                               # a bag from before: windows of ten steps
+        solve = run.solve_us.get(scenario["stabilizer"], [])
+        out = {"solve_time_us_p50": _percentile([w[0] for w in solve], 50),
+               "solve_time_us_p99": max((w[1] for w in solve), default=None),
+               "solve_cpu_us_p50": None, "solve_cpu_us_p99": None}
     def plant_value(key: str):
         value = run.plant.get(key)
         return float(value) if value not in (None, "nan") else None

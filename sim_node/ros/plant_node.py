@@ -28,6 +28,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from interfaces.config import ConfigError
+from interfaces.histogram import LatencyHistogram
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import (
@@ -42,7 +43,6 @@ from interfaces.units import NS_PER_S
 from interfaces.urdf import furuta_urdf
 from interfaces.wire import JointStateData, decode_joint_state, encode_clock
 from sim_node.faults import FaultSettings
-from sim_node.latency import LatencyHistogram
 from sim_node.physics import Push
 from sim_node.ros.messages import imu_cdr, rtk_msg
 from sim_node.sensors import EncoderReading, ImuReading, RtkReading

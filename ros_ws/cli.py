@@ -665,8 +665,10 @@ def build_parser() -> argparse.ArgumentParser:
     measurements = sub.add_parser("measurements", help="run the benchmarks and write their "
                                   "output with the date and machine to docs/measurements.md")
     measurements.add_argument("--out", default="docs/measurements.md")
-    measurements.add_argument("--only", nargs="+", choices=("controllers", "bag", "graph"),
-                              default=None, help="these benchmarks only (default: all three)")
+    measurements.add_argument("--only", nargs="+", choices=("controllers", "codec", "bag",
+                                                            "graph"), default=None,
+                              help="these benchmarks only, the file's other sections kept "
+                                   "(default: all four)")
     measurements.add_argument("--runs", type=int, default=3,
                               help="runs of each benchmark (default 3: the spread is reported)")
     measurements.set_defaults(func=_measurements)

@@ -158,13 +158,17 @@ def _faults(sec: Section, duration: float) -> FaultSpec:
     return spec
 
 
+# real time at normal priority: the slice (µs) the loop's nodes ask for, the kernel's smallest
+LOOP_FAIR_SLICE_US = 100.0
+
 def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
                    graph_file: Path = GRAPH_FILE, realtime_priority: int = 0) -> dict:
     """Every node's parameters for this run: graph.yaml, then the scenario's values.
 
     realtime_priority (real-time runs only; 0: none) is the SCHED_FIFO priority of the loop's
     nodes, every node but the recorder, which stays at normal priority (niced) and catches up
-    from its queues."""
+    from its queues. A real-time run at normal priority gives the loop's nodes the short slice
+    LOOP_FAIR_SLICE_US instead (interfaces.scheduling.set_fair_slice)."""
     params = load_yaml(graph_file)
     for name, section in params.items():
         if not isinstance(section, dict) or "ros__parameters" not in section:
@@ -205,9 +209,11 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     if not lockstep:   # wall-clock timeouts of the order of one control period
         node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015)
         node("estimator")["wait_for_sensors_s"] = 0.004
-        if realtime_priority:
-            for name in c.LOOP_NODES:
+        for name in c.LOOP_NODES:
+            if realtime_priority:
                 node(name)["realtime_priority"] = int(realtime_priority)
+            else:      # normal priority: woken by its input, a loop node preempts at once
+                node(name)["fair_slice_us"] = LOOP_FAIR_SLICE_US
     # The estimator, controllers and supervisor act on message stamps only: no node clock
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes
     # the bag's log time from /clock in lockstep.

@@ -15,8 +15,8 @@ import textwrap
 import pytest
 
 from interfaces.ros.contract import LOOP_NODES
-from interfaces.scheduling import describe, set_fifo
-from ros_ws.scenario import load_scenario, run_parameters
+from interfaces.scheduling import describe, set_fair_slice, set_fifo
+from ros_ws.scenario import LOOP_FAIR_SLICE_US, load_scenario, run_parameters
 
 THREADED_SLEEPER = textwrap.dedent("""
     import threading, time
@@ -50,6 +50,20 @@ def test_set_fifo_covers_every_thread(sleeper):
         pytest.skip("SCHED_FIFO is not permitted to this user (no CAP_SYS_NICE, ulimit -r < 5)")
     assert set_fifo(5, sleeper.pid) == 4
     assert describe(sleeper.pid) == "SCHED_FIFO 5 (4 threads)"
+
+
+def _fair_slices_taken() -> bool:
+    """Does this kernel take a custom slice? Asked of a child process, which then exits."""
+    probe = ("from interfaces.scheduling import set_fair_slice, fair_slice_us; "
+             "set_fair_slice(100.0); assert fair_slice_us() == 100.0")
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def test_set_fair_slice_covers_every_thread(sleeper):
+    if not _fair_slices_taken():
+        pytest.skip("this kernel takes no custom slice (Linux >= 6.12)")
+    assert set_fair_slice(100.0, sleeper.pid) == 4
+    assert describe(sleeper.pid) == "SCHED_OTHER nice 0 slice 100 µs (4 threads)"
 
 
 def test_a_refusal_says_what_to_grant(tmp_path):
@@ -93,6 +107,15 @@ def test_only_real_time_runs_ask_it_and_never_for_the_recorder(tmp_path):
         params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=priority)
         assert not any("realtime_priority" in section["ros__parameters"]
                        for section in params.values())
+    # at normal priority, real time only: the loop's nodes ask for the short slice instead
+    normal = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=0)
+    for name in LOOP_NODES:
+        assert normal[name]["ros__parameters"]["fair_slice_us"] == LOOP_FAIR_SLICE_US, name
+    for lockstep, priority in ((True, 0), (False, 20)):
+        params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=priority)
+        assert not any("fair_slice_us" in section["ros__parameters"]
+                       for section in params.values())
+    assert "fair_slice_us" not in normal["recorder"]["ros__parameters"]
 
 
 def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monkeypatch):
@@ -198,3 +221,24 @@ def _last_mode(bag_dir) -> str:
     modes = [deserialize_message(m.data, c.MODE.type).data
              for m in BagReader(bag_dir).messages([c.absolute_name(c.MODE)])]
     return modes[-1]
+
+
+def test_a_normal_priority_real_time_run_gives_the_loop_short_slices(tmp_path):
+    """Real time at normal priority: every loop node's threads ask for the short slice (where
+    the kernel takes one), the recorder keeps the default; the pendulum stays up."""
+    if not _fair_slices_taken():
+        pytest.skip("this kernel takes no custom slice (Linux >= 6.12)")
+    from test_graph import scenario_file
+
+    from ros_ws.launcher import run
+    from ros_ws.report import write_report
+
+    scenario = load_scenario(scenario_file(tmp_path, "fair", initial_state=[0.0, 0.05, 0.0, 0.0],
+                                           duration_s=2.0))
+    result = run(scenario, tmp_path / "run", realtime=True, progress=False, realtime_priority=0)
+    start = json.loads((result.out_dir / "scheduling.json").read_text())["start"]
+    for name in ("estimator", "supervisor", "tnmpc", "swing_up", "plant"):
+        assert start[name].startswith(f"SCHED_OTHER nice 0 slice {LOOP_FAIR_SLICE_US:g} µs ("), \
+            (name, start[name])
+    assert start["recorder"].startswith("SCHED_OTHER nice 10 (")
+    assert write_report(result.out_dir)["max_abs_e_theta1_rad"] < 0.1

@@ -18,7 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 from interfaces import settings, wire
 from interfaces.config import ConfigError
 from interfaces.ros import contract as c
-from interfaces.scheduling import MAX_PRIORITY, set_fifo
+from interfaces.scheduling import MAX_PRIORITY, set_fair_slice, set_fifo
 from interfaces.units import NS_PER_S
 
 PARAMETER_ERRORS = (rclpy.exceptions.InvalidParameterTypeException,
@@ -140,6 +140,10 @@ class SpinParameters:
     realtime_priority: int = settings.setting(
         0, "SCHED_FIFO priority of every thread of the node (real-time runs); 0: normal "
         "priority", lo=0, hi=MAX_PRIORITY)
+    fair_slice_us: float = settings.setting(
+        0.0, "at normal priority: the scheduler slice (µs) every thread of the node asks for "
+        "(Linux >= 6.12); a short one lets the node preempt a longer-sliced task when its "
+        "input wakes it (real-time runs); 0: the kernel's default", lo=0.0, hi=100_000.0)
 
 
 def make_executor(context=None):
@@ -172,12 +176,20 @@ def start_spinning(node: Node):
     """The executor for a node just built: unknown parameters refused, start-up objects frozen,
     and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
     for every thread (see interfaces.scheduling); where that is not permitted the node
-    says why and runs at normal priority."""
-    priority = declare_settings(node, SpinParameters).realtime_priority
+    says why and runs at normal priority. Without it, fair_slice_us asks for that slice."""
+    spin = declare_settings(node, SpinParameters)
+    priority = spin.realtime_priority
     reject_unknown_parameters(node)
     executor = make_executor(node.context)
     executor.add_node(node)
     freeze_start_up_objects()
+    if spin.fair_slice_us and not priority:
+        try:
+            threads = set_fair_slice(spin.fair_slice_us)
+            node.get_logger().info(f"scheduling: SCHED_OTHER, slice {spin.fair_slice_us:g} µs "
+                                   f"({threads} threads)")
+        except OSError as exc:
+            node.get_logger().warning(f"scheduling: {exc}; the kernel's default slice")
     if priority:
         try:
             threads = set_fifo(priority)

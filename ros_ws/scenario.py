@@ -167,8 +167,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
 
     realtime_priority (real-time runs only; 0: none) is the SCHED_FIFO priority of the loop's
     nodes, every node but the recorder, which stays at normal priority (niced) and catches up
-    from its queues. A real-time run at normal priority gives the loop's nodes the short slice
-    LOOP_FAIR_SLICE_US instead (interfaces.scheduling.set_fair_slice)."""
+    from its queues. In real time the loop's nodes also get the short slice LOOP_FAIR_SLICE_US,
+    which they ask for when at normal priority (interfaces.scheduling.set_fair_slice)."""
     params = load_yaml(graph_file)
     for name, section in params.items():
         if not isinstance(section, dict) or "ros__parameters" not in section:
@@ -212,8 +212,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         for name in c.LOOP_NODES:
             if realtime_priority:
                 node(name)["realtime_priority"] = int(realtime_priority)
-            else:      # normal priority: woken by its input, a loop node preempts at once
-                node(name)["fair_slice_us"] = LOOP_FAIR_SLICE_US
+            # at normal priority (asked, or FIFO not granted): preempting at once when woken
+            node(name)["fair_slice_us"] = LOOP_FAIR_SLICE_US
     # The estimator, controllers and supervisor act on message stamps only: no node clock
     # (use_sim_time would give each a /clock reader woken every period). The recorder takes
     # the bag's log time from /clock in lockstep.

@@ -107,15 +107,15 @@ def test_only_real_time_runs_ask_it_and_never_for_the_recorder(tmp_path):
         params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=priority)
         assert not any("realtime_priority" in section["ros__parameters"]
                        for section in params.values())
-    # at normal priority, real time only: the loop's nodes ask for the short slice instead
-    normal = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=0)
-    for name in LOOP_NODES:
-        assert normal[name]["ros__parameters"]["fair_slice_us"] == LOOP_FAIR_SLICE_US, name
-    for lockstep, priority in ((True, 0), (False, 20)):
-        params = run_parameters(scenario, tmp_path, lockstep=lockstep, realtime_priority=priority)
-        assert not any("fair_slice_us" in section["ros__parameters"]
-                       for section in params.values())
-    assert "fair_slice_us" not in normal["recorder"]["ros__parameters"]
+    # real time only: the short slice, for a loop node at normal priority (asked, or FIFO not
+    # granted); never the recorder
+    for priority in (0, 20):
+        params = run_parameters(scenario, tmp_path, lockstep=False, realtime_priority=priority)
+        for name in LOOP_NODES:
+            assert params[name]["ros__parameters"]["fair_slice_us"] == LOOP_FAIR_SLICE_US
+        assert "fair_slice_us" not in params["recorder"]["ros__parameters"]
+    params = run_parameters(scenario, tmp_path, lockstep=True, realtime_priority=20)
+    assert not any("fair_slice_us" in section["ros__parameters"] for section in params.values())
 
 
 def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monkeypatch):
@@ -127,15 +127,18 @@ def test_a_node_refused_real_time_scheduling_says_so_and_runs(ros_context, monke
     def refuse(priority):
         raise PermissionError(f"SCHED_FIFO priority {priority} not permitted (test)")
 
-    warnings = []
+    warnings, slices = [], []
     monkeypatch.setattr(common, "set_fifo", refuse)
+    monkeypatch.setattr(common, "set_fair_slice", lambda us: slices.append(us) or 1)
     node = Node("rt_probe", context=ros_context,
-                parameter_overrides=[Parameter("realtime_priority", value=7)])
+                parameter_overrides=[Parameter("realtime_priority", value=7),
+                                     Parameter("fair_slice_us", value=100.0)])
     monkeypatch.setattr(node.get_logger(), "warning", lambda text, **_: warnings.append(text))
     executor = common.start_spinning(node)
     try:
         assert warnings == ["real-time scheduling: SCHED_FIFO priority 7 not permitted (test); "
                             "running at normal priority"]
+        assert slices == [100.0]            # at normal priority after all: the short slice
         executor.spin_once(timeout_sec=0.01)        # and it spins
     finally:
         common.close_node(node, executor)

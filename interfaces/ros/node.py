@@ -176,28 +176,30 @@ def start_spinning(node: Node):
     """The executor for a node just built: unknown parameters refused, start-up objects frozen,
     and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
     for every thread (see interfaces.scheduling); where that is not permitted the node
-    says why and runs at normal priority. Without it, fair_slice_us asks for that slice."""
+    says why and runs at normal priority. At normal priority, fair_slice_us asks for that
+    slice."""
     spin = declare_settings(node, SpinParameters)
     priority = spin.realtime_priority
     reject_unknown_parameters(node)
     executor = make_executor(node.context)
     executor.add_node(node)
     freeze_start_up_objects()
-    if spin.fair_slice_us and not priority:
+    fifo = False
+    if priority:
         try:
+            threads = set_fifo(priority)
+            node.realtime_priority, fifo = priority, True
+            node.get_logger().info(f"real-time scheduling: SCHED_FIFO {priority} "
+                                   f"({threads} threads)")
+        except PermissionError as exc:
+            node.get_logger().warning(f"real-time scheduling: {exc}; running at normal priority")
+    if spin.fair_slice_us and not fifo:
+        try:        # at normal priority (asked, or FIFO not granted): a short slice instead
             threads = set_fair_slice(spin.fair_slice_us)
             node.get_logger().info(f"scheduling: SCHED_OTHER, slice {spin.fair_slice_us:g} µs "
                                    f"({threads} threads)")
         except OSError as exc:
             node.get_logger().warning(f"scheduling: {exc}; the kernel's default slice")
-    if priority:
-        try:
-            threads = set_fifo(priority)
-            node.realtime_priority = priority
-            node.get_logger().info(f"real-time scheduling: SCHED_FIFO {priority} "
-                                   f"({threads} threads)")
-        except PermissionError as exc:
-            node.get_logger().warning(f"real-time scheduling: {exc}; running at normal priority")
     return executor
 
 

@@ -250,6 +250,69 @@ def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_c
     plant.destroy_node()
 
 
+class ArrivalListener(Node):
+    """Notes when each period's command and /clock arrive (wall), in a thread of its own."""
+
+    def __init__(self, context) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        super().__init__("arrivals", context=context)
+        self.command_s: dict[int, float] = {}
+        self.clock_s: dict[int, float] = {}
+        self.create_subscription(c.COMMAND.type, c.COMMAND.name, lambda m: self.command_s.
+                                 setdefault(ns_from_stamp(m.header.stamp), _now()), c.COMMAND.qos)
+        self.create_subscription(Clock, c.CLOCK.name, lambda m: self.clock_s.setdefault(
+            ns_from_stamp(m.clock), _now()), c.CLOCK.qos)
+
+
+def _now() -> float:
+    import time
+
+    return time.monotonic()
+
+
+def test_real_time_clock_and_truth_wait_for_the_command(ros_context):
+    """Real time: a period's /clock and true state are published once its command is in, not
+    with its samples, so the loop's nodes are not woken for them while they answer: with a
+    controller taking 3 ms, each period's /clock arrives after its command (without the wait
+    it would come about 3 ms before), and within half a period."""
+    import threading
+
+    commander, listener = SlowCommander(ros_context, 0.003), ArrivalListener(ros_context)
+    side = SingleThreadedExecutor(context=ros_context)
+    side.add_node(listener)
+    spinning = {"on": True}
+
+    def spin_side() -> None:
+        while spinning["on"]:
+            side.spin_once(timeout_sec=0.01)
+
+    thread = threading.Thread(target=spin_side, daemon=True)
+    thread.start()
+
+    def setup(executor):
+        executor.add_node(commander)
+        return [commander]
+
+    try:
+        plant, col = run_plant(ros_context, (c.TRUE_STATE,), 1.5, setup=setup,
+                               initial_state=HANGING, lockstep=False)
+    finally:
+        spinning["on"] = False
+        thread.join()
+    both = sorted(set(listener.command_s) & set(listener.clock_s))
+    assert len(both) >= 100
+    lags_ms = [(listener.clock_s[ns] - listener.command_s[ns]) * 1e3 for ns in both]
+    print(f"\n/clock after its command: median {np.median(lags_ms):.2f} ms, min "
+          f"{min(lags_ms):.2f}, max {max(lags_ms):.2f}")
+    assert np.median(lags_ms) > 0.0
+    assert max(lags_ms) < 1e3 * plant.params.control_period_s / 2
+    assert len(col.messages[c.TRUE_STATE.name]) >= 140      # every period's truth still comes
+    side.shutdown()
+    listener.destroy_node()
+    plant.destroy_node()
+
+
 def test_a_command_stamped_ahead_is_rejected_when_it_comes_not_after_the_delay(plant_params):
     """With the lockstep delay, a command stamped ahead of the plant clock is refused on
     arrival (after the delay its stamp would no longer be ahead), and so is one older than the

@@ -10,7 +10,9 @@ decides the torque).
 Real time: a thread steps the physics on the wall clock, one physics step per deadline
 start + k·h (absolute, so the steps do not drift), publishes each sample when it is taken and
 applies a command at the first physics step after it arrives; a late command acts late, a
-missing one leaves the last in force until the actuator's watchdog zeroes it.
+missing one leaves the last in force until the actuator's watchdog zeroes it. /clock and the
+true state of a period follow once its command is in (at most half a period later): no loop
+node is woken for them while it answers the samples.
 """
 from __future__ import annotations
 
@@ -158,6 +160,7 @@ class PlantNode(Node):
         self.lockstep_timeouts = 0
         self._commander, self._commander_checked = False, -1.0
         self._published_wall: dict[int, float] = {}   # period stamp -> wall time of its samples
+        self._deferred: list[tuple[int, list[Sample]]] = []   # real time: /clock, true states
         self.latencies = LatencyHistogram()           # samples published -> command for them
         self.missed_periods = 0                       # periods stepped without their command
         self._waiting_since = 0.0
@@ -255,7 +258,11 @@ class PlantNode(Node):
                         and self.sim.last_command_stamp_ns < self.sim.now_ns - self.sim.period_ns:
                     self.missed_periods += 1
                 if samples:
-                    self._publish_samples(samples)
+                    self._publish_samples(samples, defer_off_path=True)
+                if self._deferred and (
+                        self.sim.last_command_stamp_ns >= self._deferred[0][0]
+                        or self.sim.now_ns - self._deferred[0][0] >= self.sim.period_ns // 2):
+                    self.publish_deferred()     # the command is in (or late): off the path now
                 self.sim.update_torque()
             if self.sim.step_index % self.sim.steps_per_period == 0:
                 self._period_done()
@@ -266,6 +273,7 @@ class PlantNode(Node):
             self._publish_diagnostics()
             self._next_diag_ns += NS_PER_S
         if self.duration_s > 0.0 and self.sim.now_s >= self.duration_s - 1e-9:
+            self.publish_deferred()
             self.finished = True
             self._publish_diagnostics()
             self.get_logger().info(f"finished {self.sim.now_s:.3f} s of simulation")
@@ -324,17 +332,29 @@ class PlantNode(Node):
         self._pub[topic.name].publish(msg)
         self.published[topic.name] += 1
 
-    def _publish_clock(self) -> None:
-        self._send(c.CLOCK, encode_clock(self.sim.now_ns))
-
-    def _publish_samples(self, samples: list[Sample]) -> None:
-        """The estimator's inputs first, then /clock and the true state (off the loop's path)."""
+    def _publish_samples(self, samples: list[Sample], defer_off_path: bool = False) -> None:
+        """The estimator's inputs first, then /clock and the true state (off the loop's path).
+        defer_off_path (real time): /clock and the true state wait for publish_deferred, called
+        once the period's command is in, so the loop's nodes are not woken for them while they
+        answer the samples."""
         self._published_wall[self.sim.now_ns] = time.monotonic()
         if len(self._published_wall) > 100:
             for old in sorted(self._published_wall)[:-50]:
                 del self._published_wall[old]
         truths = [s for s in samples if isinstance(s.reading, TrueState)]
-        for sample in [s for s in samples if not isinstance(s.reading, TrueState)]:
+        self._publish_readings([s for s in samples if not isinstance(s.reading, TrueState)])
+        if defer_off_path:
+            self._deferred.append((self.sim.now_ns, truths))
+        else:
+            self._publish_off_path(self.sim.now_ns, truths)
+
+    def publish_deferred(self) -> None:
+        """The /clock and true states held back by _publish_samples, oldest first."""
+        while self._deferred:
+            self._publish_off_path(*self._deferred.pop(0))
+
+    def _publish_readings(self, samples: list[Sample]) -> None:
+        for sample in samples:
             reading = sample.reading
             if isinstance(reading, EncoderReading):
                 self._send(c.JOINT_STATES, joint_state_cdr(
@@ -344,7 +364,9 @@ class PlantNode(Node):
                 self._send(c.IMU, imu_cdr(sample.stamp_ns, reading))
             elif isinstance(reading, RtkReading):
                 self._send(c.RTK, rtk_msg(sample.stamp_ns, reading))
-        self._publish_clock()
+
+    def _publish_off_path(self, clock_ns: int, truths: list[Sample]) -> None:
+        self._send(c.CLOCK, encode_clock(clock_ns))
         for sample in truths:
             truth = sample.reading
             self._send(c.TRUE_STATE, joint_state_cdr(

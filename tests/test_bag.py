@@ -363,26 +363,50 @@ def test_the_reference_bag_is_what_ros_tools_expect():
     print(check_bag(Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"))
 
 
-def test_rerun_of_the_reference_bag_reproduces_it_and_changed_parameters_show(tmp_path):
-    """`furuta rerun`: the committed reference run's sensors through today's nodes give its
-    estimates, proposals and commands exactly; a later hand-over (a smaller catch angle) gives
-    other commands."""
-    reference = Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"
-    same = subprocess.run([FURUTA, "rerun", str(reference), "--out", str(tmp_path / "same")],
+def _rerun(bag: Path, out: Path, *extra: str) -> dict:
+    done = subprocess.run([FURUTA, "rerun", str(bag), "--out", str(out), *extra],
                           capture_output=True, text=True, timeout=600)
-    assert same.returncode == 0, same.stdout + same.stderr
-    rows = json.loads((tmp_path / "same" / "rerun.json").read_text())["topics"]
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = json.loads((out / "rerun.json").read_text())["topics"]
     assert set(rows) == {"estimate", "proposal swing_up", "proposal tnmpc", "command"}
     for label, row in rows.items():
         assert row["compared"] == row["recorded"] == row["rerun"] > 500, (label, row)
+    return rows
+
+
+def test_rerun_reproduces_a_run_exactly(tmp_path):
+    """`furuta rerun`: a run's sensors through fresh nodes with its own parameters give its
+    estimates, proposals and commands bit for bit (the reference scenario, recorded here: the
+    same machine, so the same T-NMPC design)."""
+    from ros_ws.launcher import run
+    from ros_ws.scenario import load_scenario
+
+    result = run(load_scenario("reference_run"), tmp_path / "run", progress=False)
+    rows = _rerun(result.bag_dir, tmp_path / "same")
+    for label, row in rows.items():
         assert row["max_abs_difference"] == 0.0, (label, row)
     assert (tmp_path / "same" / "rerun.png").is_file()
+
+
+# The committed reference bag was recorded on another machine. Its estimates and swing-up
+# proposals are functions of its sensors alone and come back bit for bit; the T-NMPC's design
+# (the LMI by Clarabel, the tube by numpy) is solved afresh on each machine, whose SIMD code
+# paths differ in the last digits, so its commands come back only this close (N*m, 0.1 % of
+# the torque limit); a real change of a parameter moves them by far more (below).
+OTHER_MACHINE_COMMAND_NM = 0.01
+
+
+def test_rerun_of_the_reference_bag_reproduces_it_and_changed_parameters_show(tmp_path):
+    """`furuta rerun` of the committed reference run: its estimates and swing-up proposals
+    exactly, its commands within OTHER_MACHINE_COMMAND_NM; a later hand-over (a smaller catch
+    angle) gives other commands."""
+    reference = Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"
+    rows = _rerun(reference, tmp_path / "same")
+    for label in ("estimate", "proposal swing_up"):
+        assert rows[label]["max_abs_difference"] == 0.0, (label, rows[label])
+    assert rows["command"]["max_abs_difference"] <= OTHER_MACHINE_COMMAND_NM, rows["command"]
     changed = tmp_path / "later.yaml"
     changed.write_text("supervisor:\n  ros__parameters:\n    catch_angle_rad: 0.3\n")
-    other = subprocess.run([FURUTA, "rerun", str(reference), "--params", str(changed),
-                            "--out", str(tmp_path / "other")], capture_output=True, text=True,
-                           timeout=600)
-    assert other.returncode == 0, other.stdout + other.stderr
-    rows = json.loads((tmp_path / "other" / "rerun.json").read_text())["topics"]
+    rows = _rerun(reference, tmp_path / "other", "--params", str(changed))
     assert rows["estimate"]["max_abs_difference"] == 0.0        # open loop: the same sensors
     assert rows["command"]["max_abs_difference"] > 0.1

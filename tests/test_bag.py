@@ -390,9 +390,10 @@ def test_rerun_reproduces_a_run_exactly(tmp_path):
 
 # The committed reference bag was recorded on another machine. Its estimates and swing-up
 # proposals are functions of its sensors alone and come back bit for bit; the T-NMPC's design
-# (the LMI by Clarabel, the tube by numpy) is solved afresh on each machine, whose SIMD code
-# paths differ in the last digits, so its commands come back only this close (N*m, 0.1 % of
-# the torque limit); a real change of a parameter moves them by far more (below).
+# (the LMI by Clarabel, the tube by numpy) is solved afresh on each machine and can differ
+# there in its last digits (seen: a re-run on an AMD EPYC of the run recorded on an Intel
+# Xeon), so its commands come back only this close (N*m, 0.1 % of the torque limit); a real
+# change of a parameter moves them by far more (below).
 OTHER_MACHINE_COMMAND_NM = 0.01
 
 

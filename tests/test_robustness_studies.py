@@ -82,3 +82,29 @@ def test_the_delay_compensation_predicts_the_state_the_command_will_meet(plant_p
         worst = max(worst, float(np.abs(predicted - actual).max()))
         comp.record(float(commands[k]))
     assert worst < 1e-6, worst
+
+
+def test_at_10_ms_of_delay_the_compensation_lowers_the_lmpc_s_deviation(plant_params):
+    """The 6.2 push at rest with 10 ms of command delay, on the model: the cascade LMPC with the
+    delay compensated deviates less than without (the T-NMPC, whose tube takes the delay as
+    disturbance, gains nothing there: docs/margins/delay_compensation.md says so)."""
+    from control_nodes.analysis.margins import Stabiliser, delay_compensation_sweep
+    from control_nodes.lmpc import LinearMpc, load_lmpc_design
+    from control_nodes.reference import Upright
+    from control_nodes.supervisor import SupervisorSettings
+    from control_nodes.tnmpc import CertifiedRegion
+
+    config = load_tnmpc_config(plant_params)
+    lmpc, reference = LinearMpc(plant_params, load_lmpc_design(plant_params)), Upright()
+    stab = Stabiliser("lmpc", lambda t, z: lmpc.reset(),
+                      lambda t, z: lmpc.torque(t, z, reference), lmpc.design.sample_time_s)
+    release_rate = CertifiedRegion.of(config).release_rate(SupervisorSettings().release_rate_rad_s)
+    (row,) = delay_compensation_sweep(stab, plant_params, plant_params.push_force_n,
+                                      float(config.state_limits[2]),
+                                      SupervisorSettings().release_angle_rad, release_rate,
+                                      delays_s=(0.010,))
+    without, with_ = row["without"], row["with"]
+    print(f"\nLMPC, 10 ms delay: max |e_theta1| {without['max_abs_e_theta1_rad']:.3f} rad "
+          f"without, {with_['max_abs_e_theta1_rad']:.3f} rad with the compensation")
+    assert without["kept_the_bar"] and with_["kept_the_bar"]
+    assert with_["max_abs_e_theta1_rad"] < without["max_abs_e_theta1_rad"]

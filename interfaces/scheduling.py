@@ -125,6 +125,10 @@ def describe(pid: int | str = "self") -> str:
     names = {os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR", os.SCHED_OTHER: "SCHED_OTHER",
              os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_IDLE: "SCHED_IDLE"}
     seen: Counter[str] = Counter()
+    try:
+        own_us = fair_slice_us(0)
+    except OSError:
+        own_us = None
     for tid in _threads(pid):
         try:
             policy = os.sched_getscheduler(tid)
@@ -132,7 +136,7 @@ def describe(pid: int | str = "self") -> str:
                 seen[f"{names[policy]} {os.sched_getparam(tid).sched_priority}"] += 1
             else:
                 what = f"{names.get(policy, policy)} nice {os.getpriority(os.PRIO_PROCESS, tid)}"
-                custom = _custom_slice_us(tid)
+                custom = _custom_slice_us(tid, own_us)
                 seen[what + (f" slice {custom:g} µs" if custom else "")] += 1
         except (ProcessLookupError, PermissionError):
             continue
@@ -141,11 +145,13 @@ def describe(pid: int | str = "self") -> str:
     return ", ".join(f"{what} ({n} threads)" for what, n in seen.most_common())
 
 
-def _custom_slice_us(tid: int) -> float:
-    """A thread's slice where it differs from the one this (describing) process runs with,
-    the kernel's default in the launcher and the tests; else 0."""
+def _custom_slice_us(tid: int, own_us: float | None) -> float:
+    """A thread's slice where it differs from own_us, the one the describing process runs with
+    (the kernel's default in the launcher and the tests); else 0."""
+    if own_us is None:
+        return 0.0
     try:
-        got, own = fair_slice_us(tid), fair_slice_us(0)
+        got = fair_slice_us(tid)
     except OSError:
         return 0.0
-    return got if abs(got - own) > 0.5 else 0.0
+    return got if abs(got - own_us) > 0.5 else 0.0

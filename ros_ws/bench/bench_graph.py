@@ -196,9 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     record["floor"] = loop_floor(str(plant_file))
     print(f"\nThe loop's floor on this machine (ros_ws.bench.loop_floor):\n\n"
           f"{floor_table(record['floor'])}")
-    failures = missed_targets(record)
-    if real["scheduling"] and not real["scheduling"].startswith("SCHED_FIFO"):
-        failures = [f + _unscheduled(real) if "SCHED_FIFO" in f else f for f in failures]
+    failures = [f + _unscheduled(real) if "SCHED_FIFO" in f else f
+                for f in missed_targets(record)]
     if args.json:
         Path(args.json).write_text(json.dumps({**record, "failures": failures}, indent=2)
                                    + "\n")

@@ -221,3 +221,37 @@ def plan_swing_up(plant: PlantParams, sample_time_s: float, substeps: int,
             tmp.replace(path)
             return SwingUpPlan(sample_time_s, z, u)
     raise RuntimeError(f"no swing-up plan within {first + 19} samples of {sample_time_s} s")
+
+
+def swing_up_bounds(plant: PlantParams, catch: CatchSet, *, start=HANGING,
+                    torque_limit_nm: float | None = None,
+                    arm_rate_limit_rad_s: float | None = None,
+                    use_cache: bool = True) -> dict:
+    """{"upright": {...}, "catch": {...}}, each {time_s, guesses, agreeing, times_s}, within
+    ``swing_up_limits`` (the swing-up's torque and the rig's arm rate, unless given); time_s is
+    None (and "error" says why) where no guess converged."""
+    torque_limit_nm, arm_rate_limit_rad_s = swing_up_limits(plant, torque_limit_nm,
+                                                            arm_rate_limit_rad_s)
+    key = json.dumps({"plant": repr(asdict(plant)), "catch": asdict(catch),
+                      "start": [float(v) for v in start], "tau": torque_limit_nm,
+                      "rate": arm_rate_limit_rad_s, "v": 2}, sort_keys=True)
+    path = CACHE / f"bounds_{hashlib.sha256(key.encode()).hexdigest()[:16]}.json"
+    if use_cache and path.is_file():
+        return json.loads(path.read_text())
+    out = {}
+    for name, target in (("upright", None), ("catch", catch)):
+        try:
+            r = solve_min_time(plant, target=target, start=start,
+                               torque_limit_nm=torque_limit_nm,
+                               arm_rate_limit_rad_s=arm_rate_limit_rad_s)
+        except RuntimeError as exc:       # no guess converged: no bound to state
+            out[name] = {"time_s": None, "guesses": 2 * len(GUESS_DURATIONS_S), "agreeing": 0,
+                         "times_s": [], "swing_reversals": None, "t": [], "theta1": [],
+                         "error": str(exc)}
+            continue
+        out[name] = {"time_s": r.time_s, "guesses": r.guesses, "agreeing": r.agreeing,
+                     "times_s": r.times_s, "swing_reversals": r.swing_reversals,
+                     "t": r.t.tolist(), "theta1": r.z[:, 1].tolist()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out))
+    return out

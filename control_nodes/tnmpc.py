@@ -31,7 +31,7 @@ a continuous joint. The terminal cost is the LQR cost-to-go P̄_N, the terminal 
 maximal output-admissible set of that LQR law within the T_∞-tightened constraints
 (control_nodes.terminal_set): invariant and admissible on the linearisation. Recursive
 feasibility (the slack stays at zero once a QP needed none) is not proven for the nonlinear
-model: the Monte Carlo measures it (control_nodes.analysis.evaluation).
+model: the Monte Carlo measures it (ros_ws.studies.tube_montecarlo).
 """
 from __future__ import annotations
 

@@ -378,8 +378,8 @@ def test_rerun_reproduces_a_run_exactly(tmp_path):
     """`furuta rerun`: a run's sensors through fresh nodes with its own parameters give its
     estimates, proposals and commands bit for bit (the reference scenario, recorded here: the
     same machine, so the same T-NMPC design)."""
-    from ros_ws.launcher import run
-    from ros_ws.scenario import load_scenario
+    from ros_ws.graph import run
+    from ros_ws.graph.scenario import load_scenario
 
     result = run(load_scenario("reference_run"), tmp_path / "run", progress=False)
     rows = _rerun(result.bag_dir, tmp_path / "same")

@@ -13,7 +13,7 @@ import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from ros_ws.nodes import NODES
+from ros_ws.graph.nodes import NODES
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = "furuta_tnmpc"

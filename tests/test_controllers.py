@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 import yaml
 
-from control_nodes.analysis.closed_loop import TipPush, count_swings, in_zone, simulate_closed_loop
-from control_nodes.analysis.evaluation import push_test, tube_monte_carlo
 from control_nodes.ancillary_gain import scaled_plant
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.reference import ArmOscillation
@@ -19,6 +17,14 @@ from interfaces.config import ConfigError
 from interfaces.plant_model import rhs
 from interfaces.plant_model import rk4_step as rk4
 from interfaces.units import wrap_angle as wrap
+from ros_ws.studies.closed_loop import (
+    TipPush,
+    count_swings,
+    in_zone,
+    push_test,
+    simulate_closed_loop,
+)
+from ros_ws.studies.tube_montecarlo import tube_monte_carlo
 
 HANGING = [0.0, math.pi, 0.0, 0.0]
 CATCHABLE_RATE_RAD_S = 3.0     # pendulum speed at entry to the zone the stabiliser can catch
@@ -285,7 +291,7 @@ def test_the_terminal_set_is_invariant_and_admissible_under_the_terminal_law(tnm
 
 def test_a_run_of_the_monte_carlo_is_a_function_of_its_seed_and_index(tnmpc, plant_params):
     """Whichever worker runs it, in whatever order (the distributed study relies on this)."""
-    from control_nodes.analysis.evaluation import tube_run
+    from ros_ws.studies.tube_montecarlo import tube_run
 
     a = tube_run(tnmpc, plant_params, 7, 5)
     tube_run(tnmpc, plant_params, 7, 2)

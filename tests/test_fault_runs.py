@@ -19,9 +19,9 @@ from interfaces.ros.node import joint_state_cdr, torque_cdr
 from interfaces.units import ns_from_stamp
 from ros_ws.bag.reader import BagReader, repair
 from ros_ws.bag.recorder import serialized_stamp_ns
-from ros_ws.launcher import run
+from ros_ws.graph import run
+from ros_ws.graph.scenario import load_scenario
 from ros_ws.report import write_report
-from ros_ws.scenario import load_scenario
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 

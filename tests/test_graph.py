@@ -21,9 +21,9 @@ from rosgraph_msgs.msg import Clock
 
 from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader
-from ros_ws.launcher import run
+from ros_ws.graph import run
+from ros_ws.graph.scenario import load_scenario
 from ros_ws.report import write_report
-from ros_ws.scenario import load_scenario
 
 FURUTA = str(Path(sys.executable).parent / "furuta")
 HANGING = [0.0, -math.pi, 0.0, 0.0]

@@ -2,7 +2,7 @@
 any other non-zero exit still fails it."""
 from __future__ import annotations
 
-from ros_ws.launcher.session import HANG_MARK, _teardown_hangs
+from ros_ws.graph.session import HANG_MARK, _teardown_hangs
 
 
 class FakeGraph:

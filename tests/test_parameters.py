@@ -15,7 +15,7 @@ from interfaces.paths import GRAPH_FILE
 from interfaces.plant_params import load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import close_node, start_spinning
-from ros_ws.nodes import node_class
+from ros_ws.graph.nodes import node_class
 
 BUILTIN = {"use_sim_time", "start_type_description_service"}
 

@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from control_nodes.analysis.swing_up import pump_closest_to_upright_rad
 from control_nodes.lmpc import load_lmpc_design
 from control_nodes.min_time import swing_up_limits
 from control_nodes.nmpc_swing_up import load_nmpc_swing_up_config
@@ -16,6 +15,7 @@ from control_nodes.swing_up import load_swing_up_laws
 from control_nodes.tnmpc import load_tnmpc_config
 from interfaces.paths import RIG_DIR, SWING_UP_FILE
 from interfaces.plant_params import load_plant_params
+from ros_ws.studies.swing_up import pump_closest_to_upright_rad
 
 QUBE_FILE = RIG_DIR / "qube_servo2.yaml"
 
@@ -95,11 +95,11 @@ def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
 def test_both_stabilisers_ride_out_the_qube_push_on_its_model():
     """The LMPC, like the T-NMPC, built for the QUBE from the shared files, rides out the
     QUBE's 6.2 push at rest on its model (with the estimate's noise)."""
-    from control_nodes.analysis.margins import push_run
     from control_nodes.reference import Upright
     from control_nodes.supervisor import SupervisorSettings
     from control_nodes.tnmpc import CertifiedRegion
-    from ros_ws.margins import stabilisers
+    from ros_ws.studies.margins import stabilisers
+    from ros_ws.studies.push_margins import push_run
 
     q = load_plant_params(QUBE_FILE)
     config = load_tnmpc_config(q)

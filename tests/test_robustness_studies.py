@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from control_nodes.analysis.evaluation import tube_monte_carlo
-from control_nodes.analysis.margins import margin_curve, push_at_fraction
 from control_nodes.lqr import Lqr
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+from ros_ws.studies.push_margins import margin_curve, push_at_fraction
+from ros_ws.studies.tube_montecarlo import tube_monte_carlo
 
 
 def test_the_dask_monte_carlo_matches_the_serial_runs(plant_params):
     """Two workers on a LocalCluster, runs in chunks: every run is a function of its seed and
     index, so the distributed totals equal the serial ones, and inside W nothing is violated."""
-    from ros_ws.tube_montecarlo import model_monte_carlo
+    from ros_ws.studies.tube_montecarlo import model_monte_carlo
 
     results = model_monte_carlo(8, seed=11, w_scales=(1.0, 2.0), chunk=3, workers=2)
     c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
@@ -29,7 +29,7 @@ def test_margins_curve_and_the_push_rule(plant_params):
     d = cfg.nmpc
     lqr = Lqr(plant_params, d.sample_time_s, np.diag(d.state_weights), d.input_weight,
               cfg.torque_limit_nm)
-    from control_nodes.analysis.margins import Stabiliser
+    from ros_ws.studies.push_margins import Stabiliser
 
     stab = Stabiliser("lqr", lqr.reset, lqr.torque, lqr.ts)
     m = margin_curve(stab, plant_params, max_force_n=0.4, step_n=0.2,
@@ -88,11 +88,11 @@ def test_at_10_ms_of_delay_the_compensation_lowers_the_lmpc_s_deviation(plant_pa
     """The 6.2 push at rest with 10 ms of command delay, on the model: the cascade LMPC with the
     delay compensated deviates less than without (the T-NMPC, whose tube takes the delay as
     disturbance, gains nothing there: docs/margins/delay_compensation.md says so)."""
-    from control_nodes.analysis.margins import Stabiliser, delay_compensation_sweep
     from control_nodes.lmpc import LinearMpc, load_lmpc_design
     from control_nodes.reference import Upright
     from control_nodes.supervisor import SupervisorSettings
     from control_nodes.tnmpc import CertifiedRegion
+    from ros_ws.studies.push_margins import Stabiliser, delay_compensation_sweep
 
     config = load_tnmpc_config(plant_params)
     lmpc, reference = LinearMpc(plant_params, load_lmpc_design(plant_params)), Upright()

@@ -16,7 +16,7 @@ import pytest
 
 from interfaces.ros.contract import LOOP_NODES
 from interfaces.scheduling import describe, set_fair_slice, set_fifo
-from ros_ws.scenario import LOOP_FAIR_SLICE_US, load_scenario, run_parameters
+from ros_ws.graph.scenario import LOOP_FAIR_SLICE_US, load_scenario, run_parameters
 
 THREADED_SLEEPER = textwrap.dedent("""
     import threading, time
@@ -179,7 +179,7 @@ def test_the_launcher_records_what_each_node_got(tmp_path):
     the recorder niced; the pendulum stays up and the periods get their commands."""
     from test_graph import scenario_file
 
-    from ros_ws.launcher import run
+    from ros_ws.graph import run
     from ros_ws.report import write_report
 
     scenario = load_scenario(scenario_file(tmp_path, "rt", initial_state=[0.0, 0.05, 0.0, 0.0],
@@ -233,7 +233,7 @@ def test_a_normal_priority_real_time_run_gives_the_loop_short_slices(tmp_path):
         pytest.skip("this kernel takes no custom slice (Linux >= 6.12)")
     from test_graph import scenario_file
 
-    from ros_ws.launcher import run
+    from ros_ws.graph import run
     from ros_ws.report import write_report
 
     scenario = load_scenario(scenario_file(tmp_path, "fair", initial_state=[0.0, 0.05, 0.0, 0.0],

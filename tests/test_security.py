@@ -13,8 +13,8 @@ from rclpy.node import Node
 from interfaces.config import ConfigError
 from interfaces.ros import contract as c
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
-from ros_ws.launcher import Graph, Network
-from ros_ws.scenario import load_scenario
+from ros_ws.graph import Graph, Network
+from ros_ws.graph.scenario import load_scenario
 
 
 def graph_env(shell: dict, network: Network = Network()) -> dict:

@@ -21,7 +21,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from control_nodes.analysis.closed_loop import TipPush, simulate_closed_loop
 from control_nodes.codegen import compile_functions
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.rti import NominalRti, build_rti_functions
@@ -29,6 +28,7 @@ from control_nodes.swing_up import load_swing_up
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.plant_params import load_plant_params, rig_file_or_exit
 from ros_ws.bench.verdict import verdict
+from ros_ws.studies.closed_loop import TipPush, simulate_closed_loop
 
 DURATION_S = 3.0
 Z0 = [0.0, 0.3, 0.0, 0.0]

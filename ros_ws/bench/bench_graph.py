@@ -27,10 +27,10 @@ from pathlib import Path
 from interfaces.plant_params import rig_file_or_exit
 from ros_ws.bench.loop_floor import floor_table, loop_floor
 from ros_ws.bench.verdict import verdict
-from ros_ws.launcher import REALTIME_PRIORITY, run
+from ros_ws.graph import REALTIME_PRIORITY, run
+from ros_ws.graph.scenario import load_scenario
 from ros_ws.report import write_report
 from ros_ws.report.timeline import timeline_table
-from ros_ws.scenario import load_scenario
 
 
 def _loop_scheduling(run_dir: Path) -> str:

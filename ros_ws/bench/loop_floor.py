@@ -167,12 +167,12 @@ def compute_us(plant_file: str = "paper", periods: int = 500, warm_up: int = 20)
     the chain) and is not counted."""
     from control_nodes.estimator import StateEstimator
     from control_nodes.ros.estimator_node import EstimatorSettings
-    from control_nodes.supervisor import Proposal, Supervisor
+    from control_nodes.supervisor import Proposal, Supervisor, SupervisorSettings
     from control_nodes.tnmpc import CertifiedRegion, TubeNmpc, load_tnmpc_config
     from interfaces.plant_params import load_plant_params
     from interfaces.ros.node import joint_state_cdr, torque_cdr
     from interfaces.wire import decode_imu, decode_joint_state
-    from ros_ws.certify import supervisor_settings
+    from ros_ws.graph.nodes import configured_settings
     from sim_node.faults import FaultSettings
     from sim_node.ros.messages import imu_cdr, rtk_msg
     from sim_node.sensors import EncoderReading, ImuReading, RtkReading
@@ -186,8 +186,9 @@ def compute_us(plant_file: str = "paper", periods: int = 500, warm_up: int = 20)
     config = load_tnmpc_config(plant)
     tnmpc = TubeNmpc(plant, config)
     tnmpc.reset(0.0, np.array(upright))
-    supervisor = Supervisor(CertifiedRegion.of(config).resolve(supervisor_settings()),
-                            plant.control_period_s)
+    zone = CertifiedRegion.of(config).resolve(configured_settings(SupervisorSettings,
+                                                                  "supervisor"))
+    supervisor = Supervisor(zone, plant.control_period_s)
     times: dict[str, list[float]] = {n: [] for n in ("plant", "estimator", "tnmpc",
                                                      "supervisor")}
     command = torque_cdr(sim.now_ns, 0.0)

@@ -22,8 +22,8 @@ from pathlib import Path
 from interfaces.ros import contract as c
 from interfaces.units import wrap_angle
 from ros_ws.bench.verdict import verdict
-from ros_ws.launcher import run
-from ros_ws.scenario import TipPushSpec, load_scenario
+from ros_ws.graph import run
+from ros_ws.graph.scenario import TipPushSpec, load_scenario
 
 GROWTH_BOUND_MB = 20.0
 

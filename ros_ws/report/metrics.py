@@ -42,7 +42,7 @@ def swing_up_metrics(run: RunData, scenario: dict, limits: RunLimits,
     """6.1: time to the first hand-over from a hanging start, the swing reversals (sign
     changes of θ̇1), the peak arm rate and the work the motor did (∫|τ0 θ̇0| dt) before it;
     the minimum time from this start into the catch set (bound 2,
-    control_nodes.analysis.swing_up; None where not computed) and the swing-up's step times
+    ros_ws.studies.swing_up; None where not computed) and the swing-up's step times
     (its diagnostics windows, in charge or following)."""
     hanging = abs(abs(wrap_angle(float(scenario["initial_state"][1]))) - math.pi) < 0.5
     captured = capture_time(run)
@@ -58,8 +58,7 @@ def swing_up_metrics(run: RunData, scenario: dict, limits: RunLimits,
         power = np.abs(run.applied[1:] * run.z[1:, 2])[before[1:]]
         out["swing_up_work_j"] = float(power.sum() * limits.plant.control_period_s)
     if hanging and bound:
-        from control_nodes.analysis.swing_up import swing_up_bounds
-        from control_nodes.min_time import CatchSet
+        from control_nodes.min_time import CatchSet, swing_up_bounds
 
         bounds = swing_up_bounds(limits.plant, CatchSet(limits.catch_angle_rad,
                                                         limits.catch_rate_rad_s),

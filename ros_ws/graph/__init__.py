@@ -9,9 +9,9 @@
 * ``artifacts``: what a run leaves beside its bag;
 * ``session``: ``run()``, one scenario end to end.
 """
-from ros_ws.launcher.network import Network
-from ros_ws.launcher.probe import LaunchError
-from ros_ws.launcher.processes import Graph
-from ros_ws.launcher.session import REALTIME_PRIORITY, RunResult, run
+from ros_ws.graph.network import Network
+from ros_ws.graph.probe import LaunchError
+from ros_ws.graph.processes import Graph
+from ros_ws.graph.session import REALTIME_PRIORITY, RunResult, run
 
 __all__ = ["Graph", "LaunchError", "Network", "REALTIME_PRIORITY", "RunResult", "run"]

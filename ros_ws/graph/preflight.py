@@ -6,7 +6,7 @@ import re
 
 from interfaces.config import ConfigError, load_yaml
 from interfaces.paths import GRAPH_FILE
-from ros_ws.scenario import Scenario
+from ros_ws.graph.scenario import Scenario
 
 
 def preflight(params: dict) -> None:

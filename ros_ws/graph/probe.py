@@ -6,7 +6,7 @@ import time
 
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
-from ros_ws.launcher.network import discovery_environment
+from ros_ws.graph.network import discovery_environment
 
 CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers

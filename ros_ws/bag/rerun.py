@@ -26,8 +26,8 @@ from interfaces.config import ConfigError
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
 from interfaces.wire import decode_joint_state
-from ros_ws import progress
 from ros_ws.bag.reader import BagReader
+from ros_ws.graph import progress
 
 SENSORS = (c.JOINT_STATES, c.IMU, c.RTK)
 ANSWER_TIMEOUT_S = 30.0          # wall clock for one period's answer (the first compiles)
@@ -76,7 +76,7 @@ def rerun(bag: str | Path, out: Path, through: list[str] | None = None,
 
     from interfaces.ros_env import private_domain_id
     from ros_ws.bag.recorder import RecorderNode
-    from ros_ws.nodes import node_class
+    from ros_ws.graph.nodes import node_class
 
     bag = Path(bag)
     reader = BagReader(bag)

@@ -53,7 +53,7 @@ def _plant_option(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ros_ws.check import run_check
+    from ros_ws.graph.check import run_check
 
     return run_check(timeout_s=args.timeout)
 
@@ -93,7 +93,7 @@ def _measurements(args: argparse.Namespace) -> int:
 def _certify(args: argparse.Namespace) -> int:
     from interfaces.paths import TNMPC_FILE
     from interfaces.plant_params import rig_file_or_exit
-    from ros_ws.certify import certify
+    from ros_ws.studies.certify import certify
 
     return certify(Path(args.json) if args.json else None,
                    Path(args.plant_file) if args.plant_file else rig_file_or_exit(args.plant),
@@ -102,7 +102,7 @@ def _certify(args: argparse.Namespace) -> int:
 
 def _margins(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
-    from ros_ws.margins import run_margins
+    from ros_ws.studies.margins import run_margins
 
     step, top = args.step, args.max_force
     if step is not None and not 0.0 < step <= 100.0 or top is not None and not (
@@ -150,7 +150,7 @@ def _lmpc_design(args: argparse.Namespace) -> int:
 
 
 def _params(args: argparse.Namespace) -> int:
-    from ros_ws.nodes import NODES, parameter_table
+    from ros_ws.graph.nodes import NODES, parameter_table
 
     unknown = [n for n in args.names if n not in NODES]
     if unknown:
@@ -208,13 +208,13 @@ def _foxglove(args: argparse.Namespace, env: dict):
 
 
 def _foxglove_serve(args: argparse.Namespace) -> int:
-    from ros_ws.foxglove_bridge import main
+    from ros_ws.bag.foxglove import main
 
     return main(args.host, args.port, str(_rig(args)))
 
 
 def _rerun(args: argparse.Namespace) -> int:
-    from ros_ws.rerun import rerun, table
+    from ros_ws.bag.rerun import rerun, table
 
     through = [n.strip() for n in args.through.split(",")] if args.through else None
     result = rerun(args.bag, Path(args.out), through, Path(args.params) if args.params else None)
@@ -246,7 +246,7 @@ def _bag(args: argparse.Namespace) -> int:
 
 
 def _node(args: argparse.Namespace) -> int:
-    from ros_ws.nodes import start_node
+    from ros_ws.graph.nodes import start_node
 
     return start_node(args.name, [f"furuta_{args.name}", *args.extra])
 
@@ -264,8 +264,8 @@ def _rt_priority(text: str) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ros_ws.launcher import REALTIME_PRIORITY, LaunchError, run
-    from ros_ws.scenario import load_scenario
+    from ros_ws.graph import REALTIME_PRIORITY, LaunchError, run
+    from ros_ws.graph.scenario import load_scenario
 
     if args.rt_priority is not None and not args.realtime:
         print("furuta run: --rt-priority applies to --realtime runs (a lockstep run is a "
@@ -320,7 +320,7 @@ def _study_dir(args: argparse.Namespace, name: str) -> Path:
 
 
 def _delays(args: argparse.Namespace) -> int:
-    from ros_ws.studies import delay_study
+    from ros_ws.studies.runs import delay_study
 
     out = _study_dir(args, "delays")
     text, _ = delay_study(out, parallel=max(1, args.parallel))
@@ -346,12 +346,12 @@ def _timeline(args: argparse.Namespace) -> int:
 def _swing_up_limit(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from control_nodes.analysis.swing_up import pump_closest_to_upright_rad, swing_up_bounds
     from control_nodes.min_time import CatchSet, swing_up_limits
     from control_nodes.supervisor import SupervisorSettings
     from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
     from interfaces.config import ConfigError
     from interfaces.plant_params import load_plant_params
+    from ros_ws.studies.swing_up import pump_closest_to_upright_rad, swing_up_bounds
 
     p = load_plant_params(_rig(args))
     if args.pendulum_damping is not None:
@@ -385,7 +385,7 @@ def _swing_up_limit(args: argparse.Namespace) -> int:
 
 def _swing_up_starts(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
-    from ros_ws.studies import swing_up_starts
+    from ros_ws.studies.runs import swing_up_starts
 
     if args.runs < 1 or not 1 <= args.parallel <= 50:
         raise ConfigError("swing-up-starts: --runs >= 1, --parallel in [1, 50]")
@@ -400,10 +400,10 @@ def _swing_up_starts(args: argparse.Namespace) -> int:
 
 def _montecarlo(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
-    from ros_ws.studies import monte_carlo
+    from ros_ws.studies.runs import monte_carlo
 
     if args.model:
-        from ros_ws import tube_montecarlo
+        from ros_ws.studies import tube_montecarlo
 
         if args.runs < 1:
             raise ConfigError("montecarlo --model: --runs >= 1")
@@ -429,8 +429,8 @@ def _network(args: argparse.Namespace):
     import shlex
 
     from interfaces.config import ConfigError
-    from ros_ws.launcher import Network
-    from ros_ws.nodes import NODES
+    from ros_ws.graph import Network
+    from ros_ws.graph.nodes import NODES
 
     prefixes = {}
     for item in args.node_prefix:
@@ -452,8 +452,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from ros_ws.campaign import run_campaign
-    from ros_ws.launcher import LaunchError
+    from ros_ws.graph import LaunchError
+    from ros_ws.studies.campaign import run_campaign
 
     try:
         report = run_campaign(args.out, plant_file=_rig(args))
@@ -534,7 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
     bag.add_argument("--output", default=None, help="repair: where to write (default BAG-repaired)")
     bag.set_defaults(func=_bag)
 
-    from ros_ws.nodes import NODES
+    from ros_ws.graph.nodes import NODES
 
     run = sub.add_parser("run", help="run a scenario: every node its own process, recorded")
     run.add_argument("scenario", help="a name from ros_ws/scenarios/ or a path to a YAML file")

@@ -17,8 +17,7 @@ def _f(value, digits: int = 2) -> str:
 
 
 def bounds_for(limits) -> dict:
-    from control_nodes.analysis.swing_up import swing_up_bounds
-    from control_nodes.min_time import CatchSet
+    from control_nodes.min_time import CatchSet, swing_up_bounds
 
     return swing_up_bounds(limits.plant, CatchSet(limits.catch_angle_rad,
                                                   limits.catch_rate_rad_s))

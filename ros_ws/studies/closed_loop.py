@@ -93,3 +93,27 @@ def count_swings(theta1: np.ndarray) -> int:
     rate = np.diff(np.unwrap(theta1))
     rate = rate[np.abs(rate) > 1e-9]
     return int(np.count_nonzero(np.diff(np.sign(rate)) != 0))
+
+
+@dataclass
+class PushMetrics:
+    """Paper 6.2: the largest |e_θ1| (rad) and |e_θ̇1| (rad/s) from the push on."""
+
+    max_abs_e_theta1_rad: float
+    max_abs_e_dtheta1_rad_s: float
+    recovered: bool
+
+
+def push_metrics(traj: Trajectory, push_start_s: float) -> PushMetrics:
+    after = traj.t >= push_start_s
+    z = traj.z[after]
+    return PushMetrics(float(np.abs(z[:, 1]).max()), float(np.abs(z[:, 3]).max()),
+                       bool(np.abs(traj.z[-1]).max() < 0.1))
+
+
+def push_test(controller, plant: PlantParams, force_n: float, *, start_s: float = 5.0,
+              duration_s: float = 10.0, push_s: float = 0.1) -> tuple[Trajectory, PushMetrics]:
+    """Stabilise at upright, push the tip at start_s (the paper's 6.2 test)."""
+    traj = simulate_closed_loop(controller, plant, [0.0, 0.0, 0.0, 0.0], duration_s, 0.01,
+                                pushes=[TipPush(start_s, push_s, force_n)])
+    return traj, push_metrics(traj, start_s)

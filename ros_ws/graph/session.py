@@ -10,12 +10,12 @@ from pathlib import Path
 
 from interfaces.config import ConfigError
 from interfaces.paths import new_run_dir
-from ros_ws.launcher import artifacts
-from ros_ws.launcher.network import Network
-from ros_ws.launcher.preflight import parameter_origin, preflight
-from ros_ws.launcher.probe import CONNECT_TIMEOUT_S, LaunchError, Probe
-from ros_ws.launcher.processes import Graph
-from ros_ws.scenario import Scenario, run_parameters
+from ros_ws.graph import artifacts
+from ros_ws.graph.network import Network
+from ros_ws.graph.preflight import parameter_origin, preflight
+from ros_ws.graph.probe import CONNECT_TIMEOUT_S, LaunchError, Probe
+from ros_ws.graph.processes import Graph
+from ros_ws.graph.scenario import Scenario, run_parameters
 
 REALTIME_PRIORITY = 20        # real-time runs: the loop's nodes at SCHED_FIFO (0: normal priority)
 MEMORY_SAMPLE_S = 5.0         # wall clock between samples of each node's resident memory

@@ -2,7 +2,7 @@
 (no graph), on a Dask cluster: a LocalCluster on this machine by default, or the scheduler at
 ``--scheduler ADDRESS``, so a user with a cluster can run 100,000 runs.
 
-Runs are the seeded ``tube_run``s of control_nodes.analysis.evaluation: run i of seed s is the
+Runs are the seeded ``tube_run``s of ros_ws.studies.tube_montecarlo: run i of seed s is the
 same on whichever worker computes it. They are sent in chunks; each worker builds the T-NMPC
 once (module-level, compiled code from the cache) and keeps it. Three disturbance levels:
 inside W (the random part of W_e, its vertices included, and the mass box: no violation is
@@ -12,11 +12,97 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from control_nodes.analysis.evaluation import MonteCarloResult, tube_monte_carlo
+import numpy as np
+
+from control_nodes.tnmpc import TubeNmpc
 from interfaces.config import ConfigError
-from ros_ws import progress
+from interfaces.plant_params import PlantParams
+from ros_ws.graph import progress
+from ros_ws.studies.closed_loop import simulate_closed_loop
+
+VIOLATION_TOLERANCE = 1e-6   # round-off on a bound that is exactly reached is not a violation
+SLACK_TOLERANCE = 1e-6       # a slack below this is the QP's round-off, not a softened row
+WORST_KEYS = ("theta1", "arm_rate", "pendulum_rate", "torque")
+
+
+@dataclass
+class MonteCarloResult:
+    runs: int = 0
+    violations: int = 0        # runs with a state outside Z or a torque request outside U
+    active: int = 0            # runs in which the tightened torque bound was reached
+    worst: dict = field(default_factory=lambda: dict.fromkeys(WORST_KEYS, 0.0))
+    recentres: int = 0
+    qp_failures: int = 0
+    # recursive feasibility: runs whose first QP was feasible with its slack at zero, and of
+    # those the runs in which a later QP needed the slack (a softened state or terminal row)
+    feasible_at_start: int = 0
+    feasibility_lost: int = 0
+
+    def add(self, other: MonteCarloResult) -> MonteCarloResult:
+        worst = {k: max(self.worst[k], other.worst[k]) for k in self.worst}
+        return MonteCarloResult(self.runs + other.runs, self.violations + other.violations,
+                                self.active + other.active, worst,
+                                self.recentres + other.recentres,
+                                self.qp_failures + other.qp_failures,
+                                self.feasible_at_start + other.feasible_at_start,
+                                self.feasibility_lost + other.feasibility_lost)
+
+
+def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
+             w_scale: float = 1.0, duration_s: float = 3.0) -> MonteCarloResult:
+    """Run ``index`` of the seeded tube Monte Carlo: a function of (seed, index, w_scale) only,
+    so it gives the same result on whichever machine or worker runs it.
+
+    The plant is the nominal model and the disturbance an additive w_k in ``w_scale`` · W_e,
+    the tube's whole disturbance set (its random part and the model mismatch over the region):
+    at a vertex of that box every step in the even runs, uniform inside it in the odd ones.
+    With ``w_scale`` ≤ 1 this is exactly what the tube is designed for. Initial states tip the
+    pendulum far enough that the torque bound is reached.
+    """
+    cfg = controller.config
+    rng = np.random.default_rng([seed, index])
+    noise = rng.uniform(-1.0, 1.0, (int(round(duration_s / controller.ts)) + 1, 4))
+    if index % 2 == 0:
+        noise = np.sign(noise)
+    z0 = rng.uniform([-0.5, -0.25, -2.0, -0.5], [0.5, 0.25, 2.0, 0.5])
+    controller.reset(0.0, z0)
+    recentres, clips = controller.recentre_count, controller.actuator_clips
+    reached, failed, softened = [], [], []
+
+    def law(t, z):
+        out = controller.step(t, z)
+        reached.append(abs(out.u_ff + out.u_nm) >= 0.99 * out.input_upper_nm)
+        failed.append(not out.success)
+        softened.append(not out.success or out.slack > SLACK_TOLERANCE)
+        return out.u
+
+    w_half = controller.sets.w_half * w_scale
+    traj = simulate_closed_loop(law, plant, z0, duration_s, controller.ts,
+                                disturbance=lambda k: noise[k] * w_half)
+    worst_state = np.abs(traj.z).max(axis=0)
+    worst = dict(zip(WORST_KEYS, (*map(float, worst_state[1:]), float(np.abs(traj.u).max()))))
+    limits = cfg.state_limits
+    violated = (np.any(worst_state > limits + VIOLATION_TOLERANCE)
+                or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE
+                or controller.actuator_clips > clips)     # asked beyond U, clipped
+    feasible = not softened[0]
+    return MonteCarloResult(1, int(violated), int(any(reached)), worst,
+                            controller.recentre_count - recentres, int(sum(failed)),
+                            int(feasible), int(feasible and any(softened[1:])))
+
+
+def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: int,
+                     duration_s: float = 3.0, w_scale: float = 1.0,
+                     first: int = 0) -> MonteCarloResult:
+    """Runs first .. first + runs − 1 of the seeded tube Monte Carlo (tube_run), summed."""
+    result = MonteCarloResult()
+    for index in range(first, first + runs):
+        result = result.add(tube_run(controller, plant, seed, index, w_scale, duration_s))
+    return result
+
 
 W_SCALES = (1.0, 1.5, 2.0, 4.0)
 SCHEDULER_TIMEOUT_S = 10.0

@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from interfaces.ros_env import configure_environment, private_domain_id
-from ros_ws.launcher.network import Network
-from ros_ws.scenario import Scenario
+from ros_ws.graph.network import Network
+from ros_ws.graph.scenario import Scenario
 
 RECORDER_NICENESS = 10        # the loop's nodes come first; the recorder catches up from its queues
 STOP_TIMEOUT_S = 15.0

@@ -17,10 +17,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from control_nodes.analysis.closed_loop import TipPush, simulate_closed_loop
 from control_nodes.reference import ArmOscillation, Reference, Upright
 from interfaces.plant_params import PlantParams
 from interfaces.units import wrap_angle
+from ros_ws.studies.closed_loop import TipPush, simulate_closed_loop
 
 PUSH_AT_S = 3.0
 RUN_S = 7.0

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import yaml
 
-from ros_ws.launcher.processes import Graph
-from ros_ws.scenario import Scenario, write_parameters
+from ros_ws.graph.processes import Graph
+from ros_ws.graph.scenario import Scenario, write_parameters
 
 
 def write_inputs(out_dir: Path, scenario: Scenario, params: dict) -> Path:

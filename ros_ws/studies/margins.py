@@ -1,5 +1,5 @@
 """``furuta margins --out DIR``: push margins of every stabiliser on the model (no graph),
-margins.json and a figure (control_nodes.analysis.margins)."""
+margins.json and a figure (ros_ws.studies.push_margins)."""
 from __future__ import annotations
 
 import json
@@ -9,14 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from control_nodes.analysis.margins import (
-    Stabiliser,
-    delay_compensation_sweep,
-    margin_curve,
-    mismatch_sweep,
-    push_at_fraction,
-    push_step_n,
-)
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.lqr import Lqr
 from control_nodes.reference import ArmOscillation, Reference, Upright
@@ -24,6 +16,14 @@ from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import CertifiedRegion, TubeNmpc, load_tnmpc_config
 from interfaces.paths import PLANT_FILE
 from interfaces.plant_params import load_plant_params
+from ros_ws.studies.push_margins import (
+    Stabiliser,
+    delay_compensation_sweep,
+    margin_curve,
+    mismatch_sweep,
+    push_at_fraction,
+    push_step_n,
+)
 
 PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
 

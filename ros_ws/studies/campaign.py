@@ -11,10 +11,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from interfaces.paths import PLANT_FILE, new_run_dir
-from ros_ws.beyond import BEYOND_SCENARIOS, beyond_section
-from ros_ws.launcher import LaunchError, run
+from ros_ws.graph import LaunchError, run
+from ros_ws.graph.scenario import load_scenario
 from ros_ws.report import write_report
-from ros_ws.scenario import load_scenario
+from ros_ws.studies.beyond import BEYOND_SCENARIOS, beyond_section
 
 PAPER_SCENARIOS = ("swing_up", "swing_up_push_inside", "swing_up_push_outside",
                    "stabilize_tnmpc", "stabilize_lmpc", "tracking_tnmpc", "tracking_lmpc")

@@ -7,6 +7,8 @@ import dataclasses
 import importlib
 
 from interfaces import settings
+from interfaces.config import load_yaml
+from interfaces.paths import GRAPH_FILE
 from interfaces.ros import contract as c
 
 # name -> (module, node class, entry function taking the ROS arguments)
@@ -48,3 +50,12 @@ def parameter_table(names: list[str] | None = None) -> str:
                 default = "(the plant file's)" if from_file else repr(f.default)
                 lines.append(f"  {f.name} = {default}  {allowed}\n      {s['description']}")
     return "\n".join(lines)
+
+
+def configured_settings(cls, node: str, graph_file=GRAPH_FILE):
+    """A node's settings class as a run starts the node: its defaults with graph.yaml's
+    overrides of the fields it has."""
+    values = (load_yaml(graph_file).get(node) or {}).get("ros__parameters") or {}
+    fields = {f.name for f in dataclasses.fields(cls)}
+    return settings.build(cls, {k: v for k, v in values.items() if k in fields},
+                          f"{graph_file}: {node}")

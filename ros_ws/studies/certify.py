@@ -3,7 +3,6 @@
 data and re-checked from that data (control_nodes.certificate). Exit 1 if it does not hold."""
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -11,18 +10,9 @@ from control_nodes.ancillary_gain import design_ancillary_gain
 from control_nodes.certificate import applied_gain_margins, certificate_record, check
 from control_nodes.supervisor import SupervisorSettings
 from control_nodes.tnmpc import CertifiedRegion, derive_tube_sets, load_tnmpc_config
-from interfaces import settings
-from interfaces.config import load_yaml
-from interfaces.paths import GRAPH_FILE, PLANT_FILE, TNMPC_FILE
+from interfaces.paths import PLANT_FILE, TNMPC_FILE
 from interfaces.plant_params import load_plant_params
-
-
-def supervisor_settings(graph_file: Path = GRAPH_FILE) -> SupervisorSettings:
-    """The supervisor's settings as a run starts it: its defaults, graph.yaml's overrides."""
-    values = (load_yaml(graph_file).get("supervisor") or {}).get("ros__parameters") or {}
-    fields = {f.name for f in dataclasses.fields(SupervisorSettings)}
-    return settings.build(SupervisorSettings, {k: v for k, v in values.items() if k in fields},
-                          f"{graph_file}: supervisor")
+from ros_ws.graph.nodes import configured_settings
 
 
 def certify(out: Path | None, plant_file: Path = PLANT_FILE,
@@ -33,7 +23,8 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
                                       config.q_lqr, config.r_lqr, config.input_budget_nm,
                                       config.design_margin)
     sets = derive_tube_sets(plant, config, ancillary)
-    zone = CertifiedRegion.of(config).resolve(supervisor_settings())
+    zone = CertifiedRegion.of(config).resolve(configured_settings(SupervisorSettings,
+                                                                  "supervisor"))
     record = certificate_record(config, ancillary, sets, zone.catch_angle_rad,
                                 zone.catch_rate_rad_s, zone.release_angle_rad,
                                 zone.release_rate_rad_s)

@@ -1,0 +1,45 @@
+"""``furuta study delays``: the 6.2 test for the T-NMPC and the LMPC with a command delay of
+2 ± 1 ms and of 10 ms, graph runs."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ros_ws.graph.scenario import FaultSpec
+from ros_ws.studies.runs import markdown_table, run_all, write_scenario
+
+DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
+
+
+def delay_study(out: Path, parallel: int = 1) -> tuple[str, list[dict]]:
+    """The 6.2 test for both stabilisers at each delay; (markdown table, metrics rows)."""
+    out.mkdir(parents=True, exist_ok=True)
+    jobs, keys = [], []
+    for stabilizer in ("tnmpc", "lmpc"):
+        for delay, jitter in DELAYS_MS:
+            name = f"{stabilizer}_delay_{delay:g}ms"
+            path = write_scenario(out / f"{name}.yaml", f"stabilize_{stabilizer}",
+                                   faults=FaultSpec(command_delay_ms=delay,
+                                                    command_jitter_ms=jitter),
+                                   description=f"6.2 with a {delay:g} ± {jitter:g} ms delay")
+            jobs.append((path, out / name))
+            keys.append((stabilizer, delay, jitter))
+    metrics = run_all(jobs, parallel)
+    rows, table = [], []
+    for (stabilizer, delay, jitter), m in zip(keys, metrics):
+        held = m["recovered"] and m["swing_up_reactivations"] == 0
+        rows.append({"stabilizer": stabilizer, "delay_ms": delay, "jitter_ms": jitter,
+                     "held": held, **{k: m[k] for k in (
+                         "max_abs_e_theta1_rad", "max_abs_e_dtheta1_rad_s",
+                         "constraint_violations", "swing_up_reactivations")}})
+        table.append([stabilizer.upper().replace("TNMPC", "T-NMPC"), f"{delay:g} ± {jitter:g}",
+                      f"{m['max_abs_e_theta1_rad']:.3f}", f"{m['max_abs_e_dtheta1_rad_s']:.2f}",
+                      str(m["constraint_violations"]),
+                      "yes" if held else f"no ({m['swing_up_reactivations']} swing-up "
+                                         "re-activation)"])
+    text = markdown_table(["stabiliser", "delay ms", "max \\|e_θ1\\| rad", "max \\|e_θ̇1\\| rad/s",
+                   "violations", "held upright"], table)
+    (out / "delays.md").write_text("# Command delay, 6.2 test (push 0.7 N × 0.1 s at 5 s)\n\n"
+                                   + text + "\n")
+    (out / "delays.json").write_text(json.dumps(rows, indent=2))
+    return text, rows

@@ -1,0 +1,65 @@
+"""Many graph runs at once: each an ordinary scenario file written into the study's folder, run
+by the launcher in a process of its own on a domain id of its own, and reported from its bag;
+the study then tabulates the metrics (delays, montecarlo, swing_up_starts)."""
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import random
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import yaml
+
+from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
+from ros_ws.graph import progress
+from ros_ws.graph.scenario import load_scenario
+
+
+def write_scenario(path: Path, base: str, **changes) -> Path:
+    scenario = dataclasses.replace(load_scenario(base), **changes)
+    data = dataclasses.asdict(scenario)
+    for key in ("name", "source", "plant_file"):     # (the studies run on the paper's rig)
+        data.pop(key)
+    if not data["fallback"]:
+        data.pop("fallback")
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _run_one(scenario_file: str, out_dir: str, domain_id: int | None) -> dict:
+    """In a worker process: one launcher run and its report."""
+    import os
+
+    from ros_ws.graph import run
+    from ros_ws.report import write_report
+
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    result = run(load_scenario(scenario_file), Path(out_dir), progress=False, env=env)
+    return write_report(result.out_dir)
+
+
+def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
+    """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids."""
+    lo, hi = PRIVATE_DOMAIN_RANGE
+    domains = random.SystemRandom().sample(range(lo, hi + 1), min(parallel, hi - lo + 1))
+    results: list[dict | None] = [None] * len(jobs)
+    done = 0
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=parallel, mp_context=context) as pool:
+        futures = {}
+        for i, (scenario, out) in enumerate(jobs):
+            futures[pool.submit(_run_one, str(scenario), str(out), domains[i % len(domains)])] = i
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            done += 1
+            progress.show(f"{done} / {len(jobs)} runs done", last=done == len(jobs))
+    return results
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)

@@ -26,6 +26,7 @@ from ros_ws.bag.tf import TF_TYPE, FrameTree, waiting
 from ros_ws.bag.writer import message_definition
 
 DEFAULT_PORT = 8765
+DEFAULT_HOST = "127.0.0.1"     # this machine only, unless asked
 RESEND_LATCHED_S = 1.0
 TOPICS = (*c.ALL_TOPICS,)
 
@@ -35,7 +36,7 @@ def _never_called(_msg) -> None:
 
 
 class FoxgloveBridge(Node):
-    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                  plant_file: str | None = None, **kwargs) -> None:
         import foxglove
 
@@ -101,7 +102,7 @@ class FoxgloveBridge(Node):
         self.server.stop()
 
 
-def main(host: str = "127.0.0.1", port: int = DEFAULT_PORT,
+def main(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
          plant_file: str | None = None) -> int:
     """Serve until SIGINT or SIGTERM."""
     stop = {"flag": False}

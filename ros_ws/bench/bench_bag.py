@@ -75,7 +75,11 @@ def _replay_accuracy(tmp: Path) -> float:
     return float(np.percentile(np.abs(stats.lateness_s), 99) * 1e3)
 
 
-def main(argv: list[str] | None = None) -> int:
+def add_arguments(parser) -> None:
+    """No options: the rates and the replay run are the targets'."""
+
+
+def bench(args=None) -> int:
     configure_environment()
     best, best_mb = 0, 0.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -95,6 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     if p99 > 2.0:
         failures.append(f"replay p99 deviation {p99:.2f} ms > 2 ms")
     return verdict(failures)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return bench()
 
 
 if __name__ == "__main__":

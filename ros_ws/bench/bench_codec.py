@@ -76,7 +76,11 @@ def _fmt(values: list[float]) -> str:
     return f"{np.median(values):6.2f} ({min(values):.2f}–{max(values):.2f})"
 
 
-def main(argv: list[str] | None = None) -> int:
+def add_arguments(parser) -> None:
+    """No options."""
+
+
+def bench(args=None) -> int:
     store = _store()
     lines = ["CDR codec, µs per message: median (min–max) over 5 × 20,000 calls", "",
              "| message | wire encode | rosbags encode | wire decode | rosbags decode | "
@@ -93,6 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(lines))
     print("\nall outputs byte-identical" if ok else "\nMISS: the codecs disagree")
     return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return bench()
 
 
 if __name__ == "__main__":

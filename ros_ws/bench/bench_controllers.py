@@ -212,12 +212,16 @@ def row(name: str, s: dict) -> str:
     return f"| {name:<38} | {s['median']:9.1f} | {s['p99']:9.1f} | {s['max']:9.1f} |"
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--horizons", type=int, nargs="+", default=[20, 40])
-    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
-                        help="the rig (default paper)")
-    args = parser.parse_args(argv)
+HORIZONS = (20, 40)
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--horizons", type=int, nargs="+", default=list(HORIZONS),
+                        metavar="N", help=f"NMPC horizons (default {' '.join(map(str, HORIZONS))})")
+
+
+def bench(args) -> int:
+    """args: horizons, plant (a rig name or file)."""
     warnings.simplefilter("ignore")
     plant = load_plant_params(rig_file_or_exit(args.plant))
     print("Controller step times on this machine, µs (closed loop on the model, Ts = 10 ms)\n")
@@ -262,6 +266,13 @@ def main(argv: list[str] | None = None) -> int:
             ("NMPC swing-up whole p99 <= 3000 us", swing["whole"]["p99"] <= 3000),) if not ok]
     print()
     return verdict(failures)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH")
+    return bench(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

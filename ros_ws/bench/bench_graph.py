@@ -24,6 +24,7 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
+from interfaces.config import ConfigError
 from interfaces.plant_params import rig_file_or_exit
 from ros_ws.bench.loop_floor import floor_table, loop_floor
 from ros_ws.bench.verdict import verdict
@@ -133,19 +134,17 @@ def missed_targets(record: dict) -> list[str]:
     return failures
 
 
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="furuta bench graph", description=__doc__.splitlines()[0])
+def add_arguments(parser) -> None:
     parser.add_argument("--json", metavar="FILE", default=None,
                         help="also write the numbers as JSON to FILE")
-    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
-                        help="the rig (default paper)")
     parser.add_argument("--periods", type=int, default=REALTIME_PERIODS,
                         help=f"control periods of the SCHED_FIFO run (default {REALTIME_PERIODS})")
-    args = parser.parse_args(argv)
+
+
+def bench(args) -> int:
+    """args: json, periods, plant."""
     if args.periods < 600:
-        parser.error("--periods must be at least 600 (the push comes at 5 s)")
+        raise ConfigError("bench graph: --periods must be at least 600 (the push comes at 5 s)")
     plant_file = rig_file_or_exit(args.plant)
     short = load_scenario("stabilize_tnmpc", plant_file=plant_file)
     short = replace(short, duration_s=SHORT_RUN_S)
@@ -202,6 +201,15 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps({**record, "failures": failures}, indent=2)
                                    + "\n")
     return verdict(failures)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="furuta bench graph", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH")
+    return bench(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -292,7 +292,29 @@ def floor_table(floor: dict) -> str:
     return "\n".join(lines)
 
 
+RING_LAPS = 1000
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--periods", type=int, default=RING_LAPS,
+                        help=f"laps of each ring (default {RING_LAPS})")
+    parser.add_argument("--json", metavar="FILE", default=None,
+                        help="also write the numbers as JSON to FILE")
+
+
+def bench(args) -> int:
+    """args: periods, json, plant."""
+    from interfaces.plant_params import rig_file_or_exit
+
+    floor = loop_floor(str(rig_file_or_exit(args.plant)), args.periods)
+    print(floor_table(floor))
+    if args.json:
+        Path(args.json).write_text(json.dumps(floor, indent=2) + "\n")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    """``python -m ros_ws.bench.loop_floor``: the bench, or (--stage) one process of a ring."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="furuta bench floor", description=__doc__.splitlines()[0])
@@ -301,23 +323,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--priority", type=int, default=20, help=argparse.SUPPRESS)
     parser.add_argument("--physics-step-s", type=float, default=1e-3, help=argparse.SUPPRESS)
     parser.add_argument("--steps-per-period", type=int, default=10, help=argparse.SUPPRESS)
-    parser.add_argument("--periods", type=int, default=1000,
-                        help="laps of each ring (default 1000)")
-    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH",
-                        help="the rig (default paper)")
-    parser.add_argument("--json", metavar="FILE", default=None,
-                        help="also write the numbers as JSON to FILE")
+    add_arguments(parser)
+    parser.add_argument("--plant", default="paper", metavar="NAME_OR_PATH")
     args = parser.parse_args(argv)
     if args.stage is not None:
         return _stage(args.stage, args.periods, args.paced, args.priority, args.physics_step_s,
                       args.steps_per_period)
-    from interfaces.plant_params import rig_file_or_exit
-
-    floor = loop_floor(str(rig_file_or_exit(args.plant)), args.periods)
-    print(floor_table(floor))
-    if args.json:
-        Path(args.json).write_text(json.dumps(floor, indent=2) + "\n")
-    return 0
+    return bench(args)
 
 
 if __name__ == "__main__":

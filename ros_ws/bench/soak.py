@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from interfaces.config import ConfigError
 from interfaces.ros import contract as c
 from interfaces.units import wrap_angle
 from ros_ws.bench.verdict import verdict
@@ -126,20 +127,32 @@ def _final_theta1(bag_dir: Path) -> float:
     return wrap_angle(theta1)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--minutes", type=float, default=30.0, help="simulated minutes (30)")
+SOAK_MINUTES = 30.0
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--minutes", type=float, default=SOAK_MINUTES,
+                        help=f"simulated minutes (default {SOAK_MINUTES:g})")
     parser.add_argument("--out", default=None, help="run folder (default: a temporary one)")
     parser.add_argument("--realtime", action="store_true",
                         help="wall-clock, as furuta run --realtime (the minutes are wall minutes)")
-    args = parser.parse_args(argv)
+
+
+def bench(args) -> int:
+    """args: minutes, out, realtime."""
     if args.minutes < 1.0:
-        parser.error("--minutes must be at least 1")
+        raise ConfigError("bench soak: --minutes must be at least 1")
     with tempfile.TemporaryDirectory() as tmp:
         lines, failures = soak(args.minutes, Path(args.out) if args.out else Path(tmp) / "soak",
                                realtime=args.realtime)
     print("\n".join(lines))
     return verdict(failures)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return bench(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -50,3 +50,13 @@ def record_scheduling(graph: Graph, when: str) -> None:
         print(f"furuta run: real-time scheduling (SCHED_FIFO {asked}) not in effect for "
               f"{', '.join(short)}: {graph.last_log_line(short[0], 'real-time scheduling')}",
               file=sys.stderr, flush=True)
+
+
+def recorded_rig(bag_dir: Path) -> str | None:
+    """The rig a run's bag was recorded on, from the run folder's params.yaml (None where the
+    bag has no run folder around it)."""
+    params = Path(bag_dir).parent / "params.yaml"
+    if not params.is_file():
+        return None
+    plant = (yaml.safe_load(params.read_text()) or {}).get("plant") or {}
+    return (plant.get("ros__parameters") or {}).get("plant_file")

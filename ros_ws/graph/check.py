@@ -13,7 +13,10 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
-def run_check(timeout_s: float = 10.0) -> int:
+CHECK_TIMEOUT_S = 10.0
+
+
+def run_check(timeout_s: float = CHECK_TIMEOUT_S) -> int:
     """Print versions; publish and receive one message on a private domain. 0 when it works."""
     from interfaces.ros_env import private_domain_id
 

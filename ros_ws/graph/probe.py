@@ -8,7 +8,8 @@ from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
 from ros_ws.graph.network import discovery_environment
 
-CONNECT_TIMEOUT_S = 180.0     # the first start compiles the T-NMPC (tens of seconds)
+STALL_S = 60.0                # a node not yet up that has used no CPU for this long is stuck
+CONNECT_LIMIT_S = 1800.0      # however busy the machine: the start-up wait's hard limit
 DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
 START_TIMEOUT_S = 30.0
 
@@ -65,6 +66,29 @@ class Probe:
         count = {"pub": self.node.count_publishers, "sub": self.node.count_subscribers}
         return [(kind, name, n) for (kind, name), n in sorted(expected.items())
                 if count[kind](name) < n]
+
+    def nodes_not_up(self, nodes: list[str]) -> list[str]:
+        """The nodes of ``nodes`` that the graph does not show yet with every topic the
+        contract's node table gives them (a node makes its topics once it is ready)."""
+        seen = set(self.node.get_node_names())
+        down = []
+        for name in nodes:
+            if name not in seen:
+                down.append(name)
+                continue
+            entry = c.NODE_TOPICS[name]
+            try:
+                pubs = {n for n, _ in self.node.get_publisher_names_and_types_by_node(name, "/")}
+                subs = {n for n, _ in
+                        self.node.get_subscriber_names_and_types_by_node(name, "/")}
+            except Exception:          # it went away between the two graph queries
+                down.append(name)
+                continue
+            want_pubs = {"/" + t.name.lstrip("/") for t in entry.publishes}
+            want_subs = {"/" + t.name.lstrip("/") for t in entry.subscribes}
+            if not (want_pubs <= pubs and want_subs <= subs):
+                down.append(name)
+        return down
 
     def settle(self) -> None:
         """Spin DISCOVERY_SETTLE_S more: every writer learns of its readers."""

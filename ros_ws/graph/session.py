@@ -11,9 +11,10 @@ from pathlib import Path
 from interfaces.config import ConfigError
 from interfaces.paths import new_run_dir
 from ros_ws.graph import artifacts
+from ros_ws.graph.build import ensure_built
 from ros_ws.graph.network import Network
 from ros_ws.graph.preflight import parameter_origin, preflight
-from ros_ws.graph.probe import CONNECT_TIMEOUT_S, LaunchError, Probe
+from ros_ws.graph.probe import CONNECT_LIMIT_S, STALL_S, LaunchError, Probe
 from ros_ws.graph.processes import Graph
 from ros_ws.graph.scenario import Scenario, run_parameters
 
@@ -48,12 +49,15 @@ class _Session:
         self.stop_requested = True
 
     def wait_connected(self) -> None:
-        """Until the graph shows every connection of the contract's node table; a node that
-        exits first is named with the last line of its log (and where its parameter came
-        from)."""
-        graph, deadline = self.graph, time.monotonic() + CONNECT_TIMEOUT_S
-        missing: list = []
-        while time.monotonic() < deadline and not self.stop_requested:
+        """Until the graph shows every connection of the contract's node table. The wait
+        follows progress, not a fixed time: a node that is not up yet but uses CPU (building,
+        planning, loading on a busy machine) is waited for; one that has used none for STALL_S
+        is named as stuck, with the last line of its log; a node that exits first is named
+        with its last log line (and where its parameter came from)."""
+        graph, start = self.graph, time.monotonic()
+        progress: dict[str, tuple[float, float]] = {}     # node -> (CPU s, when it last grew)
+        next_look, all_up_since = start, None
+        while not self.stop_requested:
             self.probe.spin(0.1)
             exited = graph.exited()
             if exited:
@@ -65,8 +69,26 @@ class _Session:
             missing = self.probe.missing_connections(graph.node_names)
             if not missing:
                 return
-        raise LaunchError("interrupted" if self.stop_requested
-                          else f"graph not connected: {missing}")
+            now = time.monotonic()
+            if now < next_look:
+                continue
+            next_look = now + 1.0
+            cpu = graph.cpu_seconds()
+            for name in graph.node_names:
+                if cpu.get(name, 0.0) > progress.get(name, (-1.0, start))[0] + 0.02:
+                    progress[name] = (cpu.get(name, 0.0), now)
+            down = self.probe.nodes_not_up(graph.node_names)
+            all_up_since = None if down else (all_up_since or now)
+            stuck = [n for n in down if now - progress.get(n, (0.0, start))[1] > STALL_S]
+            if stuck:
+                raise LaunchError(f"node '{stuck[0]}' is not up after {now - start:.0f} s and "
+                                  f"has used no CPU for {STALL_S:g} s: "
+                                  f"{graph.last_log_line(stuck[0])}")
+            if all_up_since is not None and now - all_up_since > STALL_S \
+                    or now - start > CONNECT_LIMIT_S:
+                raise LaunchError(f"graph not connected after {now - start:.0f} s (every node "
+                                  f"is up; not matched yet: {missing})")
+        raise LaunchError("interrupted")
 
     def step(self) -> None:
         """One pass of the loop while the plant runs: faults due, dead nodes, samples,
@@ -141,6 +163,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     params = run_parameters(scenario, graph.bag_dir, lockstep=not realtime,
                             realtime_priority=graph.realtime_priority)
     preflight(params)                  # before anything is written or started
+    ensure_built(params, scenario.nodes)   # no node compiles or plans while it is awaited
     faults = _timed_faults(scenario)
     session = _Session(graph, Probe(graph.env, follow_clock=bool(faults)), faults,
                        progress and sys.stderr.isatty())

@@ -16,7 +16,10 @@ from ros_ws.graph.nodes import configured_settings
 
 
 def certify(out: Path | None, plant_file: Path = PLANT_FILE,
-            tnmpc_file: Path = TNMPC_FILE) -> int:
+            tnmpc_file: Path = TNMPC_FILE) -> tuple[int, str]:
+    """(exit code, what it printed): 1 if the certificate does not hold."""
+    lines: list[str] = []
+    say = lines.append
     plant = load_plant_params(plant_file)
     config = load_tnmpc_config(plant, tnmpc_file)
     ancillary = design_ancillary_gain(plant, config.grid, config.nmpc.sample_time_s,
@@ -32,20 +35,22 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
     margins = applied_gain_margins(record)
     worst = min(m[2] for m in margins)
     region = record["region"]
-    print(f"certified region: |theta1| in {region['theta1_abs_rad']} rad, |dtheta0| in "
+    say(f"certified region: |theta1| in {region['theta1_abs_rad']} rad, |dtheta0| in "
           f"{region['dtheta0_abs_rad_s']} rad/s, |dtheta1| in {region['dtheta1_abs_rad_s']} "
           f"rad/s, mass scale in {region['mass_scale']}")
-    print(f"condition (15): {len(margins)} (applied gain, vertex) pairs over "
+    say(f"condition (15): {len(margins)} (applied gain, vertex) pairs over "
           f"{len(record['applied_gains'])} sampled gains, smallest margin {worst:.3e}")
-    print(f"catch zone |theta1| <= {zone.catch_angle_rad:.4f} rad, |dtheta1| <= "
+    say(f"catch zone |theta1| <= {zone.catch_angle_rad:.4f} rad, |dtheta1| <= "
           f"{zone.catch_rate_rad_s} rad/s; release beyond {zone.release_angle_rad} rad or "
           f"{zone.release_rate_rad_s} rad/s")
-    print(f"tube: D box {[round(v, 4) for v in record['tube']['d_half']]}, "
+    say(f"tube: D box {[round(v, 4) for v in record['tube']['d_half']]}, "
           f"V = {record['tube']['v_nm']:.3f} N*m")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(record, indent=1))
-        print(f"wrote {out}")
+        say(f"wrote {out}")
     for p in problems:
-        print(f"DOES NOT HOLD: {p}")
-    return 1 if problems else 0
+        say(f"DOES NOT HOLD: {p}")
+    text = "\n".join(lines)
+    print(text)
+    return (1 if problems else 0), text

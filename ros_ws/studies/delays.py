@@ -11,7 +11,7 @@ from ros_ws.studies.runs import markdown_table, run_all, write_scenario
 DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
 
 
-def delay_study(out: Path, parallel: int = 1) -> tuple[str, list[dict]]:
+def delay_study(out: Path, parallel: int = 2) -> tuple[str, list[dict]]:
     """The 6.2 test for both stabilisers at each delay; (markdown table, metrics rows)."""
     out.mkdir(parents=True, exist_ok=True)
     jobs, keys = [], []

@@ -177,3 +177,13 @@ def plot_mismatch(mismatch: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def margins_summary(record: dict, out: Path) -> str:
+    """The study's result in a few lines: each stabiliser's margins and the 6.2 push."""
+    lines = [f"{name}: largest push survived {m['largest_push_survived_n']} N, within "
+             f"constraints {m['largest_push_within_constraints_n']} N"
+             for name, m in record["stabilizers"].items()]
+    lines.append(f"{record['rule']}: {record['push_for_6_2_n']} N")
+    lines.append(f"report: {out / 'margins.json'}")
+    return "\n".join(lines)

@@ -41,8 +41,20 @@ def _run_one(scenario_file: str, out_dir: str, domain_id: int | None) -> dict:
     return write_report(result.out_dir)
 
 
+def _build_first(jobs: list[tuple[Path, Path]]) -> None:
+    """What the jobs' nodes need, built once here: the graphs in parallel then find it in the
+    cache rather than all building it at once."""
+    from ros_ws.graph.build import ensure_built
+    from ros_ws.graph.scenario import run_parameters
+
+    for scenario_file, out in jobs:
+        scenario = load_scenario(str(scenario_file))
+        ensure_built(run_parameters(scenario, Path(out) / "bag"), scenario.nodes)
+
+
 def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
     """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids."""
+    _build_first(jobs)
     lo, hi = PRIVATE_DOMAIN_RANGE
     domains = random.SystemRandom().sample(range(lo, hi + 1), min(parallel, hi - lo + 1))
     results: list[dict | None] = [None] * len(jobs)

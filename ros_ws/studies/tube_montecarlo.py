@@ -104,6 +104,7 @@ def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: 
     return result
 
 
+RUNS = 1000                  # runs per disturbance level
 W_SCALES = (1.0, 1.5, 2.0, 4.0)
 SCHEDULER_TIMEOUT_S = 10.0
 _CONTROLLER = {}

@@ -1,0 +1,83 @@
+"""``furuta model {build, certify, lmpc-design, swing-up-limit}``: what the controllers are
+built from, checked on the model (no graph)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ros_ws.cli.common import add_plant, add_results, rig, write_results
+
+
+def build(args: argparse.Namespace) -> int:
+    from ros_ws.graph.build import build_artifacts
+
+    build_artifacts(rig(args), controllers=args.controllers or None)
+    return 0
+
+
+def certify(args: argparse.Namespace) -> int:
+    from interfaces.paths import TNMPC_FILE
+    from interfaces.plant_params import load_plant_params, rig_file_or_exit
+    from ros_ws.studies.certify import certify as run_certify
+
+    code, text = run_certify(Path(args.json) if args.json else None,
+                             rig_file_or_exit(rig(args)), Path(args.tnmpc_file or TNMPC_FILE))
+    name = load_plant_params(rig(args)).name
+    write_results(args, f"certificate-{name}", f"The T-NMPC's certificate, rig {name}", text)
+    return code
+
+
+def lmpc_design(args: argparse.Namespace) -> int:
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.studies.lmpc_design import lmpc_design_report
+
+    print("\n".join(lmpc_design_report(load_plant_params(rig(args)))))
+    return 0
+
+
+def swing_up_limit(args: argparse.Namespace) -> int:
+    from ros_ws.studies.swing_up_limit import changed_rig
+    from ros_ws.studies.swing_up_limit import swing_up_limit as limit
+
+    lines, found = limit(changed_rig(rig(args), args.pendulum_damping, args.voltage))
+    print("\n".join(lines))
+    return 0 if found else 1
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    from ros_ws.graph.build import CONTROLLERS
+
+    verbs = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+
+    p = verbs.add_parser("build", help="solve and compile what the controllers need (the "
+                         "T-NMPC's LMI, tube and C code, the NMPC swing-up's plan and C code) "
+                         "into the cache, with progress; a run does it before its nodes start")
+    add_plant(p)
+    p.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=None,
+                   help=f"only these (default: all of {', '.join(CONTROLLERS)})")
+    p.set_defaults(func=build)
+
+    p = verbs.add_parser("certify", help="the T-NMPC's certificate, written as data and "
+                         "re-checked from it; exit 1 if it does not hold")
+    p.add_argument("--json", default=None, metavar="FILE",
+                   help="write what the certificate rests on, for anyone to re-check")
+    add_plant(p)
+    p.add_argument("--tnmpc-file", default=None, metavar="FILE",
+                   help="the T-NMPC's parameter file (default: the shipped tnmpc.yaml)")
+    add_results(p)
+    p.set_defaults(func=certify)
+
+    p = verbs.add_parser("lmpc-design", help="the cascade LMPC's closed-loop eigenvalues at its "
+                         "sample time, and why its arm loop has a derivative term")
+    add_plant(p)
+    p.set_defaults(func=lmpc_design)
+
+    p = verbs.add_parser("swing-up-limit", help="can this rig swing up from rest: the minimum "
+                         "times to upright and to the catch set, and how close the bang-bang "
+                         "energy pump gets; exit 1 if no swing-up into the catch set was found")
+    add_plant(p)
+    p.add_argument("--pendulum-damping", type=float, default=None, metavar="NMS",
+                   help="instead of the rig file's D_p (N*m*s/rad)")
+    p.add_argument("--voltage", type=float, default=None, metavar="V",
+                   help="a dc_motor rig's voltage limit instead of the rig file's")
+    p.set_defaults(func=swing_up_limit)

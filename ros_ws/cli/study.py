@@ -1,0 +1,158 @@
+"""``furuta study {margins, montecarlo, tube-montecarlo, delays, swing-up-starts}``: studies
+over many runs, on the model or in the graph."""
+from __future__ import annotations
+
+import argparse
+import os
+
+from ros_ws.cli.common import add_out, add_plant, add_results, default, out_dir, rig, write_results
+
+
+def margins(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.studies.margins import margins_summary, run_margins
+
+    step, top = args.step, args.max_force
+    if step is not None and not 0.0 < step <= 100.0 or top is not None and not (
+            0.0 < top <= 100.0 and (step is None or step <= top)):
+        raise ConfigError("study margins: need 0 < --step <= --max-force <= 100 N")
+    out = out_dir(args, "margins")
+    record = run_margins(out, args.max_force, args.step, plant_file=rig(args))
+    text = margins_summary(record, out)
+    print(text)
+    name = load_plant_params(rig(args)).name
+    write_results(args, f"margins-{name}", f"Push margins on the model, rig {name}", text)
+    return 0
+
+
+def montecarlo(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies.montecarlo import monte_carlo
+
+    if args.samples < 1 or not 1 <= args.parallel <= 50 or args.duration < 6.0:
+        raise ConfigError("study montecarlo: --samples >= 1, --parallel in [1, 50], "
+                          "--duration >= 6 s")
+    out = out_dir(args, "montecarlo")
+    text, _ = monte_carlo(out, args.samples, args.parallel, args.seed, duration_s=args.duration)
+    print(f"{text}\n\nreport: {out / 'montecarlo.md'}")
+    write_results(args, "montecarlo", "Monte Carlo of the 6.2 push, graph runs", text)
+    return 0
+
+
+def tube_montecarlo(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies import tube_montecarlo as study
+
+    if args.runs < 1 or args.parallel < 1:
+        raise ConfigError("study tube-montecarlo: --runs >= 1, --parallel >= 1")
+    out = out_dir(args, "tube-montecarlo")
+    workers = max(1, min(args.parallel, os.cpu_count() or 1))
+    results = study.model_monte_carlo(args.runs, args.seed, args.scheduler, workers=workers)
+    text = study.write(out, results, args.runs, args.seed)
+    print(f"{text}\n\nreport: {out / 'tube_montecarlo.md'}")
+    write_results(args, "tube-montecarlo", "The tube's Monte Carlo on the model", text)
+    return 1 if results["1.0"]["violations"] else 0
+
+
+def delays(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies.delays import delay_study
+
+    if not 1 <= args.parallel <= 50:
+        raise ConfigError("study delays: --parallel in [1, 50]")
+    out = out_dir(args, "delays")
+    text, _ = delay_study(out, parallel=args.parallel)
+    print(f"{text}\n\nreport: {out / 'delays.md'}")
+    write_results(args, "delays", "Command delay, the 6.2 test, graph runs", text)
+    return 0
+
+
+def swing_up_starts(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from ros_ws.studies.swing_up_starts import swing_up_starts as study
+
+    if args.runs < 1 or not 1 <= args.parallel <= 50:
+        raise ConfigError("study swing-up-starts: --runs >= 1, --parallel in [1, 50]")
+    out = out_dir(args, "swing-up-starts")
+    text, summary = study(out, args.runs, args.parallel, args.seed)
+    print(f"{text}\n\nreport: {out / 'swing_up_starts.md'}")
+    write_results(args, "swing-up-starts", "NMPC swing-up from random starts, graph runs",
+                  text)
+    ok = summary["caught"] == args.runs and summary["median_s"] is not None \
+        and summary["median_s"] <= 1.0
+    return 0 if ok else 1
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    from ros_ws.studies import delays as delay_module
+    from ros_ws.studies import montecarlo as mc_module
+    from ros_ws.studies import swing_up_starts as starts_module
+    from ros_ws.studies import tube_montecarlo as tube_module
+
+    verbs = parser.add_subparsers(dest="action", required=True, metavar="STUDY")
+
+    p = verbs.add_parser("margins", help="push margins of every stabiliser on the model "
+                         "(margins.json, figures, mismatch and delay tables)")
+    add_out(p, "bags/margins-<UTC>")
+    p.add_argument("--max-force", type=float, default=None, metavar="N",
+                   help="largest push (default 30 force steps)")
+    p.add_argument("--step", type=float, default=None, metavar="N",
+                   help="force step (default: the rig's m1 g / 10 to one digit: 0.1 N on the "
+                   "paper's rig)")
+    add_plant(p)
+    add_results(p)
+    p.set_defaults(func=margins)
+
+    f = mc_module.monte_carlo
+    p = verbs.add_parser("montecarlo", help="seeded random pushes, T-NMPC vs LMPC, many graphs "
+                         "at once on separate domain ids")
+    add_out(p, "bags/montecarlo-<UTC>")
+    p.add_argument("--samples", type=int, default=default(f, "samples"),
+                   help=f"pushes, each run by both stabilisers (default {default(f, 'samples')})")
+    p.add_argument("--parallel", type=int, default=default(f, "parallel"),
+                   help=f"graphs at once (default {default(f, 'parallel')})")
+    p.add_argument("--seed", type=int, default=default(f, "seed"),
+                   help=f"seed of the pushes (default {default(f, 'seed')})")
+    p.add_argument("--duration", type=float, default=default(f, "duration_s"), metavar="S",
+                   help=f"simulated seconds per run (default {default(f, 'duration_s'):g})")
+    add_results(p)
+    p.set_defaults(func=montecarlo)
+
+    f = tube_module.model_monte_carlo
+    p = verbs.add_parser("tube-montecarlo", help="the tube's Monte Carlo on the model (no graph) "
+                         "on Dask; exit 1 on a violation")
+    add_out(p, "bags/tube-montecarlo-<UTC>")
+    p.add_argument("--runs", type=int, default=tube_module.RUNS,
+                   help=f"runs per disturbance level (default {tube_module.RUNS})")
+    p.add_argument("--seed", type=int, default=default(f, "seed"),
+                   help=f"seed (default {default(f, 'seed')})")
+    p.add_argument("--parallel", type=int, default=default(f, "workers"),
+                   help=f"local Dask workers (default {default(f, 'workers')})")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a Dask scheduler (default: a local cluster of --parallel workers)")
+    add_results(p)
+    p.set_defaults(func=tube_montecarlo)
+
+    f = delay_module.delay_study
+    p = verbs.add_parser("delays", help="the 6.2 test with a command delay of 2 ± 1 ms and "
+                         "10 ms, T-NMPC and LMPC, graph runs")
+    add_out(p, "bags/delays-<UTC>")
+    p.add_argument("--parallel", type=int, default=default(f, "parallel"),
+                   help=f"graphs at once (default {default(f, 'parallel')})")
+    add_results(p)
+    p.set_defaults(func=delays)
+
+    f = starts_module.swing_up_starts
+    p = verbs.add_parser("swing-up-starts", help="the NMPC swing-up from seeded random starts "
+                         "near hanging, graph runs; exit 1 unless every run is caught and the "
+                         "median is at most 1 s")
+    add_out(p, "bags/swing-up-starts-<UTC>")
+    p.add_argument("--runs", type=int, default=default(f, "runs"),
+                   help=f"starts (default {default(f, 'runs')})")
+    p.add_argument("--parallel", type=int, default=default(f, "parallel"),
+                   help=f"graphs at once (default {default(f, 'parallel')})")
+    p.add_argument("--seed", type=int, default=default(f, "seed"),
+                   help=f"seed of the starts (default {default(f, 'seed')})")
+    add_results(p)
+    p.set_defaults(func=swing_up_starts)

@@ -1,11 +1,11 @@
-# Two entry points for a fresh clone: `make demo` (the main job) and `make test`.
+# Two entry points for a fresh clone: `make demo` (the main job) and `make test` (what CI runs).
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test bench clean
+.PHONY: setup build demo test test-fast bench clean
 
 $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,16 +16,24 @@ $(STAMP): requirements.lock pyproject.toml
 
 setup: $(STAMP)
 
-demo: $(STAMP)
+# the controllers' solved and compiled artefacts, into the cache (nothing to do when built)
+build: $(STAMP)
+	$(BIN)/furuta model build
+
+demo: build
 	$(BIN)/furuta check
 	$(BIN)/furuta campaign
 
-test: $(STAMP)
+test: build
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 
+# the unit tier alone: seconds, for your own loop
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m unit -q
+
 bench: $(STAMP)
-	$(BIN)/furuta bench
+	$(BIN)/furuta bench all
 
 clean:
 	rm -rf $(VENV)

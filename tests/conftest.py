@@ -33,3 +33,19 @@ def ros_context(ros_domain):
     yield context
     if context.ok():
         rclpy.shutdown(context=context)
+
+
+TIERS = ("unit", "studies", "graph", "system")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Each test's tier is the folder it is in (tests/unit, tests/studies, tests/graph,
+    tests/system), as a marker: ``pytest -m unit`` selects one."""
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    for item in items:
+        tier = Path(item.fspath).resolve().relative_to(here).parts[0]
+        if tier not in TIERS:
+            raise pytest.UsageError(f"{item.nodeid}: a test belongs in one of tests/{TIERS}")
+        item.add_marker(getattr(pytest.mark, tier))

@@ -58,15 +58,37 @@ class SupervisorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("supervisor", **kwargs)
+        node, plant, settings = self._settings()
+        self.stabilizer, self.fallback = node.stabilizer, node.fallback or None
+        self.proposal_timeout_s = node.proposal_timeout_s
+        self.estimate_timeout_s = node.estimate_timeout_s
+        self.logic = Supervisor(settings, plant.control_period_s)
+        self.torque_limit_nm = plant.torque_limit_nm
+        self.estimates: dict[int, np.ndarray] = {}
+        self.estimate_wall: dict[int, float] = {}
+        self.proposals: dict[str, dict[int, Proposal]] = {
+            name: {} for name in ("swing_up", self.stabilizer, self.fallback) if name}
+        self.silent: set[str] = set()       # controllers whose proposal timed out
+        self.degraded = False
+        self.last_commanded_ns = -1
+        self.clock_ns = None
+        self.clock_wall = 0.0
+        self.decisions = 0
+        self._make_topics()
+        self._proposal_due, self._estimate_due = self._make_watchdog()
+        self.mode_pub.publish(String(data=self.logic.mode.value))
+
+    def _settings(self):
+        """(node settings, plant, supervisor settings), checked: the zone lies in the region
+        the T-NMPC's certificate covers, the hysteresis is one, the fallback is another
+        stabiliser. Unset rates come from that region."""
         node = declare_settings(self, SupervisorNodeParameters)
         plant = load_plant_params(node.plant_file)
         region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
         settings = declare_settings(self, SupervisorSettings, {
             "release_rate_rad_s": region.release_rate(math.nan),
             "catch_rate_rad_s": region.catch_rate(math.nan)})
-        self.stabilizer = node.stabilizer
-        self.fallback = node.fallback or None
-        if self.fallback == self.stabilizer:
+        if node.fallback == node.stabilizer:
             raise ConfigError("node 'supervisor': parameter 'fallback' must differ from "
                               "'stabilizer'")
         if settings.release_angle_rad < settings.catch_angle_rad:
@@ -78,25 +100,13 @@ class SupervisorNode(Node):
         if outside:
             raise ConfigError(f"node 'supervisor': {outside} ({node.tnmpc_file}: widen the "
                               "certificate's region first)")
-        self.proposal_timeout_s = node.proposal_timeout_s
-        self.estimate_timeout_s = node.estimate_timeout_s
-        self.logic = Supervisor(settings, plant.control_period_s)
-        self.torque_limit_nm = plant.torque_limit_nm
-        self.period_ns = round(plant.control_period_s * 1e9)
+        return node, plant, settings
+
+    def _make_topics(self) -> None:
         self.cmd = self.create_publisher(c.COMMAND.type, c.COMMAND.name, c.COMMAND.qos)
         self.mode_pub = self.create_publisher(c.MODE.type, c.MODE.name, c.MODE.qos)
         self.events = self.create_publisher(c.SUPERVISOR_EVENTS.type, c.SUPERVISOR_EVENTS.name,
                                             c.SUPERVISOR_EVENTS.qos)
-        self.estimates: dict[int, np.ndarray] = {}
-        self.estimate_wall: dict[int, float] = {}
-        self.proposals: dict[str, dict[int, Proposal]] = {"swing_up": {}, self.stabilizer: {}}
-        if self.fallback:
-            self.proposals[self.fallback] = {}
-        self.silent: set[str] = set()       # controllers whose proposal timed out
-        self.degraded = False
-        self.last_commanded_ns = -1
-        self.clock_ns = None
-        self.clock_wall = 0.0
         # the estimator's health first: published before the estimate it judges, both may wait
         # together on a busy machine, and an executor takes them in the order made here
         self.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name, self._on_diagnostics,
@@ -104,20 +114,20 @@ class SupervisorNode(Node):
         subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
         self.health = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                             c.DIAGNOSTICS.qos)
-        self.decisions = 0
         for name in self.proposals:
             subscribe_decoded(self, c.PROPOSALS[name], decode_joint_state,
                               lambda m, n=name: self._on_proposal(n, m))
         subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
-        # the watchdog: one-shot timers, armed by an estimate (its proposals are due within
-        # proposal_timeout_s) and by the plant's clock (its estimate within estimate_timeout_s)
-        self._proposal_due = self.create_timer(self.proposal_timeout_s, self._watchdog,
-                                               clock=self._wall_clock())
-        self._estimate_due = self.create_timer(self.estimate_timeout_s, self._watchdog,
-                                               clock=self._wall_clock())
-        self._proposal_due.cancel()
-        self._estimate_due.cancel()
-        self.mode_pub.publish(String(data=self.logic.mode.value))
+
+    def _make_watchdog(self):
+        """One-shot wall-clock timers, armed by an estimate (its proposals are due within
+        proposal_timeout_s) and by the plant's clock (its estimate within estimate_timeout_s)."""
+        timers = []
+        for timeout in (self.proposal_timeout_s, self.estimate_timeout_s):
+            timer = self.create_timer(timeout, self._watchdog, clock=self._wall_clock())
+            timer.cancel()
+            timers.append(timer)
+        return timers
 
     def _wall_clock(self):
         from rclpy.clock import Clock, ClockType

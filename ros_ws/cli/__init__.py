@@ -37,8 +37,9 @@ ALIASES: dict[str, list[str]] = {
     "plant": ["node", "plant"],
 }
 RENAMED_OPTIONS = {"--output": "--out", "--plant-file": "--plant"}
-PLANT_OPTIONS = {"--duration": "duration_s", "--seed": "seed",
-                 "--wait-for-subscribers": "wait_for_subscribers", "--plant-file": "plant_file"}
+PLANT_OPTIONS = {"--duration": ("duration_s", float), "--seed": ("seed", int),
+                 "--wait-for-subscribers": ("wait_for_subscribers", int),
+                 "--plant-file": ("plant_file", str)}
 
 
 def _plant_alias(rest: list[str]) -> list[str]:
@@ -49,10 +50,13 @@ def _plant_alias(rest: list[str]) -> list[str]:
         if option == "--realtime":
             params.append("lockstep:=false")
         elif option == "--initial-state":
-            params.append("initial_state:=[" + ",".join(rest[i + 1:i + 5]) + "]")
+            params.append("initial_state:=[" + ",".join(repr(float(v)) for v in rest[i + 1:i + 5])
+                          + "]")
             i += 4
         elif option in PLANT_OPTIONS and i + 1 < len(rest):
-            params.append(f"{PLANT_OPTIONS[option]}:={rest[i + 1]}")
+            name, kind = PLANT_OPTIONS[option]
+            params.append(f"{name}:={kind(rest[i + 1])!r}" if kind is not str
+                          else f"{name}:={rest[i + 1]}")
             i += 1
         elif option == "--ros-args":
             return ["--ros-args", *[a for p in params for a in ("-p", p)], *rest[i + 1:]]

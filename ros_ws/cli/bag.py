@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from ros_ws.cli.common import add_foxglove, add_out, add_plant, foxglove_beside
+from ros_ws.cli.common import action, add_foxglove, add_out, add_plant, foxglove_beside
 
 
 def _field_default(cls, name: str):
@@ -95,7 +95,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     verbs = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
 
-    p = verbs.add_parser("record", help="record the graph's topics to a rosbag2/MCAP bag")
+    p = action(verbs, "record", "record the graph's topics to a rosbag2/MCAP bag")
     add_out(p, "", required=True)
     p.add_argument("--topics", nargs="+", default=None, help="topics (default: all)")
     chunk = _field_default(RecorderParameters, "chunk_size_bytes")
@@ -105,7 +105,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-time", action="store_true", help="stamp with /clock time")
     p.set_defaults(func=record)
 
-    p = verbs.add_parser("replay", help="publish a bag's messages with their timing")
+    p = action(verbs, "replay", "publish a bag's messages with their timing")
     p.add_argument("bag")
     p.add_argument("--rate", type=float, default=1.0, help="time scale (default 1)")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
@@ -118,16 +118,16 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_plant(p, default=None, what="with --foxglove, the rig the viewer draws")
     p.set_defaults(func=replay)
 
-    p = verbs.add_parser("info", help="topics, types, counts, duration and rates")
+    p = action(verbs, "info", "topics, types, counts, duration and rates")
     p.add_argument("bag")
     p.set_defaults(func=info)
 
-    p = verbs.add_parser("repair", help="rewrite a bag whose recorder was killed")
+    p = action(verbs, "repair", "rewrite a bag whose recorder was killed")
     p.add_argument("bag")
     add_out(p, "BAG-repaired")
     p.set_defaults(func=repair)
 
-    p = verbs.add_parser("rerun", help="a bag's sensors through fresh estimator, controller "
+    p = action(verbs, "rerun", "a bag's sensors through fresh estimator, controller "
                          "and supervisor nodes (lockstep by its clock), compared with it")
     p.add_argument("bag")
     p.add_argument("--through", default=None, metavar="NODES",
@@ -138,11 +138,11 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_out(p, "", required=True)
     p.set_defaults(func=rerun)
 
-    p = verbs.add_parser("report", help="metrics.json and figure.png of a run, from its bag")
+    p = action(verbs, "report", "metrics.json and figure.png of a run, from its bag")
     p.add_argument("run_dir", metavar="RUN")
     p.set_defaults(func=report)
 
-    p = verbs.add_parser("timeline", help="where a period's wall time goes: each hop of the "
+    p = action(verbs, "timeline", "where a period's wall time goes: each hop of the "
                          "loop, from a run's bag")
     p.add_argument("run_dir", metavar="RUN")
     p.set_defaults(func=timeline)

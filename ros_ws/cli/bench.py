@@ -6,7 +6,7 @@ import argparse
 import importlib
 from pathlib import Path
 
-from ros_ws.cli.common import add_plant, rig
+from ros_ws.cli.common import action, add_plant, rig
 
 # name -> (module of ros_ws.bench, what it measures, whether it takes --plant)
 BENCHES = {
@@ -43,12 +43,12 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     verbs = parser.add_subparsers(dest="action", required=True, metavar="BENCH")
     for name, (module, what, takes_plant) in BENCHES.items():
-        p = verbs.add_parser(name, help=what)
+        p = action(verbs, name, what)
         importlib.import_module(f"ros_ws.bench.{module}").add_arguments(p)
         if takes_plant:
             add_plant(p)
         p.set_defaults(func=_bench)
-    p = verbs.add_parser("all", help="run the benchmarks several times each and write their "
+    p = action(verbs, "all", "run the benchmarks several times each and write their "
                          "output, with the date and machine, into the results file")
     p.add_argument("--only", nargs="+", choices=measurements.BENCHMARKS, default=None,
                    help=f"these only (default: {', '.join(measurements.BENCHMARKS)})")

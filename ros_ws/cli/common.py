@@ -106,3 +106,8 @@ def write_results(args: argparse.Namespace, key: str, title: str, body: str) -> 
         from ros_ws.report.results import write_section
 
         print(f"results: {write_section(Path(args.results), key, title, body)} ({key})")
+
+
+def action(verbs, name: str, text: str) -> argparse.ArgumentParser:
+    """A verb's action, its one line shown in the verb's list and atop its own help."""
+    return verbs.add_parser(name, help=text, description=text)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ros_ws.cli.common import add_plant, add_results, rig, write_results
+from ros_ws.cli.common import action, add_plant, add_results, rig, write_results
 
 
 def build(args: argparse.Namespace) -> int:
@@ -49,7 +49,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     verbs = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
 
-    p = verbs.add_parser("build", help="solve and compile what the controllers need (the "
+    p = action(verbs, "build", "solve and compile what the controllers need (the "
                          "T-NMPC's LMI, tube and C code, the NMPC swing-up's plan and C code) "
                          "into the cache, with progress; a run does it before its nodes start")
     add_plant(p)
@@ -57,7 +57,7 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help=f"only these (default: all of {', '.join(CONTROLLERS)})")
     p.set_defaults(func=build)
 
-    p = verbs.add_parser("certify", help="the T-NMPC's certificate, written as data and "
+    p = action(verbs, "certify", "the T-NMPC's certificate, written as data and "
                          "re-checked from it; exit 1 if it does not hold")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="write what the certificate rests on, for anyone to re-check")
@@ -67,12 +67,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_results(p)
     p.set_defaults(func=certify)
 
-    p = verbs.add_parser("lmpc-design", help="the cascade LMPC's closed-loop eigenvalues at its "
+    p = action(verbs, "lmpc-design", "the cascade LMPC's closed-loop eigenvalues at its "
                          "sample time, and why its arm loop has a derivative term")
     add_plant(p)
     p.set_defaults(func=lmpc_design)
 
-    p = verbs.add_parser("swing-up-limit", help="can this rig swing up from rest: the minimum "
+    p = action(verbs, "swing-up-limit", "can this rig swing up from rest: the minimum "
                          "times to upright and to the catch set, and how close the bang-bang "
                          "energy pump gets; exit 1 if no swing-up into the catch set was found")
     add_plant(p)

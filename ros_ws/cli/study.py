@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import os
 
-from ros_ws.cli.common import add_out, add_plant, add_results, default, out_dir, rig, write_results
+from ros_ws.cli.common import (
+    action,
+    add_out,
+    add_plant,
+    add_results,
+    default,
+    out_dir,
+    rig,
+    write_results,
+)
 
 
 def margins(args: argparse.Namespace) -> int:
@@ -92,7 +101,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     verbs = parser.add_subparsers(dest="action", required=True, metavar="STUDY")
 
-    p = verbs.add_parser("margins", help="push margins of every stabiliser on the model "
+    p = action(verbs, "margins", "push margins of every stabiliser on the model "
                          "(margins.json, figures, mismatch and delay tables)")
     add_out(p, "bags/margins-<UTC>")
     p.add_argument("--max-force", type=float, default=None, metavar="N",
@@ -105,7 +114,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(func=margins)
 
     f = mc_module.monte_carlo
-    p = verbs.add_parser("montecarlo", help="seeded random pushes, T-NMPC vs LMPC, many graphs "
+    p = action(verbs, "montecarlo", "seeded random pushes, T-NMPC vs LMPC, many graphs "
                          "at once on separate domain ids")
     add_out(p, "bags/montecarlo-<UTC>")
     p.add_argument("--samples", type=int, default=default(f, "samples"),
@@ -120,7 +129,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(func=montecarlo)
 
     f = tube_module.model_monte_carlo
-    p = verbs.add_parser("tube-montecarlo", help="the tube's Monte Carlo on the model (no graph) "
+    p = action(verbs, "tube-montecarlo", "the tube's Monte Carlo on the model (no graph) "
                          "on Dask; exit 1 on a violation")
     add_out(p, "bags/tube-montecarlo-<UTC>")
     p.add_argument("--runs", type=int, default=tube_module.RUNS,
@@ -135,7 +144,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(func=tube_montecarlo)
 
     f = delay_module.delay_study
-    p = verbs.add_parser("delays", help="the 6.2 test with a command delay of 2 ± 1 ms and "
+    p = action(verbs, "delays", "the 6.2 test with a command delay of 2 ± 1 ms and "
                          "10 ms, T-NMPC and LMPC, graph runs")
     add_out(p, "bags/delays-<UTC>")
     p.add_argument("--parallel", type=int, default=default(f, "parallel"),
@@ -144,7 +153,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.set_defaults(func=delays)
 
     f = starts_module.swing_up_starts
-    p = verbs.add_parser("swing-up-starts", help="the NMPC swing-up from seeded random starts "
+    p = action(verbs, "swing-up-starts", "the NMPC swing-up from seeded random starts "
                          "near hanging, graph runs; exit 1 unless every run is caught and the "
                          "median is at most 1 s")
     add_out(p, "bags/swing-up-starts-<UTC>")

@@ -30,6 +30,7 @@ class RunResult:
     wall_s: float
     exit_codes: dict[str, int] = field(default_factory=dict)
     failed: list[str] = field(default_factory=list)
+    teardown_hangs: list[str] = field(default_factory=list)   # exits that hung (faults.log)
 
 
 @dataclass
@@ -127,6 +128,7 @@ class _Session:
 
 
 HANG_MARK = "Timeout (0:00:"     # faulthandler's header when a node's exit hung (node.py)
+TEARDOWN_HUNG = "teardown hung:"  # faults.log: a node whose own exit hung (tests fail on it)
 
 
 def plant_done(graph: Graph) -> bool:
@@ -196,8 +198,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         codes = graph.stop()
         hung = _teardown_hangs(graph, codes) if plant_done(graph) else []
         for name in hung:
-            note = (f"node '{name}': its teardown hung after the run had ended (rclpy's "
-                    f"destroy_node; its log has every thread's stack): the run stands")
+            note = (f"{TEARDOWN_HUNG} node '{name}' after the run had ended (rclpy's "
+                    f"destroy_node; its log has every thread's stack): its data is complete, "
+                    f"its exit is recorded here")
             graph.fault_log.append(note)
             print(f"furuta run: {note}", file=sys.stderr, flush=True)
         if out_dir.is_dir():
@@ -210,4 +213,4 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     if failed:
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")
-    return RunResult(out_dir, graph.bag_dir, wall, codes, failed)
+    return RunResult(out_dir, graph.bag_dir, wall, codes, failed, hung)

@@ -175,8 +175,13 @@ def _parameters(plant_file: Path = PLANT_FILE) -> str:
             f"|τ0| ≤ {swing_nm:.4g} N·m.")
 
 
+CAMPAIGN_SECTIONS = ("campaign-paper", "campaign-qube_servo2")
+
+
 def write_campaign_report(out: Path, metrics: dict[str, dict],
-                          plant_file: Path = PLANT_FILE) -> Path:
+                          plant_file: Path = PLANT_FILE, results: Path | None = None) -> Path:
+    """report.md in the campaign's folder (and, with ``results``, its section of the results
+    file: the claims table, the parameters, the swing-ups beyond the paper)."""
     from interfaces.plant_params import load_plant_params
 
     metrics = {name: RunMetrics(m) for name, m in metrics.items()}
@@ -207,8 +212,9 @@ def write_campaign_report(out: Path, metrics: dict[str, dict],
         raise ValueError(f"the 6.2 scenarios push differently ({sorted(map(str, pushes))}): "
                          "the comparison needs the same push")
     push_n = pushes.pop() if pushes else None
-    lines += [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {cell(d)} |"
+    claims = [f"| {cell(a)} | {cell(b)} | {cell(c_)} | {cell(d)} |"
               for a, b, c_, d in _rows(metrics, push_n)]
+    lines += claims
     rtf = [m["real_time_factor"] for m in metrics.values() if m.get("real_time_factor")]
     lat = [m["sensor_to_command_latency_ms_p99"] for m in metrics.values()
            if m.get("sensor_to_command_latency_ms_p99")]
@@ -229,15 +235,23 @@ def write_campaign_report(out: Path, metrics: dict[str, dict],
                      f"{m['constraint_violations']} | "
                      f"{_fmt(m['solve_time_us_p50'], 0)}/{_fmt(m['solve_time_us_p99'], 0)} | "
                      f"{_fmt(m['real_time_factor'])} |")
-    lines += beyond_section(out, metrics, plant_file)
+    beyond = beyond_section(out, metrics, plant_file)
+    lines += beyond
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
+    if results is not None:
+        from ros_ws.report.results import write_section
+
+        body = ["| claim | paper | this run | verdict |", "|---|---|---|---|", *claims, "",
+                "Parameters: " + _parameters(plant_file), "", *beyond]
+        write_section(Path(results), f"campaign-{rig.name}", f"The campaign, rig {rig.name}",
+                      "\n".join(body), order=CAMPAIGN_SECTIONS)
     return path
 
 
 def run_campaign(out: Path | None = None,
                  scenarios=PAPER_SCENARIOS + BEYOND_SCENARIOS,
-                 plant_file: Path = PLANT_FILE) -> Path:
+                 plant_file: Path = PLANT_FILE, results: Path | None = None) -> Path:
     out = Path(out) if out else new_run_dir("campaign")
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}
@@ -256,4 +270,4 @@ def run_campaign(out: Path | None = None,
         metrics[name] = write_report(result.out_dir)
         print(f"      done in {time.monotonic() - start:.0f} s", flush=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    return write_campaign_report(out, metrics, plant_file)
+    return write_campaign_report(out, metrics, plant_file, results)

@@ -1,18 +1,15 @@
-"""The plant node: a thin ROS 2 adapter over PlantSimulation.
+"""The plant node: a thin ROS 2 adapter over PlantSimulation, with one stepping strategy per
+mode behind one interface (``Stepping``):
 
-Lockstep (default): the plant owns /clock. After publishing the samples stamped t_k it waits
-for a command stamped t_k on plant/torque_command, then advances one control period; the
-command acts from t_k + lockstep_command_delay_s (the plant file's: the computational delay a
-real loop has). With no command publisher matched it runs freely; a command that does not come
-within lockstep_timeout_s (wall clock) lets the plant step anyway (the actuator's watchdog then
-decides the torque).
-
-Real time: a thread steps the physics on the wall clock, one physics step per deadline
-start + k·h (absolute, so the steps do not drift), publishes each sample when it is taken and
-applies a command at the first physics step after it arrives; a late command acts late, a
-missing one leaves the last in force until the actuator's watchdog zeroes it. /clock and the
-true state of a period follow once its command is in (at most half a period later): no loop
-node is woken for them while it answers the samples.
+* ``LockstepStepping`` (default): the plant owns /clock. After publishing the samples stamped
+  t_k it waits for a command stamped t_k on plant/torque_command, then advances one control
+  period; the command acts from t_k + lockstep_command_delay_s (the plant file's: the
+  computational delay a real loop has). With no command publisher matched it runs freely; a
+  command that does not come within lockstep_timeout_s (wall clock) lets the plant step anyway
+  (the actuator's watchdog then decides the torque).
+* ``RealTimeStepping``: a thread steps the physics on the wall clock and applies a command at
+  the first physics step after it arrives; a late command acts late, a missing one leaves the
+  last in force until the actuator's watchdog zeroes it.
 """
 from __future__ import annotations
 
@@ -120,8 +117,158 @@ def _pushes(times: list[float], forces: list[float], durations: list[float],
             for i, t in enumerate(times)]
 
 
+class Stepping:
+    """How the plant advances: ``start`` once it is asked to run, ``command`` for each accepted
+    command, ``arrival_ns`` for where a command arrives on the simulated time base. One class
+    per mode; the node owns the simulation, its topics and its lock."""
+
+    def __init__(self, node: PlantNode) -> None:
+        self.node, self.sim = node, node.sim
+        self.missed_periods = 0                       # periods stepped without their command
+        self.lockstep_timeouts = 0
+
+    def start(self) -> None:
+        raise NotImplementedError
+
+    def arrival_ns(self) -> int | None:
+        """A command's arrival on the simulated time base, or None: it acts by the simulation's
+        own clock (lockstep)."""
+        return None
+
+    def command(self, stamp_ns: int) -> None:
+        """A command stamped stamp_ns was handed to the simulation."""
+
+    @property
+    def overruns(self) -> int:
+        return 0
+
+
+class LockstepStepping(Stepping):
+    """After publishing the samples stamped t_k, wait for the command stamped t_k, then advance
+    one control period. A 1 ms poll free-runs the plant while nobody commands; with a commander
+    it rests, and a 20 ms watch handles the command timeout (and wakes the poll if the
+    commander goes away)."""
+
+    POLL_S = 0.001
+    WATCH_S = 0.02
+    COMMANDER_QUERY_S = 0.2
+
+    def __init__(self, node: PlantNode, timeout_s: float) -> None:
+        super().__init__(node)
+        self.timeout_s = timeout_s
+        self._waiting_since = 0.0
+        self._commander, self._commander_checked = False, -1.0
+        self._poll = node.create_timer(self.POLL_S, self._on_poll)
+        self._poll.cancel()
+        node.create_timer(self.WATCH_S, self._on_watch)
+
+    def start(self) -> None:
+        self._waiting_since = time.monotonic()
+        self._poll.reset()
+
+    def _has_commander(self) -> bool:
+        """Is anyone publishing commands? A graph query, so asked at most every 0.2 s."""
+        now = time.monotonic()
+        if now >= self._commander_checked + self.COMMANDER_QUERY_S:
+            self._commander = self.node.count_publishers(c.COMMAND.name) > 0
+            self._commander_checked = now
+        return self._commander
+
+    def _on_poll(self) -> None:
+        if self.node.finished:
+            self._poll.cancel()
+        elif not self._has_commander():
+            self.advance()
+        else:
+            self._poll.cancel()
+
+    def _on_watch(self) -> None:
+        node = self.node
+        if not node.started or node.finished:
+            return
+        if not self._has_commander():
+            if self._poll.is_canceled():
+                self._poll.reset()
+        elif time.monotonic() - self._waiting_since > self.timeout_s:
+            self.lockstep_timeouts += 1
+            node.get_logger().warning(
+                f"no command for t = {self.sim.now_s:.3f} s within {self.timeout_s} s "
+                "(wall): stepping on the actuator's watchdog", throttle_duration_sec=1.0)
+            self.advance()
+
+    def command(self, stamp_ns: int) -> None:
+        node = self.node
+        if node.started and not node.finished and stamp_ns == self.sim.now_ns:
+            self.advance()
+
+    def advance(self) -> None:
+        if self._commander and self.sim.last_command_stamp_ns < self.sim.now_ns:
+            self.missed_periods += 1
+        self.node.publish_samples(self.sim.advance_period())
+        self._waiting_since = time.monotonic()
+        self.node.period_done()
+
+
+class RealTimeStepping(Stepping):
+    """A thread steps the physics on the wall clock, one physics step per deadline
+    start + k·h (absolute, so the steps do not drift), publishes each sample when it is
+    taken, and applies a command from the first step boundary at or after its arrival (mapped
+    onto the simulated time base), so a thread that runs late and catches up does not apply a
+    command before it came. /clock and the true state of a period follow once its command is
+    in (at most half a period later)."""
+
+    def __init__(self, node: PlantNode) -> None:
+        super().__init__(node)
+        self._overruns = 0                    # physics steps begun a step late
+        self._start_ns = 0                    # the wall clock at simulated t = 0
+        self._commander = False
+        self._thread: threading.Thread | None = None
+
+    @property
+    def overruns(self) -> int:
+        return self._overruns
+
+    def start(self) -> None:
+        self._start_ns = time.monotonic_ns()
+        self._thread = threading.Thread(target=self._run, name="physics", daemon=True)
+        self._thread.start()
+
+    def arrival_ns(self) -> int:
+        self._commander = True       # a commander exists: the physics thread counts misses
+        return time.monotonic_ns() - self._start_ns
+
+    def _run(self) -> None:
+        node, sim = self.node, self.sim
+        step_ns, start_ns = sim.step_ns, self._start_ns
+        with node.lock:
+            sim.update_torque()
+        k = 0
+        while not node.finished and node.context.ok():
+            k += 1
+            wait_ns = start_ns + k * step_ns - time.monotonic_ns()
+            if wait_ns > 0:
+                time.sleep(wait_ns / 1e9)
+            elif wait_ns < -step_ns:
+                self._overruns += 1
+            with node.lock:
+                samples = sim.step()
+                # a period ends: the command for its samples should have come within it
+                if sim.step_index % sim.steps_per_period == 0 and self._commander \
+                        and sim.last_command_stamp_ns < sim.now_ns - sim.period_ns:
+                    self.missed_periods += 1
+                if samples:
+                    node.publish_samples(samples, defer_off_path=True)
+                if node.deferred and (sim.last_command_stamp_ns >= node.deferred[0][0]
+                                      or sim.now_ns - node.deferred[0][0] >= sim.period_ns // 2):
+                    node.publish_deferred()     # the command is in (or late): off the path now
+                sim.update_torque()
+            if sim.step_index % sim.steps_per_period == 0:
+                node.period_done()
+
+
 class PlantNode(Node):
-    """Publishes encoders, IMU, RTK, true state and /clock; obeys plant/torque_command only."""
+    """Publishes encoders, IMU, RTK, true state and /clock; obeys plant/torque_command only.
+    How it advances is its stepping (lockstep or real time)."""
 
     PARAMETERS = (PlantFileSetting, PlantNodeParameters, SpinParameters)
 
@@ -133,20 +280,14 @@ class PlantNode(Node):
                               "lockstep_command_delay_s": self.params.lockstep_command_delay_s})
         self.lockstep, self.duration_s = p.lockstep, p.duration_s
         self.autostart, self.wait_for_subscribers = p.autostart, p.wait_for_subscribers
-        self.lockstep_timeout_s = p.lockstep_timeout_s
-        seed, z0 = p.seed, list(p.initial_state)
-        self.sim = PlantSimulation(self.params, z0, seed,
+        self.command_delay_s = p.lockstep_command_delay_s if p.lockstep else 0.0
+        self.sim = PlantSimulation(self.params, list(p.initial_state), p.seed,
                                    _pushes(list(p.push_times_s), list(p.push_forces_n),
                                            list(p.push_durations_s),
                                            self.params.push_duration_s, p.push_frame),
-                                   p.faults(),
-                                   p.lockstep_command_delay_s if p.lockstep else 0.0)
-        self.command_delay_s = p.lockstep_command_delay_s if p.lockstep else 0.0
-        self._lock = threading.Lock()         # the simulation, between the executor and the
-        self._physics: threading.Thread | None = None     # real-time physics thread
-        self.overruns = 0                     # real time: physics steps begun a step late
-        self._physics_start_ns = 0            # real time: the wall clock at simulated t = 0
-        self._on_finished = on_finished
+                                   p.faults(), self.command_delay_s)
+        self.lock = threading.Lock()          # the simulation, between the executor and the
+        self._on_finished = on_finished       # real-time physics thread
         self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
@@ -157,63 +298,36 @@ class PlantNode(Node):
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
         self.started = False
         self.finished = False
-        self.lockstep_timeouts = 0
-        self._commander, self._commander_checked = False, -1.0
         self._published_wall: dict[int, float] = {}   # period stamp -> wall time of its samples
-        self._deferred: list[tuple[int, list[Sample]]] = []   # real time: /clock, true states
+        self.deferred: list[tuple[int, list[Sample]]] = []   # real time: /clock, true states
         self.latencies = LatencyHistogram()           # samples published -> command for them
-        self.missed_periods = 0                       # periods stepped without their command
-        self._waiting_since = 0.0
         self._wall_start = 0.0
         self._next_diag_ns = 0
-        period = self.params.control_period_s
-        # Lockstep: commands advance the plant from their callback. A 1 ms poll starts the run
-        # and free-runs it while nobody commands; with a commander it rests, and a 20 ms watch
-        # handles the command timeout (and wakes the poll if the commander goes away).
-        self._timer = self.create_timer(0.001 if self.lockstep else period, self._tick)
-        if self.lockstep:
-            self.create_timer(0.02, self._watch)
+        self.stepping: Stepping = (LockstepStepping(self, p.lockstep_timeout_s) if p.lockstep
+                                   else RealTimeStepping(self))
+        if self.autostart:      # until it starts by itself: poll for its encoders' readers
+            self._autostart = self.create_timer(0.001, self._maybe_autostart)
         self.get_logger().info(
             f"plant ready: {'lockstep' if self.lockstep else 'real time'}, "
             f"{self.params.physics_rate_hz:g} Hz physics, {self.params.control_rate_hz:g} Hz "
-            f"control, seed {seed}, z0 {z0}, duration {self.duration_s or 'unbounded'} s")
+            f"control, seed {p.seed}, z0 {list(p.initial_state)}, duration "
+            f"{self.duration_s or 'unbounded'} s")
 
-    # ---- stepping --------------------------------------------------------------------------
-    def _tick(self) -> None:
-        if self.finished:
-            return
-        if not self.started:
-            subscribers = self._pub[c.JOINT_STATES.name].get_subscription_count()
-            if self.autostart and subscribers >= self.wait_for_subscribers:
-                self._start()
-            return
-        if not self.lockstep:
-            self._timer.cancel()               # the physics thread steps from here on
-        elif not self._has_commander():
-            self._advance()
-        else:
-            self._timer.cancel()
+    @property
+    def missed_periods(self) -> int:
+        return self.stepping.missed_periods
 
-    def _watch(self) -> None:
-        if not self.started or self.finished:
-            return
-        if not self._has_commander():
-            if self._timer.is_canceled():
-                self._timer.reset()
-        elif time.monotonic() - self._waiting_since > self.lockstep_timeout_s:
-            self.lockstep_timeouts += 1
-            self.get_logger().warning(
-                f"no command for t = {self.sim.now_s:.3f} s within {self.lockstep_timeout_s} s "
-                "(wall): stepping on the actuator's watchdog", throttle_duration_sec=1.0)
-            self._advance()
+    @property
+    def lockstep_timeouts(self) -> int:
+        return self.stepping.lockstep_timeouts
 
-    def _has_commander(self) -> bool:
-        """Is anyone publishing commands? A graph query, so asked at most every 0.2 s."""
-        now = time.monotonic()
-        if now >= self._commander_checked + 0.2:
-            self._commander = self.count_publishers(c.COMMAND.name) > 0
-            self._commander_checked = now
-        return self._commander
+    # ---- starting --------------------------------------------------------------------------
+    def _maybe_autostart(self) -> None:
+        if self.started:
+            self._autostart.cancel()
+        elif self._pub[c.JOINT_STATES.name].get_subscription_count() >= self.wait_for_subscribers:
+            self._autostart.cancel()
+            self._start()
 
     def _on_start_request(self, _request: Trigger.Request,
                           response: Trigger.Response) -> Trigger.Response:
@@ -226,48 +340,10 @@ class PlantNode(Node):
     def _start(self) -> None:
         self.started = True
         self._wall_start = time.monotonic()
-        self._physics_start_ns = time.monotonic_ns()      # simulated t = 0 (real time)
-        self._publish_samples(self.sim.initial_samples())
-        self._waiting_since = time.monotonic()
-        if not self.lockstep:
-            self._physics = threading.Thread(target=self._run_physics, name="physics",
-                                             daemon=True)
-            self._physics.start()
+        self.publish_samples(self.sim.initial_samples())
+        self.stepping.start()
 
-    def _run_physics(self) -> None:
-        """Real time: physics step k at wall time start + k·h (it integrates the step that ends
-        then), its samples published at once; a command acts from the first step boundary at
-        or after its arrival (its arrival mapped onto the simulated time base), so a thread
-        that runs late and catches up does not apply a command before it came."""
-        step_ns = self.sim.step_ns
-        start_ns = self._physics_start_ns
-        with self._lock:
-            self.sim.update_torque()
-        k = 0
-        while not self.finished and self.context.ok():
-            k += 1
-            wait_ns = start_ns + k * step_ns - time.monotonic_ns()
-            if wait_ns > 0:
-                time.sleep(wait_ns / 1e9)
-            elif wait_ns < -step_ns:
-                self.overruns += 1
-            with self._lock:
-                samples = self.sim.step()
-                # a period ends: the command for its samples should have come within it
-                if self.sim.step_index % self.sim.steps_per_period == 0 and self._commander \
-                        and self.sim.last_command_stamp_ns < self.sim.now_ns - self.sim.period_ns:
-                    self.missed_periods += 1
-                if samples:
-                    self._publish_samples(samples, defer_off_path=True)
-                if self._deferred and (
-                        self.sim.last_command_stamp_ns >= self._deferred[0][0]
-                        or self.sim.now_ns - self._deferred[0][0] >= self.sim.period_ns // 2):
-                    self.publish_deferred()     # the command is in (or late): off the path now
-                self.sim.update_torque()
-            if self.sim.step_index % self.sim.steps_per_period == 0:
-                self._period_done()
-
-    def _period_done(self) -> None:
+    def period_done(self) -> None:
         """At each control period's end: the diagnostics once a simulated second, the end."""
         if self.sim.now_ns >= self._next_diag_ns:
             self._publish_diagnostics()
@@ -280,13 +356,6 @@ class PlantNode(Node):
             if self._on_finished is not None:
                 self._on_finished()
 
-    def _advance(self) -> None:
-        if self._commander and self.sim.last_command_stamp_ns < self.sim.now_ns:
-            self.missed_periods += 1
-        self._publish_samples(self.sim.advance_period())
-        self._waiting_since = time.monotonic()
-        self._period_done()
-
     @property
     def real_time_factor(self) -> float:
         wall = time.monotonic() - self._wall_start
@@ -298,23 +367,15 @@ class PlantNode(Node):
             self.get_logger().warning("torque command without effort[0]: ignored")
             return
         stamp = msg.stamp_ns
-        with self._lock:
+        with self.lock:
             sent = self._published_wall.pop(stamp, None)
             if sent is not None:
                 self.latencies.add((time.monotonic() - sent) * 1e3)
-            arrived = None
-            if not self.lockstep:
-                if not self._commander:
-                    self._commander = True   # a commander exists: the physics thread counts
-                # its arrival on the physics' time base: should the physics thread be late,
-                # the command still acts only from the step at which it really came
-                arrived = time.monotonic_ns() - self._physics_start_ns
-            reason = self.sim.command(float(msg.effort[0]), stamp, arrived)
+            reason = self.sim.command(float(msg.effort[0]), stamp, self.stepping.arrival_ns())
         if reason:
             self.get_logger().warning(f"torque command rejected: {reason}",
                                       throttle_duration_sec=1.0)
-        if self.lockstep and self.started and not self.finished and stamp == self.sim.now_ns:
-            self._advance()
+        self.stepping.command(stamp)
 
     def _on_push(self, msg: WrenchStamped) -> None:
         frame = msg.header.frame_id or c.WORLD_FRAME
@@ -332,7 +393,7 @@ class PlantNode(Node):
         self._pub[topic.name].publish(msg)
         self.published[topic.name] += 1
 
-    def _publish_samples(self, samples: list[Sample], defer_off_path: bool = False) -> None:
+    def publish_samples(self, samples: list[Sample], defer_off_path: bool = False) -> None:
         """The estimator's inputs first, then /clock and the true state (off the loop's path).
         defer_off_path (real time): /clock and the true state wait for publish_deferred, called
         once the period's command is in, so the loop's nodes are not woken for them while they
@@ -344,14 +405,14 @@ class PlantNode(Node):
         truths = [s for s in samples if isinstance(s.reading, TrueState)]
         self._publish_readings([s for s in samples if not isinstance(s.reading, TrueState)])
         if defer_off_path:
-            self._deferred.append((self.sim.now_ns, truths))
+            self.deferred.append((self.sim.now_ns, truths))
         else:
             self._publish_off_path(self.sim.now_ns, truths)
 
     def publish_deferred(self) -> None:
-        """The /clock and true states held back by _publish_samples, oldest first."""
-        while self._deferred:
-            self._publish_off_path(*self._deferred.pop(0))
+        """The /clock and true states held back by publish_samples, oldest first."""
+        while self.deferred:
+            self._publish_off_path(*self.deferred.pop(0))
 
     def _publish_readings(self, samples: list[Sample]) -> None:
         for sample in samples:
@@ -386,7 +447,7 @@ class PlantNode(Node):
                   "applied_delay_ms_p99": self.sim.applied_delay_ms.percentile(99),
                   "applied_delay_ms_max": self.sim.applied_delay_ms.percentile(100),
                   "lockstep_command_delay_ms": self.command_delay_s * 1e3,
-                  "physics_overruns": self.overruns,
+                  "physics_overruns": self.stepping.overruns,
                   "periods": self.sim.step_index // self.sim.steps_per_period}
         rejected = (counters.rejected_nonfinite + counters.rejected_stamp_backwards
                     + counters.rejected_stamp_future)

@@ -14,8 +14,9 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from ros_ws.graph.nodes import NODES
+from support import ROOT
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = ROOT
 PACKAGE = "furuta_tnmpc"
 SOURCES = ("interfaces", "sim_node", "control_nodes", "ros_ws")
 SKIP = {".venv", ".git", "bags", "__pycache__", "build", "install", "log", ".ruff_cache",

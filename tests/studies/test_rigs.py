@@ -15,7 +15,7 @@ from control_nodes.swing_up import load_swing_up_laws
 from control_nodes.tnmpc import load_tnmpc_config
 from interfaces.paths import RIG_DIR, SWING_UP_FILE
 from interfaces.plant_params import load_plant_params
-from ros_ws.studies.swing_up import pump_closest_to_upright_rad
+from ros_ws.studies.swing_up_limit import pump_closest_to_upright_rad
 
 QUBE_FILE = RIG_DIR / "qube_servo2.yaml"
 

@@ -7,9 +7,9 @@ import subprocess
 
 import pytest
 import yaml
-from test_graph import FURUTA, scenario_file
 
 from interfaces.paths import CONFIG_DIR
+from support.runs import FURUTA, scenario_file
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from graph_tools import make_plant, spin_until
 from rclpy.node import Node
 
 from interfaces.config import ConfigError
@@ -15,6 +14,7 @@ from interfaces.ros import contract as c
 from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
 from ros_ws.graph import Graph, Network
 from ros_ws.graph.scenario import load_scenario
+from support.graph_tools import make_plant, spin_until
 
 
 def graph_env(shell: dict, network: Network = Network()) -> dict:

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-from graph_tools import make_plant, spin_until, start_plant
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -22,6 +21,8 @@ from ros_ws.bag.qos import profile_yaml
 from ros_ws.bag.reader import BagReader
 from ros_ws.bag.recorder import RecorderNode
 from ros_ws.bag.writer import BagWriter
+from support import ROOT
+from support.graph_tools import make_plant, spin_until, start_plant
 
 BIN = Path(sys.executable).parent
 FURUTA = str(BIN / "furuta")
@@ -263,7 +264,7 @@ def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
                            stderr=subprocess.STDOUT, text=True)
     pub = subprocess.run([sys.executable, "-m", "ros_ws.bench.bag_stress", str(STRESS_RATE_HZ),
                           str(STRESS_DURATION_S)], env=env, capture_output=True, text=True,
-                         timeout=STRESS_DURATION_S + 60, cwd=Path(__file__).resolve().parents[1])
+                         timeout=STRESS_DURATION_S + 60, cwd=ROOT)
     time.sleep(2.0)
     rec.send_signal(signal.SIGINT)
     out = rec.communicate(timeout=60)[0]
@@ -358,9 +359,9 @@ def test_the_frame_template_writes_what_rosbags_serialises():
 
 
 def test_the_reference_bag_is_what_ros_tools_expect():
-    from bag_checks import check_bag
+    from support.bag_checks import check_bag
 
-    print(check_bag(Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"))
+    print(check_bag(ROOT / "bags" / "reference" / "bag"))
 
 
 def _rerun(bag: Path, out: Path, *extra: str) -> dict:
@@ -401,7 +402,7 @@ def test_rerun_of_the_reference_bag_reproduces_it_and_changed_parameters_show(tm
     """`furuta rerun` of the committed reference run: its estimates and swing-up proposals
     exactly, its commands within OTHER_MACHINE_COMMAND_NM; a later hand-over (a smaller catch
     angle) gives other commands."""
-    reference = Path(__file__).resolve().parents[1] / "bags" / "reference" / "bag"
+    reference = ROOT / "bags" / "reference" / "bag"
     rows = _rerun(reference, tmp_path / "same")
     for label in ("estimate", "proposal swing_up"):
         assert rows[label]["max_abs_difference"] == 0.0, (label, rows[label])

@@ -4,7 +4,9 @@ from __future__ import annotations
 import json
 
 from ros_ws.bench import soak
-from ros_ws.studies.runs import _run_one, delay_study, monte_carlo
+from ros_ws.studies.delays import delay_study
+from ros_ws.studies.montecarlo import monte_carlo
+from ros_ws.studies.runs import _run_one
 
 
 def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):

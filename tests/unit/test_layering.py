@@ -2,11 +2,11 @@
 and inside functions alike):
 
     interfaces  <-  {sim_node, control_nodes}  <-  ros_ws
+    inside ros_ws:  graph  <-  bag  <-  report  <-  studies  <-  bench  <-  cli
 
 * a package imports only itself and the layers below it (sim_node and control_nodes never
-  import each other);
-* in interfaces, sim_node and control_nodes the core never imports its ``ros`` sub-package,
-  and control_nodes' runtime core never imports the offline ``analysis`` sub-package;
+  import each other), and so does each sub-package of ros_ws;
+* in interfaces, sim_node and control_nodes the core never imports its ``ros`` sub-package;
 * rclpy and ROS message packages are imported only in ``*/ros/`` modules and in ros_ws;
 * file locations come from interfaces.paths alone (no module builds a path from its own
   ``__file__``).
@@ -18,12 +18,13 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("interfaces", "sim_node", "control_nodes", "ros_ws")
 ALLOWED = {"interfaces": {"interfaces"},
            "sim_node": {"interfaces", "sim_node"},
            "control_nodes": {"interfaces", "control_nodes"},
            "ros_ws": set(PACKAGES)}
+ROS_WS_LAYERS = ("graph", "bag", "report", "studies", "bench", "cli")
 ROS_TOP_LEVEL = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rpyutils", "rmw",
                  "builtin_interfaces", "std_srvs", "rosgraph_msgs", "type_description_interfaces"}
 
@@ -77,9 +78,16 @@ def violations(path: Path, root: Path = ROOT) -> list[str]:
                 mine, theirs = me.split("."), target.split(".")
                 if "ros" in theirs[1:2] and "ros" not in mine[1:2]:
                     found.append(f"{where}: the core of {layer} must not import its ros adapters")
-                if layer == "control_nodes" and theirs[1:2] == ["analysis"] \
-                        and mine[1:2] not in (["analysis"],):
-                    found.append(f"{where}: the runtime core must not import the offline analyses")
+            elif top == layer == "ros_ws":
+                mine, theirs = me.split(".")[1:2], target.split(".")[1:2]
+                if mine and theirs and theirs[0] in ROS_WS_LAYERS and (
+                        mine[0] not in ROS_WS_LAYERS
+                        or ROS_WS_LAYERS.index(theirs[0]) > ROS_WS_LAYERS.index(mine[0])):
+                    found.append(f"{where}: ros_ws.{mine[0]} may import only "
+                                 f"{list(ROS_WS_LAYERS[:ROS_WS_LAYERS.index(mine[0]) + 1])}"
+                                 if mine[0] in ROS_WS_LAYERS else
+                                 f"{where}: ros_ws.{mine[0]} is not a layer of ros_ws "
+                                 f"({', '.join(ROS_WS_LAYERS)})")
         elif is_ros(target) and not in_ros_adapter(me):
             found.append(f"{where}: ROS imports belong in */ros/ modules and ros_ws")
     text = path.read_text()
@@ -96,6 +104,20 @@ def project_files() -> list[Path]:
 def test_every_import_follows_the_layering_rule():
     problems = [v for path in project_files() for v in violations(path)]
     assert not problems, "\n".join(problems)
+
+
+def test_ros_ws_is_its_layers_only():
+    """ros_ws holds its sub-packages (and its data folders), no loose modules."""
+    loose = [p.name for p in (ROOT / "ros_ws").glob("*.py") if p.name != "__init__.py"]
+    packages = {p.name for p in (ROOT / "ros_ws").iterdir() if (p / "__init__.py").is_file()}
+    assert not loose and packages == set(ROS_WS_LAYERS), (loose, packages)
+
+
+def test_a_lower_ros_ws_layer_importing_a_higher_one_is_found(tmp_path):
+    (tmp_path / "ros_ws" / "graph").mkdir(parents=True)
+    bad = tmp_path / "ros_ws" / "graph" / "extra.py"
+    bad.write_text("from ros_ws.studies.campaign import run_campaign\n")
+    assert any("ros_ws.graph may import only" in v for v in violations(bad, tmp_path))
 
 
 def test_every_package_directory_is_a_package():

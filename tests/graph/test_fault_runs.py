@@ -12,7 +12,6 @@ import numpy as np
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from test_graph import scenario_file
 
 from interfaces.ros import contract as c
 from interfaces.ros.node import joint_state_cdr, torque_cdr
@@ -22,6 +21,7 @@ from ros_ws.bag.recorder import serialized_stamp_ns
 from ros_ws.graph import run
 from ros_ws.graph.scenario import load_scenario
 from ros_ws.report import write_report
+from support.runs import scenario_file
 
 UPRIGHT = [0.0, 0.05, 0.0, 0.0]
 

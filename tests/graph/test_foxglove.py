@@ -14,9 +14,10 @@ import sys
 from pathlib import Path
 
 from rosbags.typesys import Stores, get_typestore
-from test_graph import scenario_file
 
 from interfaces.ros import contract as c
+from support import ROOT
+from support.runs import scenario_file
 
 FURUTA = str(Path(sys.executable).parent / "furuta")
 MESSAGE_DATA = 0x01           # the SDK's WebSocket protocol (foxglove.sdk.v1): server binary opcode
@@ -115,7 +116,7 @@ def test_the_shipped_layout_plots_fields_that_exist():
     """Every message path of docs/foxglove-layout.json names a topic the graph (or the bag's
     frame tree) has and a field of its type, with an index inside what the contract puts
     there (e.g. the decomposition's four efforts)."""
-    layout = json.loads((Path(__file__).resolve().parents[1] / "docs"
+    layout = json.loads((ROOT / "docs"
                          / "foxglove-layout.json").read_text())
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {c.absolute_name(t): c.type_name(t.type) for t in c.ALL_TOPICS}

@@ -9,13 +9,13 @@ import sys
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
-from graph_tools import Collector, run_plant, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
+from support.graph_tools import Collector, run_plant, spin_until
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -271,13 +271,25 @@ def _now() -> float:
     return time.monotonic()
 
 
-def test_real_time_clock_and_truth_wait_for_the_command(ros_context):
+def test_real_time_clock_and_truth_wait_for_the_command(ros_context, monkeypatch):
     """Real time: a period's /clock and true state are published once its command is in, not
-    with its samples, so the loop's nodes are not woken for them while they answer: with a
-    controller taking 3 ms, each period's /clock arrives after its command (without the wait
-    it would come about 3 ms before), and within half a period."""
+    with its samples, so the loop's nodes are not woken for them while they answer. On the
+    plant's own time base (its physics steps, which a loaded machine delays but does not skip)
+    each went out at most half a period after its samples; a listener sees /clock after the
+    command at the median (without the wait it would come about 3 ms before). How late a loaded
+    machine delivers them is the benchmarks' to judge."""
     import threading
 
+    from sim_node.ros.plant_node import PlantNode
+
+    published = []         # (samples' stamp, plant time when published)
+    original = PlantNode.publish_deferred
+
+    def publish_deferred(self) -> None:
+        published.extend((stamp, self.sim.now_ns) for stamp, _ in self.deferred)
+        original(self)
+
+    monkeypatch.setattr(PlantNode, "publish_deferred", publish_deferred)
     commander, listener = SlowCommander(ros_context, 0.003), ArrivalListener(ros_context)
     side = SingleThreadedExecutor(context=ros_context)
     side.add_node(listener)
@@ -300,13 +312,15 @@ def test_real_time_clock_and_truth_wait_for_the_command(ros_context):
     finally:
         spinning["on"] = False
         thread.join()
+    half_ns = plant.sim.period_ns // 2
+    assert len(published) >= 100
+    assert all(0 <= at - stamp <= half_ns for stamp, at in published)
     both = sorted(set(listener.command_s) & set(listener.clock_s))
     assert len(both) >= 100
     lags_ms = [(listener.clock_s[ns] - listener.command_s[ns]) * 1e3 for ns in both]
     print(f"\n/clock after its command: median {np.median(lags_ms):.2f} ms, min "
           f"{min(lags_ms):.2f}, max {max(lags_ms):.2f}")
     assert np.median(lags_ms) > 0.0
-    assert max(lags_ms) < 1e3 * plant.params.control_period_s / 2
     assert len(col.messages[c.TRUE_STATE.name]) >= 140      # every period's truth still comes
     side.shutdown()
     listener.destroy_node()

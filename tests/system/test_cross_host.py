@@ -8,7 +8,8 @@ import os
 import subprocess
 
 import pytest
-from test_graph import FURUTA, HANGING, scenario_file
+
+from support.runs import FURUTA, HANGING, scenario_file
 
 RIG, CONTROL = "10.213.0.1", "10.213.0.2"
 

@@ -177,10 +177,9 @@ def test_the_cli_refuses_a_misplaced_or_bad_priority(tmp_path, argv, message):
 def test_the_launcher_records_what_each_node_got(tmp_path):
     """A short real-time run: the loop's nodes at SCHED_FIFO (or the launcher says why not),
     the recorder niced; the pendulum stays up and the periods get their commands."""
-    from test_graph import scenario_file
-
     from ros_ws.graph import run
     from ros_ws.report import write_report
+    from support.runs import scenario_file
 
     scenario = load_scenario(scenario_file(tmp_path, "rt", initial_state=[0.0, 0.05, 0.0, 0.0],
                                            duration_s=3.0))
@@ -231,10 +230,9 @@ def test_a_normal_priority_real_time_run_gives_the_loop_short_slices(tmp_path):
     the kernel takes one), the recorder keeps the default; the pendulum stays up."""
     if not _fair_slices_taken():
         pytest.skip("this kernel takes no custom slice (Linux >= 6.12)")
-    from test_graph import scenario_file
-
     from ros_ws.graph import run
     from ros_ws.report import write_report
+    from support.runs import scenario_file
 
     scenario = load_scenario(scenario_file(tmp_path, "fair", initial_state=[0.0, 0.05, 0.0, 0.0],
                                            duration_s=2.0))

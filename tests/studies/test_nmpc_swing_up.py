@@ -6,20 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from control_nodes.min_time import HANGING, CatchSet, solve_min_time
+from control_nodes.min_time import HANGING, CatchSet, solve_min_time, swing_up_bounds
 from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
 from control_nodes.swing_up import load_swing_up
 from interfaces.paths import SWING_UP_FILE
 from interfaces.units import wrap_angle
+from ros_ws.cli.common import default
 from ros_ws.studies.closed_loop import simulate_closed_loop
-from ros_ws.studies.swing_up import (
-    nmpc_swing_up_run,
-    random_starts,
-    swing_up_bounds,
-)
+from ros_ws.studies.swing_up_starts import nmpc_swing_up_run, random_starts, swing_up_starts
 
 CATCH = CatchSet(math.pi / 6, 6.0)    # the supervisor's catch set (rate: the certified region)
-STARTS_SEED = 20261215
+STARTS_SEED = default(swing_up_starts, "seed")   # the study's
 
 
 @pytest.fixture(scope="module")

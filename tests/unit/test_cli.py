@@ -1,0 +1,94 @@
+"""The command line: at most 12 verbs, each action's every option in its help, nothing passed
+through unseen, and the previous release's verbs said in the new spelling."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+from ros_ws.cli import ALIASES, VERBS, build_parser, main, translate
+
+
+def actions() -> list[tuple[str, str | None, argparse.ArgumentParser]]:
+    """(verb, action or None, its parser) for every command the CLI has."""
+    out = []
+    for verb in VERBS:
+        parser = build_parser(verb)
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        verb_parser = sub.choices[verb]
+        groups = [a for a in verb_parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if groups:
+            out += [(verb, name, p) for name, p in groups[0].choices.items()]
+        else:
+            out.append((verb, None, verb_parser))
+    return out
+
+
+def test_the_help_lists_at_most_twelve_verbs():
+    shown = subprocess.run([sys.executable, "-m", "ros_ws.cli", "--help"], capture_output=True,
+                           text=True, timeout=60)
+    assert shown.returncode == 0
+    listed = [line.split()[0] for line in shown.stdout.splitlines()
+              if line.startswith("    ") and line.split()[0] in VERBS]
+    assert listed == list(VERBS) and len(listed) <= 12
+
+
+def test_bag_lists_its_actions():
+    names = {action for verb, action, _ in actions() if verb == "bag"}
+    assert {"record", "replay", "info", "repair", "rerun", "report", "timeline"} <= names
+
+
+@pytest.mark.parametrize("verb, action, parser", actions(),
+                         ids=lambda x: x if isinstance(x, str) else "")
+def test_every_option_is_in_its_help_and_no_other_is_taken(verb, action, parser, capsys):
+    text = parser.format_help()
+    for option in parser._actions:
+        for string in option.option_strings:
+            assert string in text
+    if verb == "node":            # everything after its name is the node's ROS arguments
+        return
+    positionals = [str(a.choices[0]) if a.choices else "x" for a in parser._actions
+                   if not a.option_strings and a.nargs not in ("*", "?")
+                   and not isinstance(a, argparse._SubParsersAction)]
+    required = [s for a in parser._actions if a.option_strings and a.required
+                for s in (a.option_strings[0], "x")]
+    argv = [verb, *([action] if action else []), *positionals, *required, "--no-such-option"]
+    with pytest.raises(SystemExit) as refused:
+        build_parser(verb).parse_args(argv)
+    assert refused.value.code == 2
+    assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
+
+
+def test_the_benchmarks_standalone_options_are_the_clis():
+    """A benchmark run as a module and as `furuta bench NAME` takes the same options."""
+    from ros_ws.cli.bench import BENCHES
+
+    for name, (module, _, _) in BENCHES.items():
+        standalone = argparse.ArgumentParser()
+        importlib.import_module(f"ros_ws.bench.{module}").add_arguments(standalone)
+        cli = next(p for verb, action, p in actions() if verb == "bench" and action == name)
+        mine = {s for a in standalone._actions for s in a.option_strings}
+        assert mine <= {s for a in cli._actions for s in a.option_strings}, name
+
+
+def test_the_old_verbs_say_their_new_spelling(capsys):
+    assert translate(["montecarlo", "--model", "--runs", "5"]) == \
+        ["study", "tube-montecarlo", "--runs", "5"]
+    assert translate(["record", "--output", "b"]) == ["bag", "record", "--out", "b"]
+    assert translate(["certify", "--plant-file", "r.yaml"]) == \
+        ["model", "certify", "--plant", "r.yaml"]
+    assert translate(["plant", "--duration", "2", "--initial-state", "0", "0.1", "0", "0"]) == \
+        ["node", "plant", "--ros-args", "-p", "duration_s:=2.0", "-p",
+         "initial_state:=[0.0,0.1,0.0,0.0]"]
+    assert "now spelled `furuta node plant" in capsys.readouterr().err
+    for old, new in ALIASES.items():
+        assert new[0] in VERBS and old not in VERBS
+
+
+def test_a_bad_option_value_is_one_line(capsys):
+    assert main(["study", "delays", "--parallel", "0"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["furuta study: study delays: --parallel in [1, 50]"]

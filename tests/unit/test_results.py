@@ -1,0 +1,34 @@
+"""The results file: each command rewrites its own section, with the date, the machine and the
+command, and keeps the others; ``furuta bench all`` writes one section per benchmark."""
+from __future__ import annotations
+
+from ros_ws.bench import measurements
+from ros_ws.report.results import machine, sections, write_section
+
+
+def test_a_section_is_replaced_and_the_others_kept(tmp_path):
+    path = tmp_path / "results.md"
+    write_section(path, "campaign-paper", "The campaign", "old table", command="furuta campaign")
+    write_section(path, "margins-paper", "Margins", "margin table", command="furuta study margins")
+    write_section(path, "campaign-paper", "The campaign", "new table", command="furuta campaign")
+    kept = sections(path.read_text())
+    assert list(kept) == ["campaign-paper", "margins-paper"]
+    assert "new table" in kept["campaign-paper"] and "old table" not in path.read_text()
+    assert "margin table" in kept["margins-paper"]
+    for text in kept.values():       # each section names its machine and command
+        assert machine().split(",")[0] in text and "`furuta " in text
+
+
+def test_bench_all_writes_each_run_and_its_verdict(tmp_path, monkeypatch):
+    path = tmp_path / "results.md"
+    write_section(path, "campaign-paper", "The campaign", "table", command="furuta campaign")
+    monkeypatch.setattr(measurements, "run_benchmark",
+                        lambda name, extra: (1, f"new {name} table", 5.0))
+    assert measurements.write(path, ["graph", "codec"], runs=2) == 1    # a missed target: 1
+    kept = sections(path.read_text())
+    assert set(kept) == {"campaign-paper", "bench-graph", "bench-codec"}
+    assert kept["bench-graph"].count("new graph table") == 2
+    assert "exit 1: a target was missed" in kept["bench-graph"]
+    assert "× 2, by furuta bench all" in kept["bench-graph"]
+    text = path.read_text()
+    assert text.index("bench-codec") < text.index("bench-graph")     # benchmarks in their order

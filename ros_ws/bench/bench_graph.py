@@ -144,7 +144,7 @@ def add_arguments(parser) -> None:
 def bench(args) -> int:
     """args: json, periods, plant."""
     if args.periods < 600:
-        raise ConfigError("bench graph: --periods must be at least 600 (the push comes at 5 s)")
+        raise ConfigError("--periods must be at least 600 (the push comes at 5 s)")
     plant_file = rig_file_or_exit(args.plant)
     short = load_scenario("stabilize_tnmpc", plant_file=plant_file)
     short = replace(short, duration_s=SHORT_RUN_S)

@@ -141,7 +141,7 @@ def add_arguments(parser) -> None:
 def bench(args) -> int:
     """args: minutes, out, realtime."""
     if args.minutes < 1.0:
-        raise ConfigError("bench soak: --minutes must be at least 1")
+        raise ConfigError("--minutes must be at least 1")
     with tempfile.TemporaryDirectory() as tmp:
         lines, failures = soak(args.minutes, Path(args.out) if args.out else Path(tmp) / "soak",
                                realtime=args.realtime)

@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (BagError, ConfigError) as exc:
-        print(f"furuta {args.command}: {exc}", file=sys.stderr)
+        action = getattr(args, "action", None)
+        print(f"furuta {args.command}{f' {action}' if action else ''}: {exc}", file=sys.stderr)
         return 1
 
 

@@ -33,7 +33,7 @@ def _all(args: argparse.Namespace) -> int:
     from ros_ws.bench import measurements
 
     if args.runs < 1:
-        raise ConfigError("bench all: --runs must be at least 1")
+        raise ConfigError("--runs must be at least 1")
     return measurements.write(Path(args.results), args.only or list(measurements.BENCHMARKS),
                               args.runs, rig(args))
 

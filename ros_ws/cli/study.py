@@ -25,7 +25,7 @@ def margins(args: argparse.Namespace) -> int:
     step, top = args.step, args.max_force
     if step is not None and not 0.0 < step <= 100.0 or top is not None and not (
             0.0 < top <= 100.0 and (step is None or step <= top)):
-        raise ConfigError("study margins: need 0 < --step <= --max-force <= 100 N")
+        raise ConfigError("need 0 < --step <= --max-force <= 100 N")
     out = out_dir(args, "margins")
     record = run_margins(out, args.max_force, args.step, plant_file=rig(args))
     text = margins_summary(record, out)
@@ -40,7 +40,7 @@ def montecarlo(args: argparse.Namespace) -> int:
     from ros_ws.studies.montecarlo import monte_carlo
 
     if args.samples < 1 or not 1 <= args.parallel <= 50 or args.duration < 6.0:
-        raise ConfigError("study montecarlo: --samples >= 1, --parallel in [1, 50], "
+        raise ConfigError("--samples >= 1, --parallel in [1, 50], "
                           "--duration >= 6 s")
     out = out_dir(args, "montecarlo")
     text, _ = monte_carlo(out, args.samples, args.parallel, args.seed, duration_s=args.duration)
@@ -54,7 +54,7 @@ def tube_montecarlo(args: argparse.Namespace) -> int:
     from ros_ws.studies import tube_montecarlo as study
 
     if args.runs < 1 or args.parallel < 1:
-        raise ConfigError("study tube-montecarlo: --runs >= 1, --parallel >= 1")
+        raise ConfigError("--runs >= 1, --parallel >= 1")
     out = out_dir(args, "tube-montecarlo")
     workers = max(1, min(args.parallel, os.cpu_count() or 1))
     results = study.model_monte_carlo(args.runs, args.seed, args.scheduler, workers=workers)
@@ -69,7 +69,7 @@ def delays(args: argparse.Namespace) -> int:
     from ros_ws.studies.delays import delay_study
 
     if not 1 <= args.parallel <= 50:
-        raise ConfigError("study delays: --parallel in [1, 50]")
+        raise ConfigError("--parallel in [1, 50]")
     out = out_dir(args, "delays")
     text, _ = delay_study(out, parallel=args.parallel)
     print(f"{text}\n\nreport: {out / 'delays.md'}")
@@ -82,7 +82,7 @@ def swing_up_starts(args: argparse.Namespace) -> int:
     from ros_ws.studies.swing_up_starts import swing_up_starts as study
 
     if args.runs < 1 or not 1 <= args.parallel <= 50:
-        raise ConfigError("study swing-up-starts: --runs >= 1, --parallel in [1, 50]")
+        raise ConfigError("--runs >= 1, --parallel in [1, 50]")
     out = out_dir(args, "swing-up-starts")
     text, summary = study(out, args.runs, args.parallel, args.seed)
     print(f"{text}\n\nreport: {out / 'swing_up_starts.md'}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from interfaces.paths import SWING_UP_FILE, TNMPC_FILE, cache_dir, rig_file
 
 CONTROLLERS = ("tnmpc", "nmpc_swing_up")
 STAMPS = cache_dir("built")
+QUIET_S = 3.0          # a build that takes less (its parts were cached) is not announced
 _SOURCES = ("control_nodes", "interfaces")
 
 
@@ -78,12 +80,18 @@ def build(controller: str, plant: str | Path, config_file: Path | None = None,
         if not quiet_if_built:
             _say(f"{what} for {plant}: built")
         return False
-    _say(f"building {what} for {plant} (once: the cache keeps it) ...")
     start = time.monotonic()
-    how = builder(plant_file, config)
+    shown = threading.Timer(QUIET_S, _say, [f"building {what} for {plant} (once: the cache "
+                                             "keeps it) ..."])
+    shown.start()                   # said only if it takes long (a cached design does not)
+    try:
+        how = builder(plant_file, config)
+    finally:
+        shown.cancel()
     stamp.parent.mkdir(parents=True, exist_ok=True)
     stamp.write_text(how + "\n")
-    _say(f"built {what} for {plant} in {time.monotonic() - start:.0f} s ({how})")
+    if time.monotonic() - start >= QUIET_S or not quiet_if_built:
+        _say(f"built {what} for {plant} in {time.monotonic() - start:.0f} s ({how})")
     return True
 
 

@@ -127,11 +127,12 @@ def test_abandoned_recorder_loses_at_most_one_chunk(ros_context, tmp_path):
 def test_sigkilled_recorder_bag_is_recovered(ros_domain, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     bag = tmp_path / "bag"
-    rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--chunk-size", "8192",
+    rec = subprocess.Popen([FURUTA, "bag", "record", "--out", str(bag), "--chunk-size", "8192",
                             "--sim-time"], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
-    plant = subprocess.Popen([FURUTA, "plant", "--duration", "20", "--wait-for-subscribers", "1",
-                              "--initial-state", "0", "0.1", "0", "0"], env=env,
+    plant = subprocess.Popen([FURUTA, "node", "plant", "--ros-args", "-p", "duration_s:=20.0",
+                              "-p", "wait_for_subscribers:=1", "-p",
+                              "initial_state:=[0.0,0.1,0.0,0.0]"], env=env,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 30
@@ -161,7 +162,7 @@ def test_sigkilled_recorder_bag_is_recovered(ros_domain, tmp_path):
 
 def test_recorder_clean_stop_on_sigterm(ros_domain, tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
-    rec = subprocess.Popen([FURUTA, "record", "--output", str(tmp_path / "bag")], env=env,
+    rec = subprocess.Popen([FURUTA, "bag", "record", "--out", str(tmp_path / "bag")], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     time.sleep(2.0)
     rec.send_signal(signal.SIGTERM)
@@ -187,7 +188,7 @@ def test_bad_bags_give_one_line_errors(tmp_path):
     one_line_error(run_cli("bag", "info", str(tmp_path / "empty.mcap")), "empty file")
     (tmp_path / "junk.mcap").write_bytes(os.urandom(5000))
     one_line_error(run_cli("bag", "info", str(tmp_path / "junk.mcap")), "not readable")
-    one_line_error(run_cli("replay", str(tmp_path / "missing")), "no such bag")
+    one_line_error(run_cli("bag", "replay", str(tmp_path / "missing")), "no such bag")
 
 
 def test_unknown_message_type(tmp_path):
@@ -234,7 +235,7 @@ def test_replay_is_byte_identical_and_ordered(ros_domain, ros_context, tmp_path)
         Parameter("output", value=str(tmp_path / "copy")),
         Parameter("topics", value=["sensors/joint_states", "sensors/imu"])])
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
-    player = subprocess.Popen([FURUTA, "replay", str(source), "--rate", "4",
+    player = subprocess.Popen([FURUTA, "bag", "replay", str(source), "--rate", "4",
                                "--wait-for-subscribers", "1"], env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
     while player.poll() is None:
@@ -258,7 +259,7 @@ def test_recorder_stress_loses_nothing(ros_domain, tmp_path):
     """2x the campaign graph's aggregate lockstep rate for 30 s: written == published."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     bag = tmp_path / "stress"
-    rec = subprocess.Popen([FURUTA, "record", "--output", str(bag), "--topics",
+    rec = subprocess.Popen([FURUTA, "bag", "record", "--out", str(bag), "--topics",
                             "sensors/joint_states", "sensors/imu", "sensors/rtk",
                             "sim/true_state"], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
@@ -365,7 +366,7 @@ def test_the_reference_bag_is_what_ros_tools_expect():
 
 
 def _rerun(bag: Path, out: Path, *extra: str) -> dict:
-    done = subprocess.run([FURUTA, "rerun", str(bag), "--out", str(out), *extra],
+    done = subprocess.run([FURUTA, "bag", "rerun", str(bag), "--out", str(out), *extra],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
     rows = json.loads((out / "rerun.json").read_text())["topics"]

@@ -257,7 +257,8 @@ def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_contex
     for n in (est, swing, probe):
         executor.add_node(n)
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
-    player = subprocess.Popen([FURUTA, "replay", str(result.bag_dir), "--rate", "0.5", "--topics",
+    player = subprocess.Popen([FURUTA, "bag", "replay", str(result.bag_dir), "--rate", "0.5",
+                               "--topics",
                                "/sensors/joint_states", "/sensors/imu", "/sensors/rtk", "/clock",
                                "--wait-for-subscribers", "1"], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -111,8 +111,9 @@ def test_both_stabilisers_ride_out_the_qube_push_on_its_model():
         assert out.survived and out.violations == 0, (name, out)
 
 
-@pytest.mark.parametrize("command", [["run", "stabilize_tnmpc"], ["campaign"], ["margins"],
-                                     ["bench", "graph"], ["certify"]])
+@pytest.mark.parametrize("command", [["run", "stabilize_tnmpc"], ["campaign"],
+                                     ["study", "margins"], ["bench", "graph"],
+                                     ["model", "certify"], ["model", "build"]])
 def test_an_unknown_rig_is_one_line_naming_the_known_ones(tmp_path, command):
     import subprocess
     import sys

@@ -46,9 +46,9 @@ def test_bad_study_arguments_get_one_clear_line():
     import subprocess
     import sys
 
-    for args, expected in ((["margins", "--step", "0"], "need 0 < --step"),
-                           (["montecarlo", "--model", "--runs", "0"], "--runs >= 1"),
-                           (["montecarlo", "--model", "--runs", "2", "--scheduler",
+    for args, expected in ((["study", "margins", "--step", "0"], "need 0 < --step"),
+                           (["study", "tube-montecarlo", "--runs", "0"], "--runs >= 1"),
+                           (["study", "tube-montecarlo", "--runs", "2", "--scheduler",
                              "tcp://127.0.0.1:1"], "no Dask scheduler answers at")):
         done = subprocess.run([sys.executable, "-m", "ros_ws.cli", *args], capture_output=True,
                               text=True, timeout=120)

@@ -26,7 +26,8 @@ def record(tmp_path_factory, request):
     """The certificate of each shipped rig: the same checks hold for the second rig's LMI and
     tube, built from its file alone."""
     path = tmp_path_factory.mktemp("cert") / "certificate.json"
-    done = subprocess.run([sys.executable, "-m", "ros_ws.cli", "certify", "--json", str(path),
+    done = subprocess.run([sys.executable, "-m", "ros_ws.cli", "model", "certify", "--json",
+                           str(path),
                            "--plant", request.param],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr

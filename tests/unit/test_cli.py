@@ -91,4 +91,4 @@ def test_the_old_verbs_say_their_new_spelling(capsys):
 def test_a_bad_option_value_is_one_line(capsys):
     assert main(["study", "delays", "--parallel", "0"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["furuta study: study delays: --parallel in [1, 50]"]
+    assert err == ["furuta study delays: --parallel in [1, 50]"]

@@ -23,6 +23,7 @@ import scipy.optimize
 
 from interfaces.plant_params import PlantParams
 from interfaces.settings import setting
+from interfaces.units import wrap_angle
 
 
 class Reference(ABC):
@@ -128,3 +129,24 @@ class ReferenceSettings:
             return Upright()
         return ArmOscillation(plant, math.radians(self.reference_amplitude_deg),
                               self.reference_period_s)
+
+
+class ArmBranch:
+    """The state as a stabiliser sees it: θ1 in (−π, π], and θ0 on one turn of the arm.
+
+    The arm is a continuous joint: after a swing-up it may be a turn or two away from its
+    reference, and a stabiliser taking over should not unwind them. So while the stabiliser is
+    not in charge the turn is the one nearest the reference, chosen afresh every sample; from
+    the sample it takes charge it is kept, so an arm that passes ±π from its reference is seen
+    to do so (θ0 − θ0_ref grows past π) instead of jumping by 2π, which would kick any loop
+    with a term on the arm's angle."""
+
+    def __init__(self) -> None:
+        self.turns = 0
+
+    def __call__(self, reference: Reference, t: float, z: np.ndarray, in_charge: bool
+                 ) -> np.ndarray:
+        ref0 = float(reference.at(np.array([t]))[0][0, 0])
+        if not in_charge:
+            self.turns = round((z[0] - ref0) / (2 * math.pi))
+        return np.array([z[0] - 2 * math.pi * self.turns, wrap_angle(z[1]), z[2], z[3]])

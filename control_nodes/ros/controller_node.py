@@ -18,7 +18,7 @@ from rclpy.node import Node
 from control_nodes.delay import DelayCompensation
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
-from control_nodes.reference import ReferenceSettings
+from control_nodes.reference import ArmBranch, ReferenceSettings
 from control_nodes.swing_up import load_swing_up_laws
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.histogram import StepTimeHistogram
@@ -36,7 +36,6 @@ from interfaces.ros.node import (
 )
 from interfaces.scheduling import set_fifo
 from interfaces.settings import setting
-from interfaces.units import wrap_angle
 from interfaces.wire import JointStateData, decode_joint_state
 
 DIAGNOSTICS_EVERY = 10
@@ -225,15 +224,6 @@ class SwingUpNode(ControllerNode):
             self.nmpc.prepare()
 
 
-def arm_branch(reference, t: float, z: np.ndarray) -> tuple[np.ndarray, float]:
-    """(z with θ1 in (−π, π] and θ0 on the turn nearest its reference, θ0_ref(t)).
-
-    The arm is a continuous joint: after a swing-up it may be a turn or two away from 0.
-    """
-    ref0 = float(reference.at(np.array([t]))[0][0, 0])
-    return np.array([ref0 + wrap_angle(z[0] - ref0), wrap_angle(z[1]), z[2], z[3]]), ref0
-
-
 class TnmpcNode(ControllerNode):
     kind = "tnmpc"
     PARAMETERS = (TnmpcParameters, ReferenceSettings, SpinParameters)
@@ -242,6 +232,7 @@ class TnmpcNode(ControllerNode):
         self.reference = declare_settings(self, ReferenceSettings).build(self.plant)
         config = load_tnmpc_config(self.plant, self.parameters.tnmpc_file)
         self.ctrl = TubeNmpc(self.plant, config, self.reference)
+        self.branch = ArmBranch()
         self.get_logger().info(f"T-NMPC ready (code: {self.ctrl.codegen}), tube W_e "
                                f"{np.round(self.ctrl.sets.w_half, 6).tolist()}")
         self.arm_rate_upper = self.ctrl.config.state_limits[2] - self.ctrl.sets.d_half[2]
@@ -252,7 +243,7 @@ class TnmpcNode(ControllerNode):
         self.reference_pub = self.create_publisher(r.type, r.name, r.qos)
 
     def compute(self, t, z, applied):
-        z, _ = arm_branch(self.reference, t, z)
+        z = self.branch(self.reference, t, z, self.active)
         out = self.ctrl.feedback(t, z) if self.active else self.ctrl.shadow(t, z)
         self._last = out
         health = {"qp_status": out.qp_status, "plan_ok": out.plan_ok,
@@ -293,9 +284,10 @@ class LmpcNode(ControllerNode):
         self.reference = declare_settings(self, ReferenceSettings).build(self.plant)
         design = load_lmpc_design(self.plant, self.parameters.lmpc_file)
         self.ctrl = LinearMpc(self.plant, design)
+        self.branch = ArmBranch()
 
     def compute(self, t, z, applied):
-        z, _ = arm_branch(self.reference, t, z)
+        z = self.branch(self.reference, t, z, self.active)
         if not self.active:
             self.ctrl.reset(applied)
         u = self.ctrl.torque(t, z, self.reference)

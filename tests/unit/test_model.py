@@ -130,3 +130,18 @@ def test_pybullet_follows_the_casadi_model_on_the_qube(name):
     assert np.abs(ref[:, 2]).max() > 1.0          # the motor did drive the arm
     assert dev[0] < ANGLE_TOL_RAD and dev[1] < ANGLE_TOL_RAD
     assert dev[2] < RATE_TOL_RAD_S and dev[3] < RATE_TOL_RAD_S
+
+
+def test_a_stabiliser_in_charge_sees_the_arm_pass_pi_without_a_jump():
+    """The arm's turn is chosen when the stabiliser takes over and kept: θ0 − θ0_ref passes π
+    smoothly (the cascade's arm loop would otherwise see a 2π step and kick); out of charge
+    the nearest turn is taken afresh."""
+    from control_nodes.reference import ArmBranch, Upright
+
+    branch = ArmBranch()
+    seen = [branch(Upright(), 0.0, np.array([a, 0.0, 0.0, 0.0]), in_charge=k > 0)[0]
+            for k, a in enumerate(np.linspace(2 * np.pi + 2.5, 2 * np.pi + 3.8, 14))]
+    assert np.allclose(np.diff(seen), (3.8 - 2.5) / 13)          # no 2π step past π
+    assert seen[0] == pytest.approx(2.5) and seen[-1] == pytest.approx(3.8)
+    assert branch(Upright(), 0.0, np.array([2 * np.pi + 3.8, 0, 0, 0]), False)[0] == \
+        pytest.approx(3.8 - 2 * np.pi)                            # released: the nearest turn

@@ -108,12 +108,16 @@ def main(argv: list[str] | None = None) -> int:
     from interfaces.config import ConfigError
     from ros_ws.bag.writer import BagError
 
+    action = getattr(args, "action", None)
+    name = f"furuta {args.command}{f' {action}' if action else ''}"
     try:
         return int(args.func(args) or 0)
     except (BagError, ConfigError) as exc:
-        action = getattr(args, "action", None)
-        print(f"furuta {args.command}{f' {action}' if action else ''}: {exc}", file=sys.stderr)
+        print(f"{name}: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
 
 
 __all__ = ["ALIASES", "VERBS", "build_parser", "main", "translate"]

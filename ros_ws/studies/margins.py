@@ -82,6 +82,9 @@ def run_margins(out: Path, max_force_n: float | None = None, step_n: float | Non
     release_rate = CertifiedRegion.of(config).release_rate(
         SupervisorSettings().release_rate_rad_s)
     noise = config.estimate_half
+    print(f"margins on the rig {plant.name}'s model: pushes in steps of {step_n:g} N up to "
+          f"{max_force_n:g} N, both directions, four phases; into {out}", file=sys.stderr,
+          flush=True)
     result = {}
     for name, stab in stabilisers(plant, ArmOscillation(plant)).items():
         start = time.monotonic()

@@ -54,6 +54,9 @@ def _build_first(jobs: list[tuple[Path, Path]]) -> None:
 
 def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
     """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids."""
+    if jobs:
+        progress.show(f"{len(jobs)} graph runs, {parallel} at once, into {jobs[0][1].parent}",
+                      last=True)
     _build_first(jobs)
     lo, hi = PRIVATE_DOMAIN_RANGE
     domains = random.SystemRandom().sample(range(lo, hi + 1), min(parallel, hi - lo + 1))

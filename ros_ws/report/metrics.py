@@ -123,7 +123,9 @@ def tracking_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
 
 
 def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:
-    """6.2: the largest pendulum error and rate from the first push (or the hand-over) on."""
+    """6.2: the largest pendulum error and rate from the first push (or the hand-over) on, and
+    the arm's travel: its largest excursion from where it was then (a rig with a cable on the
+    arm cannot ignore it)."""
     pushes = scenario.get("pushes") or []
     start = pushes[0]["time_s"] if pushes else (capture_time(run) or 0.0)
     after = run.t >= start
@@ -133,9 +135,12 @@ def disturbance_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict
         e_theta1 = e_theta1 - zr[:, 1]
     push = {"push_force_n": float(pushes[0]["force_n"]) if pushes else None}
     if not after.any():
-        return {"max_abs_e_theta1_rad": None, "max_abs_e_dtheta1_rad_s": None, **push}
+        return {"max_abs_e_theta1_rad": None, "max_abs_e_dtheta1_rad_s": None,
+                "arm_travel_rad": None, **push}
+    arm = run.z[after, 0]
     return {"max_abs_e_theta1_rad": float(np.abs(e_theta1[after]).max()),
-            "max_abs_e_dtheta1_rad_s": float(np.abs(run.z[after, 3]).max()), **push}
+            "max_abs_e_dtheta1_rad_s": float(np.abs(run.z[after, 3]).max()),
+            "arm_travel_rad": float(np.abs(arm - arm[0]).max()), **push}
 
 
 def constraint_metrics(run: RunData, scenario: dict, limits: RunLimits) -> dict:

@@ -54,6 +54,11 @@ def _bound(value: float | None, bound: float, unit: str) -> str:
         f"{DIFFERS} ({_fmt(value)} / ≤ {bound} {unit})"
 
 
+def _travel(tnmpc: dict, lmpc: dict) -> str:
+    return (f"arm travel {_fmt(tnmpc['arm_travel_rad'])} vs {_fmt(lmpc['arm_travel_rad'])} "
+            "rad")
+
+
 def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
     """(claim, paper, ours, verdict) per paper claim. A verdict is one of: matches (within the
     tolerance it states), same ordering (T-NMPC vs LMPC as in the paper, absolute values not
@@ -78,11 +83,12 @@ def _rows(m: dict[str, dict], push_n: float) -> list[tuple[str, str, str, str]]:
          MATCHES if (pout["swing_up_reactivations"] or 0) >= 1 and pout["recovered"]
          else DIFFERS),
         (f"6.2 max |e_θ1| after a {push_n} N push, T-NMPC vs LMPC", "1.10 vs 1.55 rad",
-         f"{_fmt(tn['max_abs_e_theta1_rad'], 3)} vs {_fmt(lm['max_abs_e_theta1_rad'], 3)} rad",
+         f"{_fmt(tn['max_abs_e_theta1_rad'], 3)} vs {_fmt(lm['max_abs_e_theta1_rad'], 3)} rad "
+         f"({_travel(tn, lm)})",
          _ordering(tn["max_abs_e_theta1_rad"], lm["max_abs_e_theta1_rad"])),
         (f"6.2 max |e_θ̇1| after a {push_n} N push, T-NMPC vs LMPC", "1.26 vs 1.56 rad/s",
          f"{_fmt(tn['max_abs_e_dtheta1_rad_s'], 3)} vs "
-         f"{_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s",
+         f"{_fmt(lm['max_abs_e_dtheta1_rad_s'], 3)} rad/s ({_travel(tn, lm)})",
          _ordering(tn["max_abs_e_dtheta1_rad_s"], lm["max_abs_e_dtheta1_rad_s"])),
         ("6.2 constraints met (|θ̇0|, pendulum region, torque requests)", "yes",
          f"T-NMPC: {tn['arm_rate_violations']} arm-rate samples over, "

@@ -24,3 +24,17 @@ def test_only_a_hung_exit_is_forgiven():
     codes = {"supervisor": 1, "lmpc": 1, "estimator": 0, "plant": 1}
     assert _teardown_hangs(graph, codes) == ["supervisor"]
     assert _teardown_hangs(graph, {"supervisor": 2}) == []    # a config error is no hang
+
+
+def test_a_hung_teardown_in_a_run_folder_is_found(tmp_path):
+    """The graph tier's check: a run whose faults.log records a hung teardown is found; an
+    injected kill is not one."""
+    from ros_ws.graph.session import TEARDOWN_HUNG
+    from support.teardown import hung_teardowns
+
+    (tmp_path / "run_a").mkdir()
+    (tmp_path / "run_a" / "faults.log").write_text("t = 2.00 s: killed 'tnmpc' (SIGKILL)\n")
+    assert hung_teardowns(tmp_path) == []
+    (tmp_path / "run_b").mkdir()
+    (tmp_path / "run_b" / "faults.log").write_text(f"{TEARDOWN_HUNG} node 'lmpc' after ...\n")
+    assert hung_teardowns(tmp_path) == [f"run_b: {TEARDOWN_HUNG} node 'lmpc' after ..."]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ros_ws.graph.scenario import FaultSpec
+from ros_ws.graph.scenario import FaultSpec, load_scenario
 from ros_ws.studies.runs import markdown_table, run_all, write_scenario
 
 DELAYS_MS = ((0.0, 0.0), (2.0, 1.0), (10.0, 0.0))     # (delay, jitter)
@@ -37,9 +37,11 @@ def delay_study(out: Path, parallel: int = 2) -> tuple[str, list[dict]]:
                       str(m["constraint_violations"]),
                       "yes" if held else f"no ({m['swing_up_reactivations']} swing-up "
                                          "re-activation)"])
-    text = markdown_table(["stabiliser", "delay ms", "max \\|e_θ1\\| rad", "max \\|e_θ̇1\\| rad/s",
-                   "violations", "held upright"], table)
-    (out / "delays.md").write_text("# Command delay, 6.2 test (push 0.7 N × 0.1 s at 5 s)\n\n"
-                                   + text + "\n")
+    text = markdown_table(["stabiliser", "delay ms", "max \\|e_θ1\\| rad",
+                           "max \\|e_θ̇1\\| rad/s", "violations", "held upright"], table)
+    push = load_scenario(str(jobs[0][0])).pushes[0]
+    text = (f"The 6.2 test (a push of {push.force_n:g} N for {push.duration_s:g} s on the tip at "
+            f"{push.time_s:g} s) under a command delay:\n\n" + text)
+    (out / "delays.md").write_text("# Command delay, 6.2 test\n\n" + text + "\n")
     (out / "delays.json").write_text(json.dumps(rows, indent=2))
     return text, rows

@@ -1,0 +1,150 @@
+"""``furuta study pareto``: how each stabiliser trades the pendulum's deviation after the 6.2 push
+against the arm's travel and the input's energy, over a family of its own designs, and the
+design each family's rule picks (on the model, no graph).
+
+Every design meets the same test: the rig's 6.2 push (``disturbance.push_force_n`` for
+``push_duration_s`` on the tip, tangential) at rest, in both directions, with the graph's
+lockstep command delay and the same seeded estimate noise (uniform in the T-NMPC's estimate-error
+box, per sample), for every family. The measures, worst of the two directions:
+
+* max |e_θ1| and max |e_θ̇1| from the push on;
+* arm travel: the arm's largest excursion from where it was pushed (rad);
+* input energy: Σ u² Ts from the push on (N²·m²·s);
+* violations: samples over the arm-rate limit, torque requests over the actuator limit, and
+  a bar not upright and at rest at the end (counted as lost).
+
+The rule, the same for every family (so it favours none): of the designs that keep the bar,
+violate no constraint and keep the arm's travel within the rig's ``arm.travel_limit_rad`` (a
+cable), the one with the smallest max |e_θ1|; ties by the smaller input energy. The families:
+
+* T-NMPC: the nominal stage weights on the arm (θ0, θ̇0) and the input weight scaled by the
+  grid below (the terminal weight follows: the LQR cost-to-go of the same weights);
+* LQR: the same weights, the same grid;
+* LMPC, the paper's cascade: Γ and the arm loop's K_p, K_d over a grid around the paper's.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from interfaces.plant_params import PlantParams
+from interfaces.units import wrap_angle
+from ros_ws.studies.closed_loop import TipPush, simulate_closed_loop
+from ros_ws.studies.push_margins import SETTLED_RATE_RAD_S, SETTLED_THETA1_RAD, Stabiliser
+
+PUSH_AT_S = 3.0
+RUN_S = 7.0
+NOISE_SEED = 20261218
+ARM_SCALES = (1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001)     # × the arm's stage weights
+INPUT_SCALES = (1.0, 0.1)                                   # × the input weight
+GAMMA_SCALES = (0.25, 1.0, 4.0)                             # × the paper's Γ
+ARM_GAINS = (0.5, 1.0, 2.0, 4.0)                            # × the file's K_p
+ARM_DAMPINGS = (0.5, 1.0, 2.0, 3.0)                         # × the file's K_d
+
+
+@dataclass(frozen=True)
+class PushResponse:
+    max_abs_e_theta1_rad: float
+    max_abs_e_dtheta1_rad_s: float
+    arm_travel_rad: float
+    input_energy: float
+    violations: int
+    kept: bool
+
+
+def push_response(stab: Stabiliser, plant: PlantParams, noise_half: np.ndarray,
+                  arm_rate_limit: float, force_n: float | None = None) -> PushResponse:
+    """The 6.2 push at rest, both directions: the worst of each measure (module docstring)."""
+    force = plant.push_force_n if force_n is None else force_n
+    worst = dict(e=0.0, de=0.0, travel=0.0, energy=0.0)
+    violations, kept = 0, True
+    for k, sign in enumerate((1.0, -1.0)):
+        rng = np.random.default_rng([NOISE_SEED, k])
+        stab.reset(0.0, np.zeros(4))
+        asked: list[float] = []
+
+        def law(t, z, asked=asked, rng=rng):
+            u = stab.torque(t, z + rng.uniform(-1.0, 1.0, 4) * noise_half)
+            asked.append(u)
+            return u
+
+        traj = simulate_closed_loop(law, plant, np.zeros(4), PUSH_AT_S + RUN_S, stab.ts,
+                                    pushes=[TipPush(PUSH_AT_S, plant.push_duration_s,
+                                                    sign * force)],
+                                    command_delay_s=plant.lockstep_command_delay_s)
+        after = traj.t >= PUSH_AT_S
+        theta1 = np.abs(wrap_angle(traj.z[:, 1]))
+        u = np.array(asked)
+        worst["e"] = max(worst["e"], float(theta1[after].max()))
+        worst["de"] = max(worst["de"], float(np.abs(traj.z[after, 3]).max()))
+        arm = traj.z[after, 0]
+        worst["travel"] = max(worst["travel"], float(np.abs(arm - arm[0]).max()))
+        worst["energy"] = max(worst["energy"], float(np.sum(u[after[:-1]] ** 2) * stab.ts))
+        kept &= bool(theta1[-1] <= SETTLED_THETA1_RAD
+                     and abs(traj.z[-1, 3]) <= SETTLED_RATE_RAD_S and np.isfinite(u).all())
+        violations += int(np.count_nonzero(np.abs(traj.z[:, 2]) > arm_rate_limit + 1e-6)
+                          + np.count_nonzero(np.abs(u) > plant.torque_limit_nm + 1e-9))
+    return PushResponse(worst["e"], worst["de"], worst["travel"], worst["energy"],
+                        violations, kept)
+
+
+def admissible(r: PushResponse, travel_limit_rad: float) -> bool:
+    return r.kept and r.violations == 0 and r.arm_travel_rad <= travel_limit_rad
+
+
+def pick(rows: list[dict], travel_limit_rad: float) -> dict | None:
+    """The rule (module docstring): the admissible design with the smallest max |e_θ1|."""
+    ok = [r for r in rows if admissible(PushResponse(**r["response"]), travel_limit_rad)]
+    return min(ok, key=lambda r: (r["response"]["max_abs_e_theta1_rad"],
+                                  r["response"]["input_energy"]), default=None)
+
+
+def sweep(plant: PlantParams, families: dict[str, list[tuple[dict, Callable[[], Stabiliser]]]],
+          noise_half: np.ndarray, arm_rate_limit: float, travel_limit_rad: float,
+          show: Callable[[str], None] = lambda _: None) -> dict:
+    """{family: {"designs": [{"design", "response"}], "picked": the rule's design}}."""
+    out = {}
+    for name, designs in families.items():
+        rows = []
+        for design, make in designs:
+            response = push_response(make(), plant, noise_half, arm_rate_limit)
+            rows.append({"design": design, "response": asdict(response)})
+            show(f"{name} {design}: max |e_θ1| {response.max_abs_e_theta1_rad:.3f} rad, arm "
+                 f"travel {response.arm_travel_rad:.2f} rad")
+        out[name] = {"designs": rows, "picked": pick(rows, travel_limit_rad)}
+    return out
+
+
+def weight_designs() -> list[dict]:
+    """The T-NMPC's and the LQR's grid: scales of the arm's stage weights and of the input's."""
+    return [{"arm_weight_scale": a, "input_weight_scale": r}
+            for a, r in itertools.product(ARM_SCALES, INPUT_SCALES)]
+
+
+def scaled_weights(state_weights, input_weight: float, design: dict) -> tuple[tuple, float]:
+    """(state weights with θ0's and θ̇0's scaled, input weight scaled)."""
+    w = list(state_weights)
+    w[0] *= design["arm_weight_scale"]
+    w[2] *= design["arm_weight_scale"]
+    return tuple(w), input_weight * design["input_weight_scale"]
+
+
+def lmpc_designs() -> list[dict]:
+    return [{"gamma_scale": g, "arm_gain_scale": kp, "arm_damping_scale": kd}
+            for g, kp, kd in itertools.product(GAMMA_SCALES, ARM_GAINS, ARM_DAMPINGS)]
+
+
+def lmpc_design(base, design: dict):
+    """The cascade's LmpcDesign with Γ, K_p and K_d scaled."""
+    return replace(base, gamma=base.gamma * design["gamma_scale"],
+                   arm_gain_nm_per_rad=base.arm_gain_nm_per_rad * design["arm_gain_scale"],
+                   arm_damping_nms=base.arm_damping_nms * design["arm_damping_scale"])
+
+
+def travel_limit(plant: PlantParams) -> float:
+    """The rig's arm travel limit (rad), or a half turn where the rig file gives none."""
+    return getattr(plant.arm, "travel_limit_rad", math.pi)

@@ -76,6 +76,10 @@ DIAGNOSTICS = Topic("/diagnostics", DiagnosticArray, RELIABLE,
 HARDWARE_ID = "furuta_pendulum"
 
 START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autostart is false)
+# std_srvs/Trigger of every node of the graph, under its name ("plant/matched"): the message is
+# {"pub": {topic: readers matched}, "sub": {topic: writers matched}} for the node's writers and
+# readers, as DDS counts them (not the graph)
+MATCHED_SERVICE = "matched"
 
 ESTIMATE = Topic("estimator/state", JointState, RELIABLE,
                  "the estimate z = [theta0, theta1] (position, rad), [dtheta0, dtheta1] (velocity, "
@@ -143,16 +147,21 @@ NODE_NAMES = tuple(NODE_TOPICS)
 LOOP_NODES = tuple(n for n in NODE_NAMES if n != "recorder")   # on the sensor-to-command path
 
 
+def node_endpoints(name: str, nodes: tuple[str, ...] | list[str]) -> dict[str, tuple]:
+    """{"pub": topics, "sub": topics} of the node ``name`` in a graph of ``nodes``."""
+    entry = NODE_TOPICS[name]
+    controllers = [n for n in nodes if n in CONTROLLERS]
+    return {"pub": entry.publishes,
+            "sub": entry.subscribes + (tuple(PROPOSALS[k] for k in controllers)
+                                       if entry.proposals_of_the_run else ())}
+
+
 def expected_connections(nodes: tuple[str, ...] | list[str]) -> dict[tuple[str, str], int]:
     """{("pub" | "sub", topic name): count} that a graph of these nodes shows once every node
     is up (from NODE_TOPICS)."""
     counts: dict[tuple[str, str], int] = {}
-    controllers = [n for n in nodes if n in CONTROLLERS]
     for name in nodes:
-        entry = NODE_TOPICS[name]
-        subscribes = entry.subscribes + (tuple(PROPOSALS[k] for k in controllers)
-                                         if entry.proposals_of_the_run else ())
-        for kind, topics in (("pub", entry.publishes), ("sub", subscribes)):
+        for kind, topics in node_endpoints(name, nodes).items():
             for topic in topics:
                 counts[(kind, topic.name)] = counts.get((kind, topic.name), 0) + 1
     return counts

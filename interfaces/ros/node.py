@@ -172,15 +172,41 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
+def serve_matches(node: Node) -> None:
+    """The service ``<node>/matched``: how many readers each of the node's writers has matched
+    and how many writers each of its readers has, as JSON {"pub": {topic: count}, "sub":
+    {topic: count}} in the Trigger's message. The graph a node sees says which endpoints exist,
+    not which ones have matched: a volatile writer never sends a reader the samples it
+    published before the two matched, and a reader that matched a writer only after its first
+    sample gets that sample, and the ones after it, only once a heartbeat has it resent (in
+    lockstep that can be after the plant's watchdog has stepped on). So the launcher starts
+    the plant only once every endpoint has matched all of its topic's others."""
+    import json
+
+    from std_srvs.srv import Trigger
+
+    def answer(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = True
+        response.message = json.dumps(
+            {"pub": {pub.topic_name: pub.get_subscription_count()
+                     for pub in list(node.publishers)},
+             "sub": {sub.topic_name: sub.get_publisher_count()
+                     for sub in list(node.subscriptions)}})
+        return response
+
+    node.create_service(Trigger, f"~/{c.MATCHED_SERVICE}", answer)
+
+
 def start_spinning(node: Node):
     """The executor for a node just built: unknown parameters refused, start-up objects frozen,
-    and, if the parameter realtime_priority is set (real-time runs), SCHED_FIFO at that priority
-    for every thread (see interfaces.scheduling); where that is not permitted the node
-    says why and runs at normal priority. At normal priority, fair_slice_us asks for that
-    slice."""
+    its endpoints' matches served (serve_matches), and, if the parameter
+    realtime_priority is set (real-time runs), SCHED_FIFO at that priority for every thread
+    (see interfaces.scheduling); where that is not permitted the node says why and runs at
+    normal priority. At normal priority, fair_slice_us asks for that slice."""
     spin = declare_settings(node, SpinParameters)
     priority = spin.realtime_priority
     reject_unknown_parameters(node)
+    serve_matches(node)
     executor = make_executor(node.context)
     executor.add_node(node)
     freeze_start_up_objects()

@@ -2,7 +2,7 @@
 starts the plant, and follows simulated time for progress and timed faults."""
 from __future__ import annotations
 
-import time
+import json
 
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
@@ -10,8 +10,8 @@ from ros_ws.graph.network import discovery_environment
 
 STALL_S = 60.0                # a node not yet up that has used no CPU for this long is stuck
 CONNECT_LIMIT_S = 1800.0      # however busy the machine: the start-up wait's hard limit
-DISCOVERY_SETTLE_S = 2.0      # the graph view is complete before every writer knows its readers
 START_TIMEOUT_S = 30.0
+ANSWER_TIMEOUT_S = 1.0        # a node's answer on its matches (asked again on the next pass)
 
 
 class LaunchError(RuntimeError):
@@ -42,6 +42,7 @@ class Probe:
                                           c.CLOCK.qos)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._match_clients: dict = {}
 
     def _on_diagnostics(self, msg) -> None:
         if msg.status and msg.status[0].name == "plant":
@@ -57,14 +58,17 @@ class Probe:
     def spin(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
 
-    def missing_connections(self, nodes: list[str]) -> list[tuple[str, str, int]]:
-        """(kind, topic, expected count) not yet seen for a graph of ``nodes`` (this node's own
-        subscriptions counted in)."""
+    def _expected(self, nodes: list[str]) -> dict[tuple[str, str], int]:
         expected = c.expected_connections(nodes)
         for topic in self.own_subscriptions:
             expected[("sub", topic.name)] = expected.get(("sub", topic.name), 0) + 1
+        return expected
+
+    def missing_connections(self, nodes: list[str]) -> list[tuple[str, str, int]]:
+        """(kind, topic, expected count) not yet seen for a graph of ``nodes`` (this node's own
+        subscriptions counted in)."""
         count = {"pub": self.node.count_publishers, "sub": self.node.count_subscribers}
-        return [(kind, name, n) for (kind, name), n in sorted(expected.items())
+        return [(kind, name, n) for (kind, name), n in sorted(self._expected(nodes).items())
                 if count[kind](name) < n]
 
     def nodes_not_up(self, nodes: list[str]) -> list[str]:
@@ -90,11 +94,46 @@ class Probe:
                 down.append(name)
         return down
 
-    def settle(self) -> None:
-        """Spin DISCOVERY_SETTLE_S more: every writer learns of its readers."""
-        until = time.monotonic() + DISCOVERY_SETTLE_S
-        while time.monotonic() < until:
-            self.spin(0.05)
+    def unmatched(self, nodes: list[str]) -> list[tuple[str, str, str, int, int]]:
+        """(node, "pub" | "sub", topic, matched, expected) for every writer of ``nodes`` that has
+        not yet matched every reader of its topic (this node's own counted in) and every reader
+        not yet every writer, as the nodes' endpoints count them (interfaces.ros.node.
+        serve_matches; a node that does not answer yet counts none). The graph shows an
+        endpoint before the others have matched it: discovery goes on in the background, for
+        seconds on a busy machine (the recorder is niced). What a writer publishes before it
+        knows a reader never reaches that reader (volatile durability); a reader that knows a
+        writer late gets its first samples only when a later heartbeat has them resent. The
+        recorder serves no matches: off the loop, it only gets its first samples late."""
+        expected = self._expected(nodes)
+        unmatched = []
+        for name in nodes:
+            if name == "recorder":
+                continue
+            matched = self._matches(name)
+            for kind, other in (("pub", "sub"), ("sub", "pub")):
+                for topic in c.node_endpoints(name, nodes)[kind]:
+                    want = expected.get((other, topic.name), 0)
+                    have = matched.get(kind, {}).get(c.absolute_name(topic), 0)
+                    if have < want:
+                        unmatched.append((name, kind, topic.name, have, want))
+        return unmatched
+
+    def _matches(self, name: str) -> dict:
+        """The node's answer ({"pub": ..., "sub": ...}); {} while it does not answer."""
+        from std_srvs.srv import Trigger
+
+        client = self._match_clients.get(name)
+        if client is None:
+            client = self.node.create_client(Trigger, f"/{name}/{c.MATCHED_SERVICE}")
+            self._match_clients[name] = client
+        if not client.service_is_ready():
+            return {}
+        future = client.call_async(Trigger.Request())
+        self.executor.spin_until_future_complete(future, timeout_sec=ANSWER_TIMEOUT_S)
+        if not future.done() or future.result() is None:
+            client.remove_pending_request(future)
+            return {}
+        return json.loads(future.result().message)
 
     def start_plant(self) -> None:
         from std_srvs.srv import Trigger

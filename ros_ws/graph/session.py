@@ -50,7 +50,9 @@ class _Session:
         self.stop_requested = True
 
     def wait_connected(self) -> None:
-        """Until the graph shows every connection of the contract's node table. The wait
+        """Until the graph shows every connection of the contract's node table and every
+        endpoint has matched its topic's others (Probe.unmatched: what is published before
+        then may never reach the recorder, or reach a node only seconds later). The wait
         follows progress, not a fixed time: a node that is not up yet but uses CPU (building,
         planning, loading on a busy machine) is waited for; one that has used none for STALL_S
         is named as stuck, with the last line of its log; a node that exits first is named
@@ -67,7 +69,8 @@ class _Session:
                 raise LaunchError(f"node '{name}' exited at start-up (exit "
                                   f"{graph.procs[name].returncode}): {line}"
                                   f"{parameter_origin(line, graph.scenario, name)}")
-            missing = self.probe.missing_connections(graph.node_names)
+            missing = (self.probe.missing_connections(graph.node_names)
+                       or self.probe.unmatched(graph.node_names))
             if not missing:
                 return
             now = time.monotonic()
@@ -174,7 +177,6 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     try:
         graph.start(artifacts.write_inputs(out_dir, scenario, params))
         session.wait_connected()
-        session.probe.settle()
         artifacts.record_scheduling(graph, "start")
         session.probe.start_plant()
         session.wall_start = time.monotonic()

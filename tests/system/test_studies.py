@@ -2,11 +2,21 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import threading
+import time
+from collections import Counter
+from pathlib import Path
 
+from interfaces.ros import contract as c
+from ros_ws.bag.reader import BagReader
 from ros_ws.bench import soak
 from ros_ws.studies.delays import delay_study
 from ros_ws.studies.montecarlo import monte_carlo
 from ros_ws.studies.runs import _run_one
+
+HOLD_S = 10.0     # wall: the held recorder's stop, longer than the later nodes take to come up
 
 
 def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
@@ -36,6 +46,91 @@ def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
                          str(tmp_path / f"alone_{i}"), None)
         assert alone["max_abs_e_theta1_rad"] == summary[name]["max_abs_e_theta1_rad"][i]
         assert alone["mode_switches"] == 1
+
+
+def _recorder_pid(out_dir: Path) -> int:
+    """The pid of the run's recorder process (its command line names the run's params file)."""
+    for entry in Path("/proc").iterdir():
+        try:
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"node\0recorder\0" in cmdline and str(out_dir).encode() in cmdline:
+            return int(entry.name)
+    raise LookupError(f"no recorder process for {out_dir}")
+
+
+def _gated(flag: Path) -> list[str]:
+    """A node prefix (Network.node_prefix): the node starts once ``flag`` exists."""
+    return ["sh", "-c", 'while [ ! -e "$0" ]; do sleep 0.05; done; exec "$@"', str(flag)]
+
+
+def _hold_recorder(out_dir: Path, probes: list, flag: Path, held: list) -> None:
+    """Once the launcher's graph view holds the recorder's readers (held before that, the
+    recorder would keep the graph from looking complete), SIGSTOP the recorder, let the later
+    nodes start (``flag``) and SIGCONT it HOLD_S later: they come up while the recorder does no
+    discovery (a niced recorder on a busy machine, taken to the extreme)."""
+    # topics only the recorder reads in an LMPC run (supervisor/events: its last reader made)
+    only_recorded = (c.TNMPC_TORQUE, c.TNMPC_DECOMPOSITION, c.TNMPC_REFERENCE,
+                     c.SUPERVISOR_EVENTS)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and not (probes and all(
+                probes[0].node.count_subscribers(t.name) for t in only_recorded)):
+            time.sleep(0.01)
+        pid = _recorder_pid(out_dir)
+        os.kill(pid, signal.SIGSTOP)
+        held.append(pid)
+        try:
+            flag.touch()
+            time.sleep(HOLD_S)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+    finally:
+        flag.touch()
+
+
+def _topic_counts(bag: Path) -> Counter:
+    return Counter(m.topic for m in BagReader(bag).messages())
+
+
+def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(tmp_path,
+                                                                            monkeypatch):
+    """The ten-graph study's failure: its LMPC run alone after the burst exited with "messages
+    were lost before reaching the recorder". The later nodes and the recorder had not
+    discovered each other when the plant started, and what a writer publishes before it knows
+    a reader never reaches that reader. Here that run's later nodes (swing-up, LMPC,
+    supervisor) come up while the recorder is held still (SIGSTOP); the launcher starts the
+    plant only once every writer counts the recorder's readers, so the bag holds the same
+    messages as the burst's run of the scenario, every writer's from its first."""
+    from ros_ws.launcher import run, session
+    from ros_ws.launcher.network import Network
+    from ros_ws.scenario import load_scenario
+
+    monte_carlo(tmp_path / "mc", samples=4, parallel=8, seed=0, duration_s=5.0)
+    scenario, reference = tmp_path / "mc" / "003_lmpc.yaml", tmp_path / "mc" / "003_lmpc"
+    probes: list = []
+
+    class WatchedProbe(session.Probe):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            probes.append(self)
+
+    monkeypatch.setattr(session, "Probe", WatchedProbe)
+    out, flag, held = tmp_path / "alone_3", tmp_path / "later_nodes_start", []
+    network = Network(node_prefix={n: _gated(flag) for n in ("swing_up", "lmpc", "supervisor")})
+    holder = threading.Thread(target=_hold_recorder, args=(out, probes, flag, held),
+                              daemon=True)
+    holder.start()
+    result = run(load_scenario(str(scenario)), out, progress=False, network=network)
+    holder.join()
+    assert held, "the recorder was never held"
+    expected, counts = _topic_counts(reference / "bag"), _topic_counts(result.bag_dir)
+    assert counts == expected
+    periods = json.loads((reference / "metrics.json").read_text())["periods"]
+    for topic in (c.CLOCK, c.JOINT_STATES, c.TRUE_STATE, c.ESTIMATE, c.SWING_UP_TORQUE,
+                  c.LMPC_TORQUE, c.COMMAND):
+        assert counts[c.absolute_name(topic)] == periods + 1, topic.name
 
 
 def test_short_soak_holds_memory_and_misses_no_step(capsys):

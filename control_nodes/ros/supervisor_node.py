@@ -38,6 +38,7 @@ from interfaces.settings import setting
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
 HEALTH_EVERY = 100     # decisions between two statuses on /diagnostics (1 s at 100 Hz)
+LIVE_WAIT_S = 60.0     # wall: the longest wait for an answer from a node that is alive
 
 @dataclass(frozen=True)
 class SupervisorNodeParameters(PlantFileSetting):
@@ -49,6 +50,11 @@ class SupervisorNodeParameters(PlantFileSetting):
                                         "estimate is missing", lo=1e-4, hi=60.0)
     estimate_timeout_s: float = setting(0.5, "wall clock: an estimate later than this after the "
                                         "plant's clock moved is missing", lo=1e-4, hi=60.0)
+    wait_while_alive: bool = setting(True, "wait for a proposal or estimate from a node that is "
+                                     "alive (its writer's liveliness) up to LIVE_WAIT_S "
+                                     "instead of the timeouts above: lockstep, where a busy "
+                                     "machine must slow a run down, never change it; "
+                                     "real-time runs set false")
     tnmpc_file: str = setting(str(TNMPC_FILE), "the T-NMPC's parameter file: the catch zone and "
                               "the release angle must lie in the region its certificate covers")
 
@@ -62,6 +68,8 @@ class SupervisorNode(Node):
         self.stabilizer, self.fallback = node.stabilizer, node.fallback or None
         self.proposal_timeout_s = node.proposal_timeout_s
         self.estimate_timeout_s = node.estimate_timeout_s
+        self.wait_while_alive = node.wait_while_alive
+        self.alive: dict[str, int] = {}      # topic's writers alive: each controller, estimator
         self.logic = Supervisor(settings, plant.control_period_s)
         self.torque_limit_nm = plant.torque_limit_nm
         self.estimates: dict[int, np.ndarray] = {}
@@ -111,12 +119,14 @@ class SupervisorNode(Node):
         # together on a busy machine, and an executor takes them in the order made here
         self.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name, self._on_diagnostics,
                                  c.DIAGNOSTICS.qos)
-        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate)
+        subscribe_decoded(self, c.ESTIMATE, decode_joint_state, self._on_estimate,
+                          on_liveliness=lambda n: self.alive.__setitem__("estimator", n))
         self.health = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                             c.DIAGNOSTICS.qos)
         for name in self.proposals:
             subscribe_decoded(self, c.PROPOSALS[name], decode_joint_state,
-                              lambda m, n=name: self._on_proposal(n, m))
+                              lambda m, n=name: self._on_proposal(n, m),
+                              on_liveliness=lambda k, n=name: self.alive.__setitem__(n, k))
         subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
 
     def _make_watchdog(self):
@@ -166,7 +176,13 @@ class SupervisorNode(Node):
         self._try_decide(ns)
 
     # ---- deciding --------------------------------------------------------------------------
-    def _try_decide(self, ns: int, force: bool = False) -> None:
+    def _waited_out(self, name: str, waited_s: float) -> bool:
+        """Has the answer of ``name`` been waited for long enough: past its timeout if the node
+        is gone (or liveliness is not waited on), past LIVE_WAIT_S if it is alive."""
+        alive = self.wait_while_alive and self.alive.get(name, 0) > 0
+        return waited_s > LIVE_WAIT_S if alive else True
+
+    def _try_decide(self, ns: int, force: bool = False, waited_s: float = 0.0) -> None:
         if ns not in self.estimates or ns <= self.last_commanded_ns:
             return
         got = {name: store.get(ns) for name, store in self.proposals.items()}
@@ -176,7 +192,7 @@ class SupervisorNode(Node):
         needed = self.logic.needs(self.estimates[ns], got[self.stabilizer])
         waiting = [n for n, p in got.items()
                    if p is None and n not in self.silent and roles[n] in needed]
-        if waiting and not force:
+        if waiting and not (force and all(self._waited_out(n, waited_s) for n in waiting)):
             return
         for name in waiting:       # forced: these timed out
             self.silent.add(name)
@@ -227,10 +243,11 @@ class SupervisorNode(Node):
         now = time.monotonic()
         for ns, wall in list(self.estimate_wall.items()):
             if now - wall > self.proposal_timeout_s:
-                self._try_decide(ns, force=True)
+                self._try_decide(ns, force=True, waited_s=now - wall)
         if self.clock_ns is not None and self.clock_ns > self.last_commanded_ns \
                 and self.clock_ns not in self.estimates \
-                and now - self.clock_wall > self.estimate_timeout_s:
+                and now - self.clock_wall > self.estimate_timeout_s \
+                and self._waited_out("estimator", now - self.clock_wall):
             decision = self.logic.decide(np.zeros(4), False, None, None,
                                          f"no estimate for t = {self.clock_ns / 1e9:.2f} s")
             self._command(self.clock_ns, decision)

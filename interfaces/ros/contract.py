@@ -12,7 +12,14 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
@@ -27,6 +34,16 @@ RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The loop's answers (estimate, proposals, command) also carry their writer's liveliness: a
+# reader learns within LIVELINESS_LEASE_S that a writer's process is gone. In lockstep a reader
+# waits for a live writer however long a busy machine takes, and times out only a dead one, so
+# runs repeat exactly under any load (control_nodes.ros.supervisor_node, sim_node's plant node).
+LIVELINESS_LEASE_S = 5.0
+LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                  reliability=ReliabilityPolicy.RELIABLE,
+                  durability=DurabilityPolicy.VOLATILE,
+                  liveliness=LivelinessPolicy.AUTOMATIC,
+                  liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 # /clock like every other topic: a reader that lags (the recorder under load) loses nothing, and
 # best-effort readers (rclpy's use_sim_time clock) still match a reliable writer
 CLOCK_QOS = RELIABLE
@@ -64,7 +81,7 @@ TRUE_STATE = Topic("sim/true_state", JointState, RELIABLE,
 PUSH = Topic("sim/push", WrenchStamped, RELIABLE,
              "request: force (N) on the pendulum tip, in header.frame_id (world), applied for "
              "the plant's push_duration_s from the plant's next step")
-COMMAND = Topic("plant/torque_command", JointState, RELIABLE,
+COMMAND = Topic("plant/torque_command", JointState, LIVE,
                 "the only command the plant obeys: effort[0] = arm torque (N*m); header.stamp is "
                 "the stamp of the sensor data it was computed from")
 # Every node's health, as ROS tools read it: one DiagnosticStatus per node, named by the node
@@ -81,15 +98,15 @@ START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autosta
 # readers, as DDS counts them (not the graph)
 MATCHED_SERVICE = "matched"
 
-ESTIMATE = Topic("estimator/state", JointState, RELIABLE,
+ESTIMATE = Topic("estimator/state", JointState, LIVE,
                  "the estimate z = [theta0, theta1] (position, rad), [dtheta0, dtheta1] (velocity, "
                  "rad/s); effort[0] = the arm torque it propagated with; stamp = the encoders'")
 _PROPOSAL = ("proposal: name [arm_joint], effort [torque (N*m)], stamp = the estimate's; an "
              "empty effort: no valid torque (the controller failed)")
-SWING_UP_TORQUE = Topic("controllers/swing_up/torque", JointState, RELIABLE,
+SWING_UP_TORQUE = Topic("controllers/swing_up/torque", JointState, LIVE,
                         "swing-up " + _PROPOSAL)
-TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, RELIABLE, "T-NMPC " + _PROPOSAL)
-LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, RELIABLE, "LMPC " + _PROPOSAL)
+TNMPC_TORQUE = Topic("controllers/tnmpc/torque", JointState, LIVE, "T-NMPC " + _PROPOSAL)
+LMPC_TORQUE = Topic("controllers/lmpc/torque", JointState, LIVE, "LMPC " + _PROPOSAL)
 TNMPC_REFERENCE = Topic("controllers/tnmpc/reference", JointState, RELIABLE,
                         "the reference the T-NMPC tracks at the estimate's stamp: position "
                         "[theta0_ref, theta1_ref] (rad), velocity (rad/s), effort [u_ref, 0]")

@@ -99,10 +99,13 @@ def torque_cdr(ns: int, torque_nm: float | None) -> bytes:
 
 
 def subscribe_decoded(node: Node, topic: c.Topic, decode: Callable[[bytes], Any],
-                      callback: Callable[[Any], None]):
+                      callback: Callable[[Any], None],
+                      on_liveliness: Callable[[int], None] | None = None):
     """A subscription that reads the topic's bytes with ``decode`` (interfaces.wire), skipping
     rclpy's message objects; a malformed message is dropped, counted in
-    ``node.malformed_messages`` and logged."""
+    ``node.malformed_messages`` and logged. ``on_liveliness(alive)`` is told how many of the
+    topic's writers are alive whenever that changes (a writer's process gone: within its
+    liveliness lease, contract.LIVELINESS_LEASE_S)."""
     def on_bytes(data: bytes) -> None:
         try:
             msg = decode(data)
@@ -113,7 +116,14 @@ def subscribe_decoded(node: Node, topic: c.Topic, decode: Callable[[bytes], Any]
             return
         callback(msg)
 
-    return node.create_subscription(topic.type, topic.name, on_bytes, topic.qos, raw=True)
+    events = None
+    if on_liveliness is not None:
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        events = SubscriptionEventCallbacks(
+            liveliness=lambda info: on_liveliness(int(info.alive_count)))
+    return node.create_subscription(topic.type, topic.name, on_bytes, topic.qos, raw=True,
+                                    event_callbacks=events)
 
 
 def diagnostics(ns: int, name: str, values: dict, level: int = DiagnosticStatus.OK,

@@ -207,7 +207,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
         plant.update(blackout_times_s=[float(b[0]) for b in f.blackouts],
                      blackout_durations_s=[float(b[1]) for b in f.blackouts])
     if not lockstep:   # wall-clock timeouts of the order of one control period
-        node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015)
+        node("supervisor").update(proposal_timeout_s=0.010, estimate_timeout_s=0.015,
+                                  wait_while_alive=False)
         node("estimator")["wait_for_sensors_s"] = 0.004
         for name in c.LOOP_NODES:
             if realtime_priority:

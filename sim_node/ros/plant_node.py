@@ -75,6 +75,10 @@ class PlantNodeParameters:
     lockstep_timeout_s: float = setting(
         math.nan, "wall clock: step anyway when no command came within this (default: the "
         "plant file's simulation.lockstep_timeout_s)", lo=1e-3, hi=600.0)
+    live_commander_timeout_s: float = setting(
+        60.0, "lockstep, wall clock: how long the command of a commander that is alive (its "
+        "writer's liveliness) is waited for before the plant steps anyway; a commander that is "
+        "gone is waited for lockstep_timeout_s", lo=1e-3, hi=3600.0)
     lockstep_command_delay_s: float = setting(
         math.nan, "lockstep: a command acts this long after its samples' stamp, on the physics "
         "grid (default: the plant file's simulation.lockstep_command_delay_s)", lo=0.0, hi=0.1)
@@ -147,15 +151,17 @@ class LockstepStepping(Stepping):
     """After publishing the samples stamped t_k, wait for the command stamped t_k, then advance
     one control period. A 1 ms poll free-runs the plant while nobody commands; with a commander
     it rests, and a 20 ms watch handles the command timeout (and wakes the poll if the
-    commander goes away)."""
+    commander goes away). The timeout is lockstep_timeout_s for a commander that is gone (its
+    writer's liveliness lost) and live_commander_timeout_s for one that is alive: a busy
+    machine only slows a run down, it never makes the plant step without its command."""
 
     POLL_S = 0.001
     WATCH_S = 0.02
     COMMANDER_QUERY_S = 0.2
 
-    def __init__(self, node: PlantNode, timeout_s: float) -> None:
+    def __init__(self, node: PlantNode, timeout_s: float, live_timeout_s: float) -> None:
         super().__init__(node)
-        self.timeout_s = timeout_s
+        self.timeout_s, self.live_timeout_s = timeout_s, live_timeout_s
         self._waiting_since = 0.0
         self._commander, self._commander_checked = False, -1.0
         self._poll = node.create_timer(self.POLL_S, self._on_poll)
@@ -189,12 +195,16 @@ class LockstepStepping(Stepping):
         if not self._has_commander():
             if self._poll.is_canceled():
                 self._poll.reset()
-        elif time.monotonic() - self._waiting_since > self.timeout_s:
-            self.lockstep_timeouts += 1
-            node.get_logger().warning(
-                f"no command for t = {self.sim.now_s:.3f} s within {self.timeout_s} s "
-                "(wall): stepping on the actuator's watchdog", throttle_duration_sec=1.0)
-            self.advance()
+        else:
+            live = node.live_commanders > 0
+            timeout = self.live_timeout_s if live else self.timeout_s
+            if time.monotonic() - self._waiting_since > timeout:
+                self.lockstep_timeouts += 1
+                node.get_logger().warning(
+                    f"no command for t = {self.sim.now_s:.3f} s within {timeout} s (wall) from "
+                    f"a commander {'alive' if live else 'gone'}: stepping on the actuator's "
+                    "watchdog", throttle_duration_sec=1.0)
+                self.advance()
 
     def command(self, stamp_ns: int) -> None:
         node = self.node
@@ -293,7 +303,9 @@ class PlantNode(Node):
                      for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
                                c.DIAGNOSTICS, c.ROBOT_DESCRIPTION)}
         self._send(c.ROBOT_DESCRIPTION, String(data=furuta_urdf(self.params)))   # latched
-        subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command)
+        self.live_commanders = 0                      # command writers alive (liveliness)
+        subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command,
+                          on_liveliness=self._on_live_commanders)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
         self.started = False
@@ -303,8 +315,9 @@ class PlantNode(Node):
         self.latencies = LatencyHistogram()           # samples published -> command for them
         self._wall_start = 0.0
         self._next_diag_ns = 0
-        self.stepping: Stepping = (LockstepStepping(self, p.lockstep_timeout_s) if p.lockstep
-                                   else RealTimeStepping(self))
+        self.stepping: Stepping = (
+            LockstepStepping(self, p.lockstep_timeout_s, p.live_commander_timeout_s)
+            if p.lockstep else RealTimeStepping(self))
         if self.autostart:      # until it starts by itself: poll for its encoders' readers
             self._autostart = self.create_timer(0.001, self._maybe_autostart)
         self.get_logger().info(
@@ -362,6 +375,9 @@ class PlantNode(Node):
         return self.sim.now_s / wall if self.started and wall > 0 else 0.0
 
     # ---- inputs ----------------------------------------------------------------------------
+    def _on_live_commanders(self, alive: int) -> None:
+        self.live_commanders = alive
+
     def _on_command(self, msg: JointStateData) -> None:
         if not msg.effort:
             self.get_logger().warning("torque command without effort[0]: ignored")

@@ -6,8 +6,11 @@ ROS_DOMAIN_ID.
 """
 from __future__ import annotations
 
+import fcntl
 import os
 import random
+import tempfile
+from pathlib import Path
 
 DEFAULT_RMW = "rmw_fastrtps_cpp"
 # With LOCALHOST discovery Fast DDS maps a domain to ports 7400 + 250·id: ids 1..101 are safe.
@@ -36,7 +39,48 @@ def check_domain_id(domain_id: int) -> int:
     return domain_id
 
 
-def private_domain_id(rng: random.Random | None = None) -> int:
-    """A domain id for a graph of its own (random, so parallel runs rarely meet)."""
+CLAIMS_DIR = Path(tempfile.gettempdir()) / "furuta_domains"
+
+
+class DomainClaim:
+    """A private domain id claimed on this machine: an exclusive lock on a file named by it, so
+    two graphs started by different processes (two runs, a test and the run it starts, another
+    user's study) never pick the same id. Held until ``release`` or the process's exit."""
+
+    def __init__(self, domain_id: int, fd: int) -> None:
+        self.domain_id, self._fd = domain_id, fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def claim_private_domain(rng: random.Random | None = None) -> DomainClaim:
+    """A domain id of the private range that no other process on this machine has claimed
+    (random among the free ones); RuntimeError if every one is taken."""
     rng = rng or random.SystemRandom()
-    return rng.randint(*PRIVATE_DOMAIN_RANGE)
+    CLAIMS_DIR.mkdir(parents=True, exist_ok=True)
+    ids = list(range(PRIVATE_DOMAIN_RANGE[0], PRIVATE_DOMAIN_RANGE[1] + 1))
+    rng.shuffle(ids)
+    for domain_id in ids:
+        fd = os.open(CLAIMS_DIR / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        return DomainClaim(domain_id, fd)
+    raise RuntimeError(f"every private ROS domain id ({PRIVATE_DOMAIN_RANGE[0]}-"
+                       f"{PRIVATE_DOMAIN_RANGE[1]}) is claimed by a graph on this machine")
+
+
+_HELD: list[DomainClaim] = []
+
+
+def private_domain_id(rng: random.Random | None = None) -> int:
+    """A domain id for a graph of its own, claimed on this machine until the process exits
+    (claim_private_domain; use it directly to release one sooner)."""
+    claim = claim_private_domain(rng)
+    _HELD.append(claim)
+    return claim.domain_id

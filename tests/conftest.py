@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from interfaces.ros_env import configure_environment, private_domain_id
+from interfaces.ros_env import claim_private_domain, configure_environment
 
 configure_environment()
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -20,7 +20,10 @@ def plant_params():
 
 @pytest.fixture
 def ros_domain() -> int:
-    return private_domain_id()
+    """A private domain id, claimed on this machine for the test (interfaces.ros_env)."""
+    claim = claim_private_domain()
+    yield claim.domain_id
+    claim.release()
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from interfaces.ros_env import configure_environment, private_domain_id
+from interfaces.ros_env import claim_private_domain, configure_environment
 from ros_ws.graph.network import Network
 from ros_ws.graph.scenario import Scenario
 
@@ -31,7 +31,10 @@ class Graph:
         self.realtime = realtime
         self.network = network
         self.env = network.apply(configure_environment(dict(env or os.environ)))
-        self.env.setdefault("ROS_DOMAIN_ID", str(private_domain_id()))
+        self._claim = None
+        if "ROS_DOMAIN_ID" not in self.env:      # a private one, claimed while the graph runs
+            self._claim = claim_private_domain()
+            self.env["ROS_DOMAIN_ID"] = str(self._claim.domain_id)
         self.env["PYTHONUNBUFFERED"] = "1"
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, object] = {}
@@ -132,6 +135,8 @@ class Graph:
                     proc.wait()
         for log in self.logs.values():
             log.close()
+        if self._claim is not None:
+            self._claim.release()
         return {n: p.returncode for n, p in self.procs.items()}
 
     def last_log_line(self, name: str, containing: str = "") -> str:

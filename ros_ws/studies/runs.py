@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
-import random
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import yaml
 
-from interfaces.ros_env import PRIVATE_DOMAIN_RANGE
 from ros_ws.graph import progress
 from ros_ws.graph.scenario import load_scenario
 
@@ -28,13 +26,15 @@ def write_scenario(path: Path, base: str, **changes) -> Path:
 
 
 def _run_one(scenario_file: str, out_dir: str, domain_id: int | None) -> dict:
-    """In a worker process: one launcher run and its report."""
+    """In a worker process: one launcher run and its report, on ``domain_id`` or (None) a
+    private one the run claims (not the shell's: the study's graphs run side by side)."""
     import os
 
     from ros_ws.graph import run
     from ros_ws.report import write_report
 
     env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     result = run(load_scenario(scenario_file), Path(out_dir), progress=False, env=env)
@@ -53,20 +53,20 @@ def _build_first(jobs: list[tuple[Path, Path]]) -> None:
 
 
 def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
-    """Run (scenario file, out dir) jobs, ``parallel`` graphs at once on distinct domain ids."""
+    """Run (scenario file, out dir) jobs, ``parallel`` graphs at once, each on a domain id it
+    claims on this machine while it runs (interfaces.ros_env.claim_private_domain): two graphs
+    never share one, however the pool schedules them."""
     if jobs:
         progress.show(f"{len(jobs)} graph runs, {parallel} at once, into {jobs[0][1].parent}",
                       last=True)
     _build_first(jobs)
-    lo, hi = PRIVATE_DOMAIN_RANGE
-    domains = random.SystemRandom().sample(range(lo, hi + 1), min(parallel, hi - lo + 1))
     results: list[dict | None] = [None] * len(jobs)
     done = 0
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=parallel, mp_context=context) as pool:
         futures = {}
         for i, (scenario, out) in enumerate(jobs):
-            futures[pool.submit(_run_one, str(scenario), str(out), domains[i % len(domains)])] = i
+            futures[pool.submit(_run_one, str(scenario), str(out), None)] = i
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             done += 1

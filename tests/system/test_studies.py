@@ -103,9 +103,9 @@ def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(tm
     supervisor) come up while the recorder is held still (SIGSTOP); the launcher starts the
     plant only once every writer counts the recorder's readers, so the bag holds the same
     messages as the burst's run of the scenario, every writer's from its first."""
-    from ros_ws.launcher import run, session
-    from ros_ws.launcher.network import Network
-    from ros_ws.scenario import load_scenario
+    from ros_ws.graph import run, session
+    from ros_ws.graph.network import Network
+    from ros_ws.graph.scenario import load_scenario
 
     monte_carlo(tmp_path / "mc", samples=4, parallel=8, seed=0, duration_s=5.0)
     scenario, reference = tmp_path / "mc" / "003_lmpc.yaml", tmp_path / "mc" / "003_lmpc"

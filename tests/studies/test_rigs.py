@@ -79,17 +79,16 @@ def test_the_paper_rig_keeps_its_published_values():
     assert m["energy gain"] == pytest.approx(40.0, rel=1e-3)
 
 
-def test_the_qube_cannot_be_pumped_to_the_catch_zone_at_10_volts():
-    """Measured, not proven: at ±10 V the published pendulum damping D_p = 0.0005 N·m·s/rad
-    takes as much energy per swing as the motor gives, and the bar stalls below horizontal;
-    with a freer bearing (D_p = 0.0002) the same pump takes it over the top. The swing-up
-    scenarios on this rig are reported as not caught, not tuned until they are."""
+def test_the_qube_is_pumped_up_at_10_volts_with_quanser_current_damping_only():
+    """The phase-optimal pump at ±10 V: with the damping of Quanser's current file (D_r = 1e-3,
+    D_p = 5e-5 N·m·s/rad) it takes the bar over the top; with the older nominal values (1.5e-3,
+    5e-4) it stalls below horizontal, as the QUBE rig file says of them."""
     q = load_plant_params(QUBE_FILE)
-    freer = replace(q, pendulum=replace(q.pendulum, viscous_friction_nms=0.0002))
-    stalled, free = pump_closest_to_upright_rad(q), pump_closest_to_upright_rad(freer)
+    old = q.with_friction(0.0015, 0.0005)
+    current, stalled = pump_closest_to_upright_rad(q), pump_closest_to_upright_rad(old)
     print(f"\nQUBE phase-optimal pump at {q.motor.voltage_limit_v:g} V: closest to upright "
-          f"{stalled:.2f} rad (D_p 0.0005), {free:.2f} rad (D_p 0.0002)")
-    assert stalled > 1.2 > math.pi / 6 > free
+          f"{current:.3f} rad (current damping), {stalled:.2f} rad (old nominal)")
+    assert stalled > math.pi / 2 - 0.3 > math.pi / 6 > 0.05 > current
 
 
 def test_both_stabilisers_ride_out_the_qube_push_on_its_model():

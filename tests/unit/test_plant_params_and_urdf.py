@@ -121,10 +121,21 @@ def test_qube_rig_derives_the_motor_from_its_file():
     q = load_plant_params(QUBE_FILE)
     assert q.name == "qube_servo2" and q.actuator_kind == "dc_motor"
     assert q.torque_limit_nm == pytest.approx(0.042 * 10.0 / 8.4)
-    assert q.arm_damping_nms == pytest.approx(0.0015 + 0.042 * 0.042 / 8.4)
+    assert q.arm_damping_nms == pytest.approx(1e-3 + 0.042 * 0.042 / 8.4)
+    assert q.pendulum.viscous_friction_nms == 5e-5         # Quanser's current file's b_p
     volts = 0.03 * 8.4 / 0.042                        # the driver's V = R_m τ / k_t
     assert q.shaft_torque_nm(0.03, 7.0) == pytest.approx(0.042 * (volts - 0.042 * 7.0) / 8.4)
-    assert q.arm_inertia_bar == pytest.approx(0.095 * 0.085**2 / 3 + 0.024 * 0.085**2)
+
+
+def test_qube_arm_inertia_counts_the_hub_and_the_rotor():
+    """About the motor's axis the arm is the rod (m_r L_r² / 3), the hub (J_h) and the rotor
+    (J_m), and the pendulum's mass at the arm's end: the published figures, whatever the file's
+    split into mass, centre and inertia about the centre."""
+    q = load_plant_params(QUBE_FILE)
+    rod, hub, rotor = 0.095 * 0.085**2 / 3, 0.6e-6, 4.0e-6
+    assert q.arm_inertia_bar == pytest.approx(rod + hub + rotor + 0.024 * 0.085**2, rel=1e-6)
+    assert q.arm.mass_kg == pytest.approx(0.095 + 0.0106)          # the rod and the hub
+    assert q.arm.mass_kg * q.arm.com_m == pytest.approx(0.095 * 0.085 / 2, rel=1e-6)
     assert q.pendulum_inertia_bar == pytest.approx(0.024 * 0.129**2 / 3)
 
 

@@ -1,43 +1,79 @@
-# A second rig: the Quanser QUBE-Servo 2 rotary pendulum, from its published parameters.
+# A second rig: the Quanser QUBE-Servo 2 rotary pendulum, as Quanser's current files describe it.
 #
 # Same layout as plant.yaml (the paper's rig), whose comments say what each key means; the
-# controllers' files are shared, their magnitudes being fractions of the limits below. The arm
-# is a uniform rod with its pivot at one end: J_r = m_r L_r^2 / 12 about its centre, the centre
-# at L_r / 2; the pendulum likewise (J_p = m_p L_p^2 / 12, centre at L_p / 2). The QUBE senses
-# with its two encoders; the IMU and the RTK antenna below are the paper's simulated sensors,
-# carried over so that the same estimator runs (a real QUBE driver would publish no IMU or RTK
-# samples and the estimator would run on the encoders alone).
+# controllers' files are shared, their magnitudes being fractions of the limits below. Sources,
+# named beside each value:
+#   [Q2] Quanser's QUBE-Servo 2 rotary-pendulum parameter file, qube2_rotpen_param.m
+#        (github.com/quanser/Quanser_Interactive_Labs_Resources,
+#        spawn_models/Qube3/test/qube2_rotpen_param.m): the motor, the arm and pendulum masses
+#        and lengths, and the damping "tuned heuristically to match QUBE-Servo 2 response"
+#   [H]  the module attachment hub: QUBE-Servo 3 user manual, Table 2.2 (the same values appear
+#        in QUBE-Servo 2 scripts)
+#   [M]  the motor's rotor: Quanser's manuals for the same motor (QUBE-Servo, Aero 2)
+#   [V]  QUBE-Servo 3 user manual: +-10 V recommended, +-15 V at most
+#   [E]  QUBE-Servo 2 documentation: 512-line encoders, 4 edges a line
+#
+# Inertias are about each body's centre of mass, as in plant.yaml (the model adds the
+# parallel-axis terms: J0bar = J0 + m0 r0^2 + m1 l0^2, J1bar = J1 + m1 r1^2). Quanser's file
+# gives them about the pivot (J_r = m_r L_r^2 / 3, J_p = m_p L_p^2 / 3); the same bodies about
+# their centres are m L^2 / 12, the centre at L / 2.
+#
+# The arm is the body that turns about the motor's axis: the rod (m_r = 0.095 kg, L_r =
+# 0.085 m [Q2], a uniform rod from the axis), the hub (m_h = 0.0106 kg of radius r_h = 0.0111 m,
+# J_h = 0.6e-6 kg*m^2 about the axis [H]; 1/2 m_h r_h^2 = 0.65e-6 agrees) and the motor's rotor
+# (J_m = 4.0e-6 kg*m^2 about the axis [M]; its mass is on the axis, where it adds no inertia, and
+# is left out). As one body:
+#   m0 = m_r + m_h                                = 0.1056 kg
+#   r0 = m_r (L_r / 2) / m0                       = 0.0382339 m (the hub's centre is on the axis)
+#   J about the axis = m_r L_r^2 / 3 + J_h + J_m  = 2.2879167e-4 + 0.6e-6 + 4.0e-6
+#                                                 = 2.3339167e-4 kg*m^2
+#   J0 = J about the axis - m0 r0^2               = 2.3339167e-4 - 1.5436937e-4
+#                                                 = 7.90223e-5 kg*m^2 (about the arm's centre)
+# so J0bar = 2.3339167e-4 + m_p L_r^2 = 4.0679e-4 kg*m^2 (without the hub and rotor: 4.0219e-4).
+#
+# Friction is viscous only: Quanser's file has no Coulomb term, so the model takes none (a fit
+# of a recorded run, `furuta identify`, reports its residual: a user sees there whether friction
+# the model lacks is left over).
+#
+# The QUBE senses with its two encoders; the IMU and the RTK antenna below are the paper's
+# simulated sensors, carried over so that the same estimator runs.
 
 name: qube_servo2
 arm:
-  mass_kg: 0.095                  # m_r
-  inertia_kg_m2: 5.7197917e-5     # m_r L_r^2 / 12
-  length_m: 0.085                 # L_r, pivot to pendulum joint
-  com_m: 0.0425                   # L_r / 2
-  viscous_friction_nms: 0.0015    # D_r
+  mass_kg: 0.1056                 # m0 = m_r + m_h (above)
+  inertia_kg_m2: 7.90223e-5       # J0 about the arm's centre: rod, hub and rotor (above)
+  length_m: 0.085                 # L_r, pivot to pendulum joint [Q2]
+  com_m: 0.0382339                # r0 (above)
+  viscous_friction_nms: 0.001     # D_r = b_r [Q2] (Quanser's older nominal was 1.5e-3);
+                                  # the motor's back-EMF adds k_t k_m / R_m = 2.1e-4 (actuator)
   rate_limit_rad_s: 20.0          # the arm's operating range |dtheta0| (ours)
 pendulum:
-  mass_kg: 0.024                  # m_p
-  inertia_kg_m2: 3.3282e-5        # m_p L_p^2 / 12
-  length_m: 0.129                 # L_p
-  com_m: 0.0645                   # L_p / 2
-  viscous_friction_nms: 0.0005    # D_p
+  mass_kg: 0.024                  # m_p [Q2]
+  inertia_kg_m2: 3.3282e-5        # m_p L_p^2 / 12, about its centre ([Q2]: m_p L_p^2 / 3 about
+                                  # the pivot)
+  length_m: 0.129                 # L_p [Q2]
+  com_m: 0.0645                   # L_p / 2 [Q2]
+  viscous_friction_nms: 5.0e-5    # D_p = b_p [Q2] (the older nominal 5e-4 would stop a free
+                                  # swing within two periods: damping ratio 0.18, here 0.018)
   rate_limit_rad_s: 30.0          # the bar's operating range |dtheta1| (ours): the paper rig's
                                   # 15 rad/s over its bar's rate at the bottom after a fall from
                                   # upright (10.9 rad/s), times this bar's (21.4 rad/s)
-gravity_m_s2: 9.81
+gravity_m_s2: 9.81                # g [Q2]
 pivot_height_m: 0.1
 
 actuator:
   kind: dc_motor                  # tau = k_t (V - k_m dtheta0) / R_m
-  resistance_ohm: 8.4             # R_m
-  torque_constant_nm_per_a: 0.042 # k_t
-  back_emf_v_s_per_rad: 0.042     # k_m
-  voltage_limit_v: 10.0           # +-10 V: a stall torque of 0.05 N*m
+  resistance_ohm: 8.4             # R_m [Q2]
+  torque_constant_nm_per_a: 0.042 # k_t [Q2]
+  back_emf_v_s_per_rad: 0.042     # k_m [Q2]
+  voltage_limit_v: 10.0           # +-10 V, the recommended range [V]: a stall torque of
+                                  # 0.05 N*m
   command_timeout_s: 0.05
 
 simulation:
-  physics_rate_hz: 1000
+  physics_rate_hz: 2000           # PyBullet's semi-implicit Euler step: this bar swings twice as
+                                  # fast as the paper's (10.7 against 5.5 rad/s), and at 1 kHz
+                                  # it strays from the model twice as far (tests/unit/test_model)
   control_rate_hz: 100
   lockstep_timeout_s: 2.0
   lockstep_command_delay_s: 0.002 # the graph's, as on the paper's rig
@@ -45,7 +81,7 @@ simulation:
 sensors:
   encoder:
     rate_hz: 100
-    counts_per_rev: 2048          # 512 lines x 4 edges
+    counts_per_rev: 2048          # 512 lines x 4 edges [E]
     effort_noise_std_nm: 0.0005   # current-sense torque estimate: 1 % of the stall torque
   imu:                            # simulated (see above)
     rate_hz: 100

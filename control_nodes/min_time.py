@@ -115,12 +115,10 @@ def _solve_one(plant: PlantParams, start, target: CatchSet | None, torque_limit_
 def swing_up_limits(plant: PlantParams, torque_limit_nm: float | None = None,
                     arm_rate_limit_rad_s: float | None = None) -> tuple[float, float]:
     """(|τ0|, |θ̇0|) bounds of a swing-up on this rig: as given, else the swing-up laws'
-    torque limit (swing_up.yaml's fraction of u_max: 3 N·m on the paper's rig) and the rig's
-    arm rate limit."""
+    torque limit u_s (the rig file's swing_up.torque_fraction of u_max: 3 N·m on the paper's
+    rig) and the rig's arm rate limit."""
     if torque_limit_nm is None:
-        from control_nodes.swing_up import load_swing_up
-
-        torque_limit_nm = load_swing_up(plant)[0].table.torque_limit_nm
+        torque_limit_nm = plant.swing_up_torque_nm
     return (torque_limit_nm, plant.arm_rate_limit_rad_s if arm_rate_limit_rad_s is None
             else arm_rate_limit_rad_s)
 

@@ -35,7 +35,7 @@ from control_nodes.min_time import SwingUpPlan, plan_swing_up
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions
 from interfaces.config import Section, load_yaml
 from interfaces.plant_params import PlantParams
-from interfaces.units import of_limit, wrap_angle
+from interfaces.units import wrap_angle
 
 ARM_RATE_ROW = (2,)          # the soft state row: θ̇0
 GUESS_LIMIT = 1e3            # a guess with a state beyond this has diverged (rad, rad/s)
@@ -53,13 +53,13 @@ class NmpcSwingUpConfig:
 
 
 def load_nmpc_swing_up_config(plant: PlantParams, path: str | Path) -> NmpcSwingUpConfig:
-    """The ``nmpc`` section of swing_up.yaml (ConfigError names file and key)."""
+    """The ``nmpc`` section of swing_up.yaml on this rig, within its swing-up limit u_s
+    (ConfigError names file and key)."""
     root = Section(load_yaml(path), str(path))
     root.raw("fuzzy", dict)          # read by control_nodes.swing_up
     root.raw("energy", dict)
     n = root.section("nmpc")
-    u_max = plant.torque_limit_nm
-    torque = of_limit(n.number("torque_limit_fraction", 0.0, 1.0, lo_open=True), u_max)
+    u_max, torque = plant.torque_limit_nm, plant.swing_up_torque_nm
     plan_fraction = n.number("plan_torque_fraction", 0.1, 1.0)
     design = NmpcDesign(
         sample_time_s=plant.control_period_s,

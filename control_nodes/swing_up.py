@@ -1,13 +1,16 @@
 """Swing-up controllers: the paper's Takagi–Sugeno fuzzy law and an energy-based reference.
 
-Both map the state z = [θ0, θ1, θ̇0, θ̇1] to an arm torque τ0 (N·m) within their own limit;
-their tables and gains come from ros_ws/config/swing_up.yaml, written as fractions of the rig's
-limits (u_max, the rate limits) and of its gravity torque m1 g r1 (energies, J).
+Both map the state z = [θ0, θ1, θ̇0, θ̇1] to an arm torque τ0 (N·m) within the rig's swing-up
+limit u_s (its file's swing_up.torque_fraction × u_max). Their tables and gains come from
+ros_ws/config/swing_up.yaml and from the rig file's swing_up section (what is the rig's: u_s,
+the fuzzy law's rate domain and energy guard, the energy law's gain), written as fractions of
+the rig's limits (u_s, u_max, the rate limits) and of its gravity torque m1 g r1 (energies, J).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -114,29 +117,31 @@ class GuardedSwingUp:
 
 
 def _fuzzy_table(sec: Section, plant: PlantParams) -> FuzzyTable:
-    """The fuzzy section on this rig: torques are fractions of u_max, the rate domain of the
-    pendulum's rate limit, the arm-rate gain of u_max per the arm's rate limit."""
-    u_max = plant.torque_limit_nm
-    limit = of_limit(sec.number("torque_limit_fraction", 0.0, 1.0, lo_open=True), u_max)
-    arm_gain = of_limit(sec.number("arm_rate_gain_fraction", 0.0, 10.0), u_max) \
-        / plant.arm_rate_limit_rad_s
+    """The fuzzy section on this rig: the output sets are steps of the swing-up limit u_s
+    (level n: n / output_levels × u_s, exact: 2/3 of 3 N·m is 2 N·m), the rate domain is the
+    rig file's fraction of the pendulum's rate limit, the arm-rate gain of u_max per the arm's
+    rate limit."""
+    limit = plant.swing_up_torque_nm
+    arm_gain = of_limit(sec.number("arm_rate_gain_fraction", 0.0, 10.0),
+                        plant.torque_limit_nm) / plant.arm_rate_limit_rad_s
     a_lo, a_hi = sec.numbers("angle_error_domain_rad", 2, 0.0, TWO_PI)
     r_lo, r_hi = (of_limit(v, plant.pendulum_rate_limit_rad_s)
-                  for v in sec.numbers("rate_error_domain_fraction", 2, -10.0, 10.0))
+                  for v in plant.swing_up.rate_error_domain_fraction)
     angle_sets = tuple(sec.raw("angle_error_sets", list))
     rate_sets = tuple(sec.raw("rate_error_sets", list))
-    outputs = sec.raw("output_sets_fraction", dict)
+    levels = sec.integer("output_levels", 1, 1000)
+    outputs = sec.raw("output_sets", dict)
     rules = sec.raw("rules", dict)
     table_2 = sec.raw("table_2", list)
-    if not (a_lo < a_hi and r_lo < r_hi and len(angle_sets) >= 2 and len(rate_sets) >= 2):
-        raise sec.error("angle_error_domain_rad", "and the rate domain must be increasing, "
-                        "with at least two sets each")
+    if not (a_lo < a_hi and len(angle_sets) >= 2 and len(rate_sets) >= 2):
+        raise sec.error("angle_error_domain_rad", "must be increasing, with at least two sets "
+                        "of each input")
     for name, value in outputs.items():
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or abs(of_limit(value, u_max)) > limit:
-            raise sec.error("output_sets_fraction", f"'{name}' = {value!r} must be a number "
-                            f"within +-torque_limit_fraction")
-    outputs = {name: of_limit(value, u_max) for name, value in outputs.items()}
+        if not isinstance(value, int) or isinstance(value, bool) or abs(value) > levels:
+            raise sec.error("output_sets", f"'{name}' = {value!r} must be a whole number of "
+                            f"levels within +-output_levels ({levels})")
+    outputs = {name: float(Fraction(value, levels) * Fraction(limit))
+               for name, value in outputs.items()}
     if set(rules) != set(rate_sets):
         raise sec.error("rules", f"needs one row per rate set {list(rate_sets)}, got {list(rules)}")
     consequents = np.zeros((len(rate_sets), len(angle_sets)))
@@ -167,21 +172,19 @@ def load_swing_up_laws(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_F
                        ) -> tuple[FuzzySwingUp, EnergySwingUp, GuardedSwingUp]:
     """The fuzzy law, the energy law and the guarded fuzzy law the graph uses."""
     root = Section(load_yaml(path), str(path))
-    u_max, mgr = plant.torque_limit_nm, plant.pendulum_gravity_nm
-    fuzzy_section = root.section("fuzzy")
-    guard = fuzzy_section.number("energy_guard_of_mgr", 0.0, 10.0) * mgr
-    fuzzy = FuzzySwingUp(_fuzzy_table(fuzzy_section, plant))
+    u_max, mgr, rig = plant.torque_limit_nm, plant.pendulum_gravity_nm, plant.swing_up
+    fuzzy = FuzzySwingUp(_fuzzy_table(root.section("fuzzy"), plant))
     e = root.section("energy")
     energy = EnergySwingUp(
         plant=plant,
-        gain_nm_per_j=e.number("gain_of_limit_per_mgr", 0.0, 1e4) * u_max / mgr,
+        gain_nm_per_j=rig.energy_gain_of_limit_per_mgr * u_max / mgr,
         energy_ref_j=e.number("energy_ref_of_mgr", -10.0, 10.0) * mgr,
         arm_rate_gain_nms=of_limit(e.number("arm_rate_gain_fraction", 0.0, 100.0), u_max)
         / plant.arm_rate_limit_rad_s,
         kick_nm=of_limit(e.number("kick_fraction", -1.0, 1.0), u_max),
-        torque_limit_nm=of_limit(e.number("torque_limit_fraction", 0.0, 1.0, lo_open=True),
-                                 u_max),
+        torque_limit_nm=plant.swing_up_torque_nm,
     )
+    guard = rig.energy_guard_of_mgr * mgr
     root.raw("nmpc", dict)           # read by control_nodes.nmpc_swing_up
     root.finish()
     return fuzzy, energy, GuardedSwingUp(fuzzy, energy, guard)

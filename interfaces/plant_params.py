@@ -18,6 +18,7 @@ from pathlib import Path
 from interfaces.config import Section, load_yaml
 from interfaces.paths import PLANT_FILE, rig_file
 from interfaces.settings import setting
+from interfaces.units import of_limit
 
 DEFAULT_PLANT_FILE = PLANT_FILE
 
@@ -94,6 +95,27 @@ class RtkParams:
 
 
 @dataclass(frozen=True)
+class SwingUpRigParams:
+    """The swing-up laws' magnitudes that are the rig's, not only its limits' (the laws' shapes
+    are in swing_up.yaml; control_nodes.swing_up). A swing-up depends on the rig's dynamics: a
+    light arm strongly coupled to its bar (the QUBE: m1 l0 r1 / J̄1 = 0.99, the paper's rig
+    0.46) swings the bar's energy, measured alone, far more at the bottom, and is lifted by
+    other magnitudes than a heavy one.
+
+    * ``torque_fraction``: every swing-up torque is within u_s = this × the command limit;
+    * ``rate_error_domain_fraction``: the fuzzy law's e_θ̇1 domain, × the pendulum's rate limit;
+    * ``energy_guard_of_mgr``: above this energy (× m1 g r1) the fuzzy law brakes by the energy
+      law;
+    * ``energy_gain_of_limit_per_mgr``: the energy law's k = this × u_max / (m1 g r1), N·m/J.
+    """
+
+    torque_fraction: float
+    rate_error_domain_fraction: tuple[float, float]
+    energy_guard_of_mgr: float
+    energy_gain_of_limit_per_mgr: float
+
+
+@dataclass(frozen=True)
 class PlantParams:
     """Everything the plant is; derived inertias follow paper-notes.md.
 
@@ -122,6 +144,7 @@ class PlantParams:
     rtk: RtkParams
     push_duration_s: float
     push_force_n: float
+    swing_up: SwingUpRigParams
     source: str = "<memory>"
     name: str = "paper"
     motor: MotorParams | None = None      # None: a torque actuator
@@ -144,6 +167,11 @@ class PlantParams:
         """The torque on the arm for a (clamped) command at arm rate θ̇0: the command for a
         torque actuator; k_t (V − k_m θ̇0) / R_m with V = R_m τ / k_t for a DC motor."""
         return command_nm - self.back_emf_damping_nms * arm_rate_rad_s
+
+    @property
+    def swing_up_torque_nm(self) -> float:
+        """u_s = swing_up.torque_fraction × the command limit: every swing-up law's bound."""
+        return of_limit(self.swing_up.torque_fraction, self.torque_limit_nm)
 
     @property
     def pendulum_gravity_nm(self) -> float:
@@ -226,6 +254,19 @@ def _body(sec: Section) -> BodyParams:
     )
 
 
+def _swing_up(sec: Section) -> SwingUpRigParams:
+    fuzzy, energy = sec.section("fuzzy"), sec.section("energy")
+    lo, hi = fuzzy.numbers("rate_error_domain_fraction", 2, -10.0, 10.0)
+    if not lo < hi:
+        raise fuzzy.error("rate_error_domain_fraction", f"= {[lo, hi]} must be increasing")
+    return SwingUpRigParams(
+        torque_fraction=sec.number("torque_fraction", 0.0, 1.0, lo_open=True),
+        rate_error_domain_fraction=(lo, hi),
+        energy_guard_of_mgr=fuzzy.number("energy_guard_of_mgr", 0.0, 10.0),
+        energy_gain_of_limit_per_mgr=energy.number("gain_of_limit_per_mgr", 0.0, 1e4),
+    )
+
+
 def _integer_divisor(source: str, name: str, rate: float, physics: float) -> None:
     from interfaces.config import ConfigError
 
@@ -285,6 +326,7 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
         ),
         push_duration_s=dist.positive("push_duration_s", 60.0),
         push_force_n=dist.number("push_force_n", 0.0, 1000.0),
+        swing_up=_swing_up(root.section("swing_up")),
         source=source,
         name=root.raw("name", str),
         motor=motor,

@@ -36,6 +36,19 @@ actuator:
   torque_limit_nm: 10.0           # |tau0| <= 10 N*m (Table 1)
   command_timeout_s: 0.05         # the actuator's own watchdog: zero torque without a fresh command
 
+swing_up:                         # the swing-up laws' magnitudes that are this rig's (the laws'
+                                  # shapes are in swing_up.yaml; interfaces/plant_params.py)
+  torque_fraction: 0.3            # every swing-up torque within this x the command limit: 3 N*m,
+                                  # the paper's choice for its rig (the fuzzy law, the energy
+                                  # law, the NMPC swing-up and the minimum-time bounds)
+  fuzzy:
+    rate_error_domain_fraction: [-1.0, 1.0]   # e_dtheta1's domain, x pendulum.rate_limit_rad_s:
+                                              # [-15, 15] rad/s (Table 2's)
+    energy_guard_of_mgr: 0.211    # above this energy, x m1 g r1 (0.03 J), the fuzzy law brakes
+                                  # by the energy law (a bar spinning over the top)
+  energy:
+    gain_of_limit_per_mgr: 0.5686 # k = this x u_max / (m1 g r1): 40 N*m/J
+
 simulation:
   physics_rate_hz: 1000           # PyBullet step
   control_rate_hz: 100            # one lockstep period; sensors and commands are synchronised to it

@@ -1,8 +1,11 @@
 # Swing-up controllers. Read by control_nodes.swing_up and control_nodes.nmpc_swing_up.
-# Magnitudes are fractions of the rig file's limits (u_max = actuator.torque_limit_nm or a DC
-# motor's stall torque; arm.rate_limit_rad_s; pendulum.rate_limit_rad_s) and energies are in
-# units of the bar's m1 g r1 (0.1421 J on the paper's rig), so one file serves every rig; the
-# paper's rig values are in the comments.
+# The rig file's swing_up section holds what is the rig's: the swing-up limit u_s (its
+# torque_fraction x u_max, u_max = actuator.torque_limit_nm or a DC motor's stall torque), the
+# fuzzy law's rate domain and energy guard, and the energy law's gain. Here is the rest: every
+# swing-up torque is within u_s and the table's output sets are steps of it; gains and the
+# energy law's kick are in units of u_max per the rig's rate limits (arm.rate_limit_rad_s,
+# pendulum.rate_limit_rad_s) or per the bar's m1 g r1 (0.1421 J on the paper's rig), energies
+# in units of m1 g r1, so one file serves every rig; the paper's rig values are in the comments.
 #
 # Fuzzy swing-up (paper section 3, Table 2): a zero-order Takagi-Sugeno controller.
 #   Inputs are errors to the upright reference (reference minus measurement, as the paper says):
@@ -26,23 +29,26 @@
 #   * Z row (at a turning point no power can be pumped): zero, except Table 2's kick at rest at
 #     the bottom (Z,Z)->N, which breaks the symmetry and starts the swing.
 #
+# The output sets are levels: set n gives n / output_levels of the swing-up limit u_s (the
+# paper's rig: NB = -3 N*m, N = -2, NS = -1, ..., PB = 3).
+#
 # Not in the paper: arm_rate_gain_nms adds  -k * dtheta0  to the table's torque (then the limit).
 # Table 2 has no arm input, and without it the arm spins up to 10-19 rad/s while pumping, faster
 # than any stabiliser here can catch the bar from (tests/test_controllers.py). With k = 0.1 the
 # bar is caught at ~2 s with the arm under 5 rad/s (k = arm_rate_gain_fraction x u_max / arm rate
 # limit = 0.1 N*m*s/rad on the paper's rig).
-# Also not in the paper: energy_guard_j. Table 2 has nothing for a bar spinning over the top
-# after a hard push, and the table keeps pumping there; when the bar's energy exceeds the upright
-# energy by this much, the graph's swing-up brakes with the energy law below instead.
+# Also not in the paper: the energy guard (the rig file's swing_up.fuzzy.energy_guard_of_mgr).
+# Table 2 has nothing for a bar spinning over the top after a hard push, and the table keeps
+# pumping there; when the bar's energy exceeds the upright energy by the guard, the graph's
+# swing-up brakes with the energy law below instead.
+# The e_dtheta1 domain is the rig file's (swing_up.fuzzy.rate_error_domain_fraction).
 fuzzy:
-  torque_limit_fraction: 0.3     # 3 N*m on the paper's rig
-  arm_rate_gain_fraction: 0.15
-  energy_guard_of_mgr: 0.211      # 0.03 J
+  arm_rate_gain_fraction: 0.15    # x u_max / arm rate limit
   angle_error_domain_rad: [0.5235987755982988, 5.759586531581287]
   angle_error_sets: [NA, ND, NS, Z, PS, PD, PA]
-  rate_error_domain_fraction: [-1.0, 1.0]   # [-15, 15] rad/s (Table 2's)
   rate_error_sets: [N, Z, P]
-  output_sets_fraction: {NB: -0.3, N: -0.2, NS: -0.1, Z: 0.0, PS: 0.1, P: 0.2, PB: 0.3}   # x u_max
+  output_levels: 3
+  output_sets: {NB: -3, N: -2, NS: -1, Z: 0, PS: 1, P: 2, PB: 3}   # x u_s / output_levels
   rules:
     #   NA   ND  NS   Z    PS   PD  PA
     P: [NS,  Z,  NB,  N,   NB,  NS, Z]
@@ -59,20 +65,18 @@ fuzzy:
 
 # Energy-based swing-up (Astrom & Furuta 2000), the reference to compare with:
 #   E = 1/2 J1bar dtheta1^2 + m1 g r1 (cos(theta1) - 1)   (0 upright at rest)
-#   tau0 = sat( k_energy (E_ref - E) sign(-dtheta1 cos(theta1)) - k_arm_rate dtheta0 )
+#   tau0 = sat( k_energy (E_ref - E) sign(-dtheta1 cos(theta1)) - k_arm_rate dtheta0 ), within u_s
+# (k_energy: the rig file's swing_up.energy.gain_of_limit_per_mgr)
 energy:
-  torque_limit_fraction: 0.3
-  gain_of_limit_per_mgr: 0.5686   # k = this x u_max / (m1 g r1): 40 N*m/J on the paper's rig
   energy_ref_of_mgr: 0.0
   arm_rate_gain_fraction: 0.0
-  kick_fraction: 0.1            # applied when the bar hangs still (no swing to pump yet)
+  kick_fraction: 0.1            # x u_max, applied when the bar hangs still (no swing to pump yet)
 
 # NMPC swing-up (not in the paper; control_nodes.nmpc_swing_up): a tracking NMPC by RTI around
 # the minimum-time plan from rest to upright (control_nodes.min_time), sampled at the control
-# period. The plan uses plan_torque_fraction of the limit, so the tracking law keeps torque to
-# correct with (noise, +-10 % pendulum mass); the limit is a hard bound of every QP.
+# period. The plan uses plan_torque_fraction of the swing-up limit u_s, so the tracking law
+# keeps torque to correct with (noise, +-10 % pendulum mass); u_s is a hard bound of every QP.
 nmpc:
-  torque_limit_fraction: 0.3        # the paper's swing-up limit (3 N*m)
   plan_torque_fraction: 0.9
   arm_rate_margin_rad_s: 1.0        # soft bound on the predicted |dtheta0| (and the plan's):
                                     # this under the rig's arm rate limit, for the noise

@@ -79,6 +79,54 @@ def test_the_paper_rig_keeps_its_published_values():
     assert m["energy gain"] == pytest.approx(40.0, rel=1e-3)
 
 
+@pytest.mark.parametrize("rig", [None, QUBE_FILE], ids=["paper", "qube_servo2"])
+def test_every_swing_up_torque_is_the_rig_files_share_of_its_limit(rig):
+    """The rig file's swing_up.torque_fraction bounds every swing-up torque (u_s): halving it
+    halves the laws' limits, the table's output sets, the NMPC swing-up's bound and the
+    minimum-time bound; the gains and the energy law's kick, in units of u_max, stay."""
+    p = load_plant_params() if rig is None else load_plant_params(rig)
+    half = replace(p, swing_up=replace(p.swing_up,
+                                       torque_fraction=p.swing_up.torque_fraction / 2))
+    base, less = magnitudes(p), magnitudes(half)
+    assert base["fuzzy torque"] == pytest.approx(p.swing_up.torque_fraction
+                                                 * p.torque_limit_nm)
+    for key in ("fuzzy torque", "fuzzy outputs", "energy torque", "nmpc torque",
+                "bound torque"):
+        assert less[key] == pytest.approx(base[key] / 2), key
+    for key in ("fuzzy arm gain", "energy gain", "energy kick", "energy guard", "tnmpc torque"):
+        assert less[key] == base[key], key
+
+
+@pytest.mark.parametrize("law", ["fuzzy", "energy"])
+def test_the_qube_swing_up_laws_lift_it_from_rest_in_about_a_second(law):
+    """With its rig file's swing-up settings (the whole ±10 V) each law takes the QUBE from
+    rest into the supervisor's catch set within 2.5 s (real QUBEs swing up in about 2 s), with
+    the pendulum's mass ±10 % and the graph's command delay, the arm within its rate limit."""
+    from control_nodes.ancillary_gain import scaled_plant
+    from control_nodes.supervisor import SupervisorSettings
+    from control_nodes.tnmpc import CertifiedRegion
+    from interfaces.units import wrap_angle
+    from ros_ws.studies.closed_loop import simulate_closed_loop
+
+    q = load_plant_params(QUBE_FILE)
+    catch = CertifiedRegion.of(load_tnmpc_config(q)).resolve(SupervisorSettings())
+    fuzzy, energy, guarded = load_swing_up_laws(q)
+    controller = guarded if law == "fuzzy" else energy
+
+    def caught(t, z):
+        return (abs(wrap_angle(z[1])) <= catch.catch_angle_rad
+                and abs(z[3]) <= catch.catch_rate_rad_s)
+
+    for mass in (0.9, 1.0, 1.1):
+        traj = simulate_closed_loop(lambda t, z: controller.torque(z), scaled_plant(q, mass),
+                                    [0.0, -math.pi, 0.0, 0.0], 6.0, q.control_period_s,
+                                    stop=caught, command_delay_s=q.lockstep_command_delay_s)
+        print(f"\nQUBE {law} swing-up, pendulum mass x{mass}: caught at {traj.t[-1]:.2f} s, "
+              f"arm up to {np.abs(traj.z[:, 2]).max():.1f} rad/s")
+        assert caught(0.0, traj.z[-1]) and traj.t[-1] < 2.5, (law, mass)
+        assert np.abs(traj.z[:, 2]).max() < q.arm_rate_limit_rad_s
+
+
 def test_the_qube_is_pumped_up_at_10_volts_with_quanser_current_damping_only():
     """The phase-optimal pump at ±10 V: with the damping of Quanser's current file (D_r = 1e-3,
     D_p = 5e-5 N·m·s/rad) it takes the bar over the top; with the older nominal values (1.5e-3,

@@ -70,6 +70,24 @@ actuator:
                                   # 0.05 N*m
   command_timeout_s: 0.05
 
+swing_up:                         # plant.yaml says what each key means
+  torque_fraction: 1.0            # the whole +-10 V, as Quanser's own swing-up (setup_swingup.m
+                                  # takes the torque of 10 V): with it the laws below catch the
+                                  # bar in 0.6-1.2 s on the model (tests/studies/test_rigs.py)
+  fuzzy:
+    rate_error_domain_fraction: [-0.5, 0.5]   # [-15, 15] rad/s: over [-30, 30] the table's Z
+                                              # row holds the torque near zero in the first
+                                              # swings, and the bar is caught only after ~5 s
+    energy_guard_of_mgr: 1.0      # this light arm, coupled to its bar twice as strongly as the
+                                  # paper's (m1 l0 r1 / J1bar = 0.99 against 0.46), swings the
+                                  # bar's energy, measured alone, past 0.2 m1 g r1 at the bottom
+                                  # while the bar is still far from the top: the paper's guard
+                                  # would brake every swing there
+  energy:
+    gain_of_limit_per_mgr: 5.0    # at the paper's 0.57 the energy law stalls 45 degrees short
+                                  # of upright (the reaction of this light arm takes the energy
+                                  # back as the bar rises); at 5 it catches the bar in 0.63 s
+
 simulation:
   physics_rate_hz: 2000           # PyBullet's semi-implicit Euler step: this bar swings twice as
                                   # fast as the paper's (10.7 against 5.5 rad/s), and at 1 kHz

@@ -3,12 +3,17 @@
 State z = [θ0, θ1, θ̇0, θ̇1] (θ1 continuous, not wrapped). Every control period:
 
 * predict with the model, z⁻ = F(z, τ) (RK4 over Ts with the measured arm torque),
-  P⁻ = A P Aᵀ + Q with A = ∂F/∂z (one CasADi function, exact derivative);
-* update with whatever arrived for that stamp, each an EKF update with H = ∂h/∂z
-  (K = P Hᵀ (H P Hᵀ + R)⁻¹, z += K ν, P = (I − K H) P (I − K H)ᵀ + K R Kᵀ), one compiled
-  CasADi function per sensor model h:
-  encoders: θ0, θ1 (R = Δ²/12 + their differenced rates), IMU orientation: θ0, θ1 (angles
-  wrapped in the innovation), gyro: ω_b = (−θ̇1, −θ̇0 sinθ1, θ̇0 cosθ1), RTK: tip position.
+  P⁻ = A P Aᵀ + Q with A = ∂F/∂z (one CasADi function, exact derivative). With the rig's
+  ``estimator.command_delay`` the period is two steps: the torque before the new command for
+  the command's delay d (``lockstep_command_delay_s``: the plant applies a command d after its
+  samples' stamp), then the new one for Ts − d, Q shared between them in proportion;
+* update with whatever arrived for that stamp from the rig's sensors, each an EKF update with
+  H = ∂h/∂z (K = P Hᵀ (H P Hᵀ + R)⁻¹, z += K ν, P = (I − K H) P (I − K H)ᵀ + K R Kᵀ), one
+  compiled CasADi function per sensor model h:
+  encoders: θ0, θ1 (R = Δ²/12) and, with the rig's ``estimator.encoder_rates``, their
+  differenced rates (R = (Δ/Ts)²/6); without them the rates come from the model alone, as on a
+  rig with only its encoders. IMU orientation: θ0, θ1 (angles wrapped in the innovation),
+  gyro: ω_b = (−θ̇1, −θ̇0 sinθ1, θ̇0 cosθ1), RTK: tip position.
 
 Measurements with non-finite values are rejected and counted; so are samples older than the
 last update (late or reordered), which are never fed back in time. With no data the filter
@@ -30,9 +35,8 @@ from interfaces.settings import setting
 
 @dataclass(frozen=True)
 class EstimatorSettings:
-    process_std: tuple[float, float, float, float] = setting(
-        (1e-4, 1e-4, 0.05, 0.1), "process noise std per period on [theta0, theta1, dtheta0, "
-        "dtheta1] (rad, rad/s)", lo=0.0, hi=10.0, length=4)
+    """The filter's settings besides the rig's own (its file's estimator section: the process
+    noise, the encoders' rates, the command delay)."""
     initial_std: tuple[float, float, float, float] = setting(
         (0.05, 0.05, 0.5, 0.5), "initial std of the estimate (rad, rad/s)", lo=0.0, hi=10.0,
         length=4)
@@ -82,25 +86,39 @@ class StateEstimator:
     settings: EstimatorSettings = field(default_factory=EstimatorSettings)
 
     def __post_init__(self) -> None:
+        rig = self.plant.estimator
         self.ts = self.plant.control_period_s
         self.z = np.zeros(4)
         self.p = np.diag(np.square(self.settings.initial_std))
-        self.q = np.diag(np.square(self.settings.process_std))
+        self.q = np.diag(np.square(rig.process_std))
         self.stamp_ns: int | None = None
         self.counters = EstimatorCounters()
         res = 2 * math.pi / self.plant.encoder.counts_per_rev
         self.encoder_var = res * res / 12.0 + 1e-10
         rate_std = res / self.ts / math.sqrt(6.0) * self.settings.encoder_rate_std_scale
         self.encoder_rate_var = rate_std * rate_std + 1e-6
-        self._predict = BufferedFunction(ekf_prediction(self.plant, self.ts))
-        self._predict.inputs["q"][:] = self.q.ravel(order="F")
+        # one step over Ts, or two: the torque before the command for its delay, then the new
+        delay = self.plant.lockstep_command_delay_s if rig.command_delay else 0.0
+        spans = [self.ts] if delay <= 0.0 else [delay, self.ts - delay]
+        self._predict = []
+        for span in spans:
+            f = BufferedFunction(ekf_prediction(self.plant, span))
+            f.inputs["q"][:] = (self.q * (span / self.ts)).ravel(order="F")
+            self._predict.append(f)
+        self.acting_nm = 0.0          # the torque in force at the estimate's stamp
+        self.encoder_model = "encoders" if rig.encoder_rates else "positions"
+        used = {self.encoder_model, *(("orientation", "gyro") if self.plant.imu else ()),
+                *(("rtk",) if self.plant.rtk else ())}
         self._updates = {name: BufferedFunction(ekf_update(name, *model))
-                         for name, model in measurement_models(self.plant).items()}
+                         for name, model in measurement_models(self.plant).items()
+                         if name in used}
         self._encoder_r = np.diag([self.encoder_var, self.encoder_var, self.encoder_rate_var,
                                    self.encoder_rate_var])
 
     # ---- bookkeeping -----------------------------------------------------------------------
-    def initialize(self, z0: np.ndarray, stamp_ns: int) -> None:
+    def initialize(self, z0: np.ndarray, stamp_ns: int, torque_nm: float = 0.0) -> None:
+        """Start at z0 at stamp_ns, with torque_nm (the measured arm torque) in force."""
+        self.acting_nm = float(torque_nm)
         self.z = np.asarray(z0, dtype=float).copy()
         self.p = np.diag(np.square(self.settings.initial_std))
         self.stamp_ns = stamp_ns
@@ -128,21 +146,27 @@ class StateEstimator:
     # ---- the filter ------------------------------------------------------------------------
     def predict_to(self, stamp_ns: int, torque_nm: float) -> None:
         """Propagate the estimate period by period up to stamp_ns with the measured shaft
-        torque (the encoder's effort). The model's input is the command, which for a DC motor
-        is the shaft torque plus its back-EMF damping times θ̇0 (the model holds that damping)."""
+        torque (the encoder's effort at stamp_ns: what acted at the end of the period). The
+        model's input is the command, which for a DC motor is the shaft torque plus its
+        back-EMF damping times θ̇0 (the model holds that damping). With the command's delay
+        modelled, each period starts with the torque that was in force (``acting_nm``)."""
         if self.stamp_ns is None:
             self.stamp_ns = stamp_ns
+            self.acting_nm = float(torque_nm)
             return
         period_ns = round(self.ts * 1e9)
-        f = self._predict
+        torques = (torque_nm,) if len(self._predict) == 1 else (self.acting_nm, torque_nm)
         while self.stamp_ns + period_ns // 2 < stamp_ns:
-            f.inputs["z"][:] = self.z
-            f.inputs["tau"][0] = torque_nm + self.plant.back_emf_damping_nms * self.z[2]
-            f.inputs["p"][:] = self.p.ravel(order="F")
-            f()
-            self.z = f.outputs["z_next"].copy()
-            self.p = f.view("p_next").copy()
+            for f, tau in zip(self._predict, torques):
+                f.inputs["z"][:] = self.z
+                f.inputs["tau"][0] = tau + self.plant.back_emf_damping_nms * self.z[2]
+                f.inputs["p"][:] = self.p.ravel(order="F")
+                f()
+                self.z = f.outputs["z_next"].copy()
+                self.p = f.view("p_next").copy()
+            torques = (torque_nm,) * len(self._predict)
             self.stamp_ns += period_ns
+        self.acting_nm = float(torque_nm)
         self.stamp_ns = max(self.stamp_ns, stamp_ns)
 
     def _update(self, name: str, measured, r: np.ndarray) -> None:
@@ -157,8 +181,12 @@ class StateEstimator:
         self.counters.updates += 1
 
     def update_encoders(self, position, velocity) -> None:
-        self._update("encoders", (position[0], position[1], velocity[0], velocity[1]),
-                     self._encoder_r)
+        """The encoders' angles, and their differenced rates if the rig fuses them."""
+        if self.encoder_model == "positions":
+            self._update("positions", (position[0], position[1]), self._encoder_r[:2, :2])
+        else:
+            self._update("encoders", (position[0], position[1], velocity[0], velocity[1]),
+                         self._encoder_r)
 
     def update_orientation(self, q_xyzw, var: float) -> None:
         self._update("orientation", angles_from_quaternion(q_xyzw), np.eye(2) * max(var, 1e-10))
@@ -177,6 +205,7 @@ def measurement_models(plant: PlantParams) -> dict:
     z = ca.SX.sym("z", 4)
     th1, w0, w1 = z[1], z[2], z[3]
     return {"encoders": (z, z, ()),
+            "positions": (z, z[:2], ()),
             "orientation": (z, z[:2], (0, 1)),
             "gyro": (z, ca.vertcat(-w1, -w0 * ca.sin(th1), w0 * ca.cos(th1)), ()),
             "rtk": (z, casadi_bar_point(z, plant, plant.pendulum.length_m), ())}

@@ -2,7 +2,8 @@
 
 Period t_k (a multiple of the control period) is ready when
 
-* its encoder sample and every IMU / RTK sample due at t_k (from their rates) are in, or
+* its encoder sample and every IMU / RTK sample due at t_k (from their rates; the kinds the
+  rig has) are in, or
 * the plant's clock has reached t_k and ``clock_grace_s`` of wall time has passed since (the
   plant publishes its clock after the period's samples: what has not come is lost), or
 * ``wait_s`` of wall time has passed since the first sign of t_k (one of its samples).
@@ -35,7 +36,8 @@ class Period:
 class PeriodSync:
     def __init__(self, period_ns: int, rates_ns: dict[str, int], wait_s: float,
                  clock_grace_s: float) -> None:
-        """rates_ns: the sample period of each kind ("imu", "rtk", "encoder"), in ns."""
+        """rates_ns: the sample period of each kind the rig has ("imu", "rtk", "encoder"), in
+        ns; a kind it has not is never waited for."""
         self.period_ns = period_ns
         self.rates_ns = dict(rates_ns)
         self.wait_s = wait_s
@@ -69,7 +71,7 @@ class PeriodSync:
                 period.clock_seen_s = now_s
 
     def expected(self, stamp_ns: int) -> list[str]:
-        return [k for k in KINDS if stamp_ns % self.rates_ns[k] == 0]
+        return [k for k in KINDS if k in self.rates_ns and stamp_ns % self.rates_ns[k] == 0]
 
     def complete(self, period: Period) -> bool:
         return all(k in period.samples for k in self.expected(period.stamp_ns))

@@ -7,7 +7,8 @@ would broadcast for the generated URDF (interfaces.urdf), plus the sensors' fram
 
 A transform is (parent, child, translation m, quaternion x, y, z, w): the child's pose in the
 parent's frame. The joint origins are the URDF's (pivot height, arm length); the IMU sits
-``imu.distance_from_joint_m`` up the bar, the RTK antenna at the tip.
+``imu.distance_from_joint_m`` up the bar, the RTK antenna at the tip (each only on a rig
+that has it).
 """
 from __future__ import annotations
 
@@ -33,10 +34,12 @@ IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
 def static_transforms(p: PlantParams) -> list[Transform]:
-    """The fixed joints: /tf_static."""
+    """The fixed joints: /tf_static (a sensor's frame where the rig has the sensor)."""
     return [Transform(WORLD, BASE, (0.0, 0.0, 0.0), IDENTITY),
-            Transform(PENDULUM, IMU, (0.0, 0.0, p.imu.distance_from_joint_m), IDENTITY),
-            Transform(PENDULUM, RTK, (0.0, 0.0, p.pendulum.length_m), IDENTITY)]
+            *([Transform(PENDULUM, IMU, (0.0, 0.0, p.imu.distance_from_joint_m), IDENTITY)]
+              if p.imu is not None else []),
+            *([Transform(PENDULUM, RTK, (0.0, 0.0, p.pendulum.length_m), IDENTITY)]
+              if p.rtk is not None else [])]
 
 
 def joint_transforms(p: PlantParams, theta0_rad: float, theta1_rad: float) -> list[Transform]:

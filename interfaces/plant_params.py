@@ -94,6 +94,23 @@ class RtkParams:
     vertical_std_m: float
 
 
+SENSORS = ("encoder", "imu", "rtk")    # what a rig may sense with; every rig has the encoders
+
+
+@dataclass(frozen=True)
+class EstimatorRigParams:
+    """The EKF's figures that are the rig's (control_nodes.estimator): its process noise per
+    period on [θ0, θ1, θ̇0, θ̇1], whether the encoders' differenced rates are fused beside their
+    angles (without them the rates come from the model alone), and whether the prediction
+    takes the torque as it acts, the previous one for ``lockstep_command_delay_s`` after each
+    period's start (on a light arm a torque step misplaced by that much moves θ̇0 by tenths
+    of a rad/s)."""
+
+    process_std: tuple[float, float, float, float]
+    encoder_rates: bool
+    command_delay: bool
+
+
 @dataclass(frozen=True)
 class SwingUpRigParams:
     """The swing-up laws' magnitudes that are the rig's, not only its limits' (the laws' shapes
@@ -140,14 +157,21 @@ class PlantParams:
     lockstep_timeout_s: float
     lockstep_command_delay_s: float
     encoder: EncoderParams
-    imu: ImuParams
-    rtk: RtkParams
+    imu: ImuParams | None                 # None: the rig has no IMU
+    rtk: RtkParams | None                 # None: no RTK antenna
     push_duration_s: float
     push_force_n: float
     swing_up: SwingUpRigParams
+    estimator: EstimatorRigParams
     source: str = "<memory>"
     name: str = "paper"
     motor: MotorParams | None = None      # None: a torque actuator
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The rig's sensors (of SENSORS, in that order): its file's sensors section."""
+        return tuple(s for s, present in zip(SENSORS, (True, self.imu is not None,
+                                                      self.rtk is not None)) if present)
 
     @property
     def actuator_kind(self) -> str:
@@ -267,6 +291,36 @@ def _swing_up(sec: Section) -> SwingUpRigParams:
     )
 
 
+def _estimator(sec: Section) -> EstimatorRigParams:
+    return EstimatorRigParams(
+        process_std=tuple(sec.numbers("process_std", 4, 0.0, 10.0)),
+        encoder_rates=sec.boolean("encoder_rates"),
+        command_delay=sec.boolean("command_delay"),
+    )
+
+
+def _imu(sec: Section, physics: float) -> ImuParams:
+    return ImuParams(
+        rate_hz=sec.number("rate_hz", 1.0, physics),
+        distance_from_joint_m=sec.number("distance_from_joint_m", 0.0, 10.0),
+        orientation_noise_std_rad=sec.number("orientation_noise_std_rad", 0.0, 1.0),
+        gyro_noise_std_rad_s=sec.number("gyro_noise_std_rad_s", 0.0, 10.0),
+        gyro_bias_initial_std_rad_s=sec.number("gyro_bias_initial_std_rad_s", 0.0, 10.0),
+        gyro_bias_walk_rad_s_sqrt_s=sec.number("gyro_bias_walk_rad_s_sqrt_s", 0.0, 10.0),
+        accel_noise_std_m_s2=sec.number("accel_noise_std_m_s2", 0.0, 100.0),
+        accel_bias_initial_std_m_s2=sec.number("accel_bias_initial_std_m_s2", 0.0, 100.0),
+        accel_bias_walk_m_s2_sqrt_s=sec.number("accel_bias_walk_m_s2_sqrt_s", 0.0, 100.0),
+    )
+
+
+def _rtk(sec: Section, physics: float) -> RtkParams:
+    return RtkParams(
+        rate_hz=sec.number("rate_hz", 0.1, physics),
+        horizontal_std_m=sec.number("horizontal_std_m", 0.0, 10.0),
+        vertical_std_m=sec.number("vertical_std_m", 0.0, 10.0),
+    )
+
+
 def _integer_divisor(source: str, name: str, rate: float, physics: float) -> None:
     from interfaces.config import ConfigError
 
@@ -287,7 +341,7 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
     arm, pend = root.section("arm"), root.section("pendulum")
     act, sim, sens, dist = (root.section(k) for k in
                             ("actuator", "simulation", "sensors", "disturbance"))
-    enc, imu, rtk = sens.section("encoder"), sens.section("imu"), sens.section("rtk")
+    enc = sens.section("encoder")
     physics = sim.number("physics_rate_hz", 100.0, 20000.0)
     motor, torque_limit = _actuator(act)
     params = PlantParams(
@@ -308,33 +362,21 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
             counts_per_rev=enc.integer("counts_per_rev", 4, 1 << 30),
             effort_noise_std_nm=enc.number("effort_noise_std_nm", 0.0, 10.0),
         ),
-        imu=ImuParams(
-            rate_hz=imu.number("rate_hz", 1.0, physics),
-            distance_from_joint_m=imu.number("distance_from_joint_m", 0.0, 10.0),
-            orientation_noise_std_rad=imu.number("orientation_noise_std_rad", 0.0, 1.0),
-            gyro_noise_std_rad_s=imu.number("gyro_noise_std_rad_s", 0.0, 10.0),
-            gyro_bias_initial_std_rad_s=imu.number("gyro_bias_initial_std_rad_s", 0.0, 10.0),
-            gyro_bias_walk_rad_s_sqrt_s=imu.number("gyro_bias_walk_rad_s_sqrt_s", 0.0, 10.0),
-            accel_noise_std_m_s2=imu.number("accel_noise_std_m_s2", 0.0, 100.0),
-            accel_bias_initial_std_m_s2=imu.number("accel_bias_initial_std_m_s2", 0.0, 100.0),
-            accel_bias_walk_m_s2_sqrt_s=imu.number("accel_bias_walk_m_s2_sqrt_s", 0.0, 100.0),
-        ),
-        rtk=RtkParams(
-            rate_hz=rtk.number("rate_hz", 0.1, physics),
-            horizontal_std_m=rtk.number("horizontal_std_m", 0.0, 10.0),
-            vertical_std_m=rtk.number("vertical_std_m", 0.0, 10.0),
-        ),
+        imu=_imu(sens.section("imu"), physics) if sens.has("imu") else None,
+        rtk=_rtk(sens.section("rtk"), physics) if sens.has("rtk") else None,
         push_duration_s=dist.positive("push_duration_s", 60.0),
         push_force_n=dist.number("push_force_n", 0.0, 1000.0),
         swing_up=_swing_up(root.section("swing_up")),
+        estimator=_estimator(root.section("estimator")),
         source=source,
         name=root.raw("name", str),
         motor=motor,
     )
     root.finish()
-    for name, rate in (("simulation.control_rate_hz", params.control_rate_hz),
-                       ("sensors.encoder.rate_hz", params.encoder.rate_hz),
-                       ("sensors.imu.rate_hz", params.imu.rate_hz),
-                       ("sensors.rtk.rate_hz", params.rtk.rate_hz)):
+    rates = [("simulation.control_rate_hz", params.control_rate_hz),
+             ("sensors.encoder.rate_hz", params.encoder.rate_hz)]
+    rates += [(f"sensors.{name}.rate_hz", sensor.rate_hz)
+              for name, sensor in (("imu", params.imu), ("rtk", params.rtk)) if sensor]
+    for name, rate in rates:
         _integer_divisor(source, name, rate, physics)
     return params

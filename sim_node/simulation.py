@@ -1,4 +1,5 @@
-"""The plant as a whole, without ROS: physics, actuator, sensors and pushes on one time base.
+"""The plant as a whole, without ROS: physics, actuator, the rig's sensors and pushes on one
+time base.
 
 Time is kept as integer nanoseconds of simulation, so stamps are exact and runs repeat bit for
 bit. One call to ``advance_period`` applies the actuator's torque for one control period
@@ -65,15 +66,16 @@ class PlantSimulation:
         self.physics = PybulletPlant(params, z0)
         self.actuator = Actuator(params.torque_limit_nm, params.command_timeout_s)
         self.encoder = EncoderModel(params.encoder, seed)
-        self.imu = ImuModel(params.imu, params, seed)
-        self.rtk = RtkModel(params.rtk, params, seed)
+        # the rig's sensors only (its file's sensors section); each has its own noise stream
+        self.imu = ImuModel(params.imu, params, seed) if params.imu else None
+        self.rtk = RtkModel(params.rtk, params, seed) if params.rtk else None
         self.pushes: list[Push] = list(pushes)
         self.step_ns = round(NS_PER_S / params.physics_rate_hz)
         self.steps_per_period = params.physics_steps_per_period
         rate = params.physics_rate_hz
         self._div_encoder = _divisor(rate, params.encoder.rate_hz)
-        self._div_imu = _divisor(rate, params.imu.rate_hz)
-        self._div_rtk = _divisor(rate, params.rtk.rate_hz)
+        self._div_imu = _divisor(rate, params.imu.rate_hz) if params.imu else 0
+        self._div_rtk = _divisor(rate, params.rtk.rate_hz) if params.rtk else 0
         self._div_truth = self.steps_per_period
         self.step_index = 0
         self.applied_torque_nm = 0.0     # the command in force (N·m)
@@ -142,9 +144,9 @@ class PlantSimulation:
         """Samples due at the current step; the encoder comes last (it paces the estimator).
         Sensor readings pass through the fault injection; the true state does not."""
         n, out = self.step_index, []
-        if n % self._div_imu == 0:
+        if self.imu is not None and n % self._div_imu == 0:
             out.append(Sample(self.now_ns, self.imu.measure(state.z, state.ddq)))
-        if n % self._div_rtk == 0:
+        if self.rtk is not None and n % self._div_rtk == 0:
             out.append(Sample(self.now_ns, self.rtk.measure(state.z)))
         if self.faults.settings.any:
             out = [Sample(s.stamp_ns, r) for s in out

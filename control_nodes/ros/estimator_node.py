@@ -1,11 +1,13 @@
 """Estimator node: a thin adapter over PeriodSync (which period is ready) and the EKF.
 
-Sensor samples are kept by stamp; a period is processed once all of its samples are in, or
-once the plant's clock has passed it and the grace is over (a lost sample), so the estimate
-does not depend on the order in which topics are delivered. A period without its encoder
-sample coasts on the model (with whatever IMU / RTK it has); the estimate carries the last
-measured arm torque. A sample with a non-finite field is rejected whole and counted; a sample
-for a period already processed is late: rejected and counted, never fed back in time.
+It subscribes to the rig's sensors only (its plant file's sensors section: the encoders, and
+the IMU and the RTK antenna where the rig has them). Sensor samples are kept by stamp; a period
+is processed once all of its samples are in, or once the plant's clock has passed it and the
+grace is over (a lost sample), so the estimate does not depend on the order in which topics are
+delivered. A period without its encoder sample coasts on the model (with whatever IMU / RTK it
+has); the estimate carries the last measured arm torque. A sample with a non-finite field is
+rejected whole and counted; a sample for a period already processed is late: rejected and
+counted, never fed back in time.
 """
 from __future__ import annotations
 
@@ -74,8 +76,8 @@ class EstimatorNode(Node):
         self.estimator = StateEstimator(plant, declare_settings(self, EstimatorSettings))
         wait_s, grace_s = node.wait_for_sensors_s, node.clock_grace_s
         period_ns = round(plant.control_period_s * 1e9)
-        rates_ns = {"imu": round(1e9 / plant.imu.rate_hz), "rtk": round(1e9 / plant.rtk.rate_hz),
-                    "encoder": round(1e9 / plant.encoder.rate_hz)}
+        sensors = {"encoder": plant.encoder, "imu": plant.imu, "rtk": plant.rtk}
+        rates_ns = {name: round(1e9 / sensors[name].rate_hz) for name in plant.sensors}
         if any(r % period_ns for r in rates_ns.values()):
             raise ConfigError(f"node 'estimator': every sensor's sample period must be a multiple "
                               f"of the control period ({period_ns} ns), got {rates_ns}")
@@ -89,14 +91,16 @@ class EstimatorNode(Node):
         self.diag = self.create_publisher(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                           c.DIAGNOSTICS.qos)
         # the 100 Hz inputs straight from their bytes (interfaces.wire), the 10 Hz RTK as usual
-        subscribe_decoded(self, c.IMU, decode_imu,
-                          lambda m: self._on_sample("imu", m, imu_values, m.stamp_ns))
+        if plant.imu is not None:
+            subscribe_decoded(self, c.IMU, decode_imu,
+                              lambda m: self._on_sample("imu", m, imu_values, m.stamp_ns))
         subscribe_decoded(self, c.JOINT_STATES, decode_joint_state,
                           lambda m: self._on_sample("encoder", m, encoder_values, m.stamp_ns))
-        self.create_subscription(c.RTK.type, c.RTK.name,
-                                 lambda m: self._on_sample("rtk", m, rtk_values,
-                                                           ns_from_stamp(m.header.stamp)),
-                                 c.RTK.qos)
+        if plant.rtk is not None:
+            self.create_subscription(c.RTK.type, c.RTK.name,
+                                     lambda m: self._on_sample("rtk", m, rtk_values,
+                                                               ns_from_stamp(m.header.stamp)),
+                                     c.RTK.qos)
         subscribe_decoded(self, c.CLOCK, decode_clock, self._on_clock)
         from rclpy.clock import Clock, ClockType
 
@@ -140,7 +144,7 @@ class EstimatorNode(Node):
         if not self.initialized:
             if enc is None:
                 return                  # no estimate before the first encoder reading
-            est.initialize(np.array([*enc.position[:2], *enc.velocity[:2]]), ns)
+            est.initialize(np.array([*enc.position[:2], *enc.velocity[:2]]), ns, enc.effort[0])
             self.initialized = True
         if enc is not None:
             self.torque_nm = enc.effort[0]

@@ -111,6 +111,25 @@ PLANT_TOPICS = (CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, PUSH, COMMAND, DIAGNO
 ALL_TOPICS = PLANT_TOPICS + (ESTIMATE, SWING_UP_TORQUE, TNMPC_TORQUE, LMPC_TORQUE,
                              TNMPC_DECOMPOSITION, TNMPC_REFERENCE, MODE, SUPERVISOR_EVENTS)
 
+# A rig senses with its encoders and, if its plant file's sensors section has them, an IMU and
+# an RTK antenna (interfaces.plant_params.SENSORS): a sensor it has not has no topic on its
+# graph, nor in its bag.
+SENSOR_TOPICS = {"encoder": JOINT_STATES, "imu": IMU, "rtk": RTK}
+EVERY_SENSOR = tuple(SENSOR_TOPICS)
+
+
+def _absent(sensors: tuple[str, ...]) -> set[str]:
+    unknown = set(sensors) - set(SENSOR_TOPICS)
+    if unknown or "encoder" not in sensors:
+        raise ValueError(f"sensors {sensors!r}: the encoders and any of {EVERY_SENSOR}")
+    return {t.name for k, t in SENSOR_TOPICS.items() if k not in sensors}
+
+
+def rig_topics(sensors: tuple[str, ...] = EVERY_SENSOR) -> tuple[Topic, ...]:
+    """ALL_TOPICS that a graph of a rig with these sensors has."""
+    absent = _absent(sensors)
+    return tuple(t for t in ALL_TOPICS if t.name not in absent)
+
 ORIENTATION_UNOBSERVED_VAR = 1e6
 
 
@@ -127,29 +146,43 @@ class NodeTopics:
     proposals_of_the_run: bool = False   # also each proposal topic of the run's controllers
 
 
-NODE_TOPICS: dict[str, NodeTopics] = {
-    "plant": NodeTopics((CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, DIAGNOSTICS,
-                         ROBOT_DESCRIPTION), (COMMAND, PUSH)),
-    "estimator": NodeTopics((ESTIMATE, DIAGNOSTICS), (JOINT_STATES, IMU, RTK, CLOCK)),
-    **{name: NodeTopics((PROPOSALS[name], DIAGNOSTICS)
-                        + ((TNMPC_DECOMPOSITION, TNMPC_REFERENCE) if name == "tnmpc" else ()),
-                        (ESTIMATE, MODE))
-       for name in CONTROLLERS},
-    "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS, DIAGNOSTICS),
-                             (DIAGNOSTICS, ESTIMATE, CLOCK), proposals_of_the_run=True),
-    "recorder": NodeTopics((), ALL_TOPICS),
-}
+def node_topics(sensors: tuple[str, ...] = EVERY_SENSOR) -> dict[str, NodeTopics]:
+    """The node table of a rig with these sensors: the plant publishes, and the estimator and
+    the recorder read, the rig's sensor topics only."""
+    absent = _absent(sensors)
+
+    def rig(*topics: Topic) -> tuple[Topic, ...]:
+        return tuple(t for t in topics if t.name not in absent)
+
+    return {
+        "plant": NodeTopics(rig(CLOCK, JOINT_STATES, IMU, RTK, TRUE_STATE, DIAGNOSTICS,
+                                ROBOT_DESCRIPTION), (COMMAND, PUSH)),
+        "estimator": NodeTopics((ESTIMATE, DIAGNOSTICS), rig(JOINT_STATES, IMU, RTK, CLOCK)),
+        **{name: NodeTopics((PROPOSALS[name], DIAGNOSTICS)
+                            + ((TNMPC_DECOMPOSITION, TNMPC_REFERENCE) if name == "tnmpc"
+                               else ()), (ESTIMATE, MODE))
+           for name in CONTROLLERS},
+        "supervisor": NodeTopics((COMMAND, MODE, SUPERVISOR_EVENTS, DIAGNOSTICS),
+                                 (DIAGNOSTICS, ESTIMATE, CLOCK), proposals_of_the_run=True),
+        "recorder": NodeTopics((), rig(*ALL_TOPICS)),
+    }
+
+
+NODE_TOPICS: dict[str, NodeTopics] = node_topics()      # a rig with every sensor
 NODE_NAMES = tuple(NODE_TOPICS)
 LOOP_NODES = tuple(n for n in NODE_NAMES if n != "recorder")   # on the sensor-to-command path
 
 
-def expected_connections(nodes: tuple[str, ...] | list[str]) -> dict[tuple[str, str], int]:
-    """{("pub" | "sub", topic name): count} that a graph of these nodes shows once every node
-    is up (from NODE_TOPICS)."""
+def expected_connections(nodes: tuple[str, ...] | list[str],
+                         sensors: tuple[str, ...] = EVERY_SENSOR
+                         ) -> dict[tuple[str, str], int]:
+    """{("pub" | "sub", topic name): count} that a graph of these nodes, on a rig with these
+    sensors, shows once every node is up (from its node table)."""
     counts: dict[tuple[str, str], int] = {}
     controllers = [n for n in nodes if n in CONTROLLERS]
+    table = node_topics(sensors)
     for name in nodes:
-        entry = NODE_TOPICS[name]
+        entry = table[name]
         subscribes = entry.subscribes + (tuple(PROPOSALS[k] for k in controllers)
                                          if entry.proposals_of_the_run else ())
         for kind, topics in (("pub", entry.publishes), ("sub", subscribes)):

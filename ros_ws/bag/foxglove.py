@@ -1,13 +1,14 @@
 """``furuta foxglove``: the graph live in Foxglove, over the Foxglove WebSocket protocol
 (foxglove-sdk).
 
-A node on the graph's domain takes every contract topic raw (as the recorder does: nothing is
-deserialised) and logs each message, as ROS 2 CDR with its ``ros2msg`` schema, on a channel of
-the same name; the log time is the message's stamp (simulated time in lockstep). It adds what
-ROS tools expect and the wheels cannot publish: ``/tf`` from the encoders and ``/tf_static``
-(tf2_msgs, as in the bag: interfaces.frames), and re-sends ``/tf_static`` and
-``/robot_description`` every second for viewers that join late. /clock drives the viewer's time
-(the server's Time capability). The server binds to 127.0.0.1 unless another host is asked.
+A node on the graph's domain takes every contract topic of the rig's graph raw (as the recorder
+does: nothing is deserialised) and logs each message, as ROS 2 CDR with its ``ros2msg`` schema,
+on a channel of the same name; the log time is the message's stamp (simulated time in
+lockstep). It adds what ROS tools expect and the wheels cannot publish: ``/tf`` from the
+encoders and ``/tf_static`` (tf2_msgs, as in the bag: interfaces.frames), and re-sends
+``/tf_static`` and ``/robot_description`` every second for viewers that join late. /clock
+drives the viewer's time (the server's Time capability). The server binds to 127.0.0.1 unless
+another host is asked.
 """
 from __future__ import annotations
 
@@ -28,7 +29,6 @@ from ros_ws.bag.writer import message_definition
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"     # this machine only, unless asked
 RESEND_LATCHED_S = 1.0
-TOPICS = (*c.ALL_TOPICS,)
 
 
 def _never_called(_msg) -> None:
@@ -50,8 +50,9 @@ class FoxgloveBridge(Node):
                 name=type_name, encoding="ros2msg",
                 data=message_definition(type_name).encode()))
 
+        plant = load_plant_params(plant_file or DEFAULT_PLANT_FILE)
         self.channels, self._subs, self._stamped = {}, [], set()
-        for topic in TOPICS:
+        for topic in c.rig_topics(plant.sensors):     # no channel for a sensor it has not
             name = c.absolute_name(topic)
             self.channels[name] = channel(name, TYPE_NAMES[topic.name])
             self._subs.append((self.create_subscription(topic.type, topic.name, _never_called,
@@ -60,7 +61,7 @@ class FoxgloveBridge(Node):
                 self._stamped.add(name)
         self.tf = channel(c.TF_NAME, TF_TYPE)
         self.tf_static = channel(c.TF_STATIC_NAME, TF_TYPE)
-        self.frame_tree = FrameTree(load_plant_params(plant_file or DEFAULT_PLANT_FILE))
+        self.frame_tree = FrameTree(plant)
         self.static_bytes = self.frame_tree.static_message()
         self.description: bytes | None = None
         self.now_ns = 0

@@ -1,4 +1,6 @@
 """The recorder node: raw (serialised) subscriptions to the graph's topics, written to a bag.
+By default it records every topic of the rig's graph (a sensor the rig has not has no topic in
+its bag, not even an empty one).
 
 Nothing is deserialised on the hot path. In sim-time mode a message's log time is its own stamp
 (its header's, or a /clock message's time: read from the serialised bytes), and the latest
@@ -83,8 +85,9 @@ def _never_called(_msg) -> None:
 @dataclass(frozen=True)
 class RecorderParameters:
     output: str = setting("", "the bag directory to create (required)")
-    topics: tuple = setting(tuple(t.name for t in c.ALL_TOPICS), "the contract topics to record "
-                            "(default: all)", element=str)
+    topics: tuple = setting((), "the contract topics to record (default: every topic of the "
+                            "rig's graph: a sensor its plant file has not is not in the bag)",
+                            element=str)
     chunk_size_bytes: int = setting(128 * 1024, "MCAP chunk size: at most this much is lost "
                                     "to a SIGKILL", lo=1024, hi=2**30)
     compression: str = setting("lz4", "chunk compression", choices=("lz4", "none"))
@@ -102,7 +105,9 @@ class RecorderNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
         p = declare_settings(self, RecorderParameters)
-        output, names = p.output, list(p.topics)
+        plant = load_plant_params(declare_settings(self, PlantFileSetting).plant_file)
+        output = p.output
+        names = list(p.topics) or [t.name for t in c.rig_topics(plant.sensors)]
         chunk, compression = p.chunk_size_bytes, p.compression
         if not output:
             raise BagError("recorder: parameter 'output' (the bag directory) is required")
@@ -135,9 +140,8 @@ class RecorderNode(Node):
         self.now_ns = 0
         self._tf = None
         self._encoders = c.absolute_name(c.JOINT_STATES)
-        plant_file = declare_settings(self, PlantFileSetting).plant_file
         if p.frame_tree and c.JOINT_STATES.name in names:
-            self._tf = FrameTree(load_plant_params(plant_file))
+            self._tf = FrameTree(plant)
             self.writer.add_topic(c.TF_STATIC_NAME, TF_TYPE,
                                   qos_yaml("keep_last", 1, "reliable", "transient_local"))
             self.writer.add_topic(c.TF_NAME, TF_TYPE,

@@ -103,8 +103,10 @@ def rerun(bag: str | Path, out: Path, through: list[str] | None = None,
         for name in nodes:
             overrides = [Parameter(k, value=v) for k, v in parameters.get(name, {}).items()]
             made.append(node_class(name)(context=context, parameter_overrides=overrides))
+        rig = parameters.get("estimator", {}).get("plant_file")      # the run's rig
         recorder = RecorderNode(context=context, parameter_overrides=[
-            Parameter("output", value=str(out / "bag")), Parameter("sim_time", value=True)])
+            Parameter("output", value=str(out / "bag")), Parameter("sim_time", value=True),
+            *([Parameter("plant_file", value=str(rig))] if rig else [])])
         driver = Node("rerun", context=context)
         pubs = {c.absolute_name(t): driver.create_publisher(t.type, t.name, t.qos)
                 for t in (*SENSORS, c.CLOCK)}

@@ -58,7 +58,9 @@ simulation:
                                   # it is the real one). The applied delay's p50 in real time
                                   # (SCHED_FIFO, `furuta bench graph`), on the 1 ms physics grid
 
-sensors:
+sensors:                          # the rig's sensors: a section each; a sensor not here is not on
+                                  # the rig (no topic, no bag topic, nothing fused). The encoders
+                                  # are on every rig
   encoder:                        # both joints, incremental quadrature encoders
     rate_hz: 100
     counts_per_rev: 8192          # 2048 lines x 4 edges
@@ -77,6 +79,16 @@ sensors:
     rate_hz: 10
     horizontal_std_m: 0.01
     vertical_std_m: 0.015
+
+estimator:                        # the EKF on this rig's sensors (control_nodes.estimator)
+  process_std: [1.0e-4, 1.0e-4, 0.05, 0.1]  # per period on [theta0, theta1, dtheta0, dtheta1]
+                                            # (rad, rad/s)
+  encoder_rates: true             # fuse the encoders' differenced rates beside their angles
+                                  # (false: the angles alone, the rates from the model)
+  command_delay: false            # predict with the torque as it acts: the previous command for
+                                  # lockstep_command_delay_s after each period's start, then the
+                                  # new one (false: the new one over the whole period, as the
+                                  # paper's estimator has run; the gyro keeps its rates)
 
 disturbance:
   push_duration_s: 0.1            # default duration of a push on the pendulum tip

@@ -23,7 +23,8 @@ class Probe:
     plant's diagnostics (once a simulated second) and, with ``follow_clock`` (timed faults),
     from /clock."""
 
-    def __init__(self, env: dict, follow_clock: bool) -> None:
+    def __init__(self, env: dict, follow_clock: bool,
+                 sensors: tuple[str, ...] = c.EVERY_SENSOR) -> None:
         import rclpy
         from rclpy.node import Node
 
@@ -33,6 +34,7 @@ class Probe:
             rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
             self.node = Node("launcher", context=self.context)
         self.sim_ns = 0
+        self.sensors = sensors           # the rig's: its graph has their topics only
         self.own_subscriptions = [c.DIAGNOSTICS]
         self.node.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                       self._on_diagnostics, c.DIAGNOSTICS.qos)
@@ -60,7 +62,7 @@ class Probe:
     def missing_connections(self, nodes: list[str]) -> list[tuple[str, str, int]]:
         """(kind, topic, expected count) not yet seen for a graph of ``nodes`` (this node's own
         subscriptions counted in)."""
-        expected = c.expected_connections(nodes)
+        expected = c.expected_connections(nodes, self.sensors)
         for topic in self.own_subscriptions:
             expected[("sub", topic.name)] = expected.get(("sub", topic.name), 0) + 1
         count = {"pub": self.node.count_publishers, "sub": self.node.count_subscribers}
@@ -71,12 +73,13 @@ class Probe:
         """The nodes of ``nodes`` that the graph does not show yet with every topic the
         contract's node table gives them (a node makes its topics once it is ready)."""
         seen = set(self.node.get_node_names())
+        table = c.node_topics(self.sensors)
         down = []
         for name in nodes:
             if name not in seen:
                 down.append(name)
                 continue
-            entry = c.NODE_TOPICS[name]
+            entry = table[name]
             try:
                 pubs = {n for n, _ in self.node.get_publisher_names_and_types_by_node(name, "/")}
                 subs = {n for n, _ in

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from interfaces.config import ConfigError
 from interfaces.paths import new_run_dir
+from interfaces.plant_params import load_plant_params
 from ros_ws.graph import artifacts
 from ros_ws.graph.build import ensure_built
 from ros_ws.graph.network import Network
@@ -167,8 +168,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     preflight(params)                  # before anything is written or started
     ensure_built(params, scenario.nodes)   # no node compiles or plans while it is awaited
     faults = _timed_faults(scenario)
-    session = _Session(graph, Probe(graph.env, follow_clock=bool(faults)), faults,
-                       progress and sys.stderr.isatty())
+    sensors = load_plant_params(scenario.plant_file).sensors
+    session = _Session(graph, Probe(graph.env, follow_clock=bool(faults), sensors=sensors),
+                       faults, progress and sys.stderr.isatty())
     previous = {s: signal.signal(s, session.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     codes: dict[str, int] = {}
     try:

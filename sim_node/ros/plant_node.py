@@ -267,7 +267,8 @@ class RealTimeStepping(Stepping):
 
 
 class PlantNode(Node):
-    """Publishes encoders, IMU, RTK, true state and /clock; obeys plant/torque_command only.
+    """Publishes the rig's sensors (encoders, and an IMU and an RTK fix where its plant file
+    has them), the true state and /clock; obeys plant/torque_command only.
     How it advances is its stepping (lockstep or real time)."""
 
     PARAMETERS = (PlantFileSetting, PlantNodeParameters, SpinParameters)
@@ -288,10 +289,10 @@ class PlantNode(Node):
                                    p.faults(), self.command_delay_s)
         self.lock = threading.Lock()          # the simulation, between the executor and the
         self._on_finished = on_finished       # real-time physics thread
-        self.published: dict[str, int] = {t.name: 0 for t in c.PLANT_TOPICS}
-        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
-                     for t in (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE,
-                               c.DIAGNOSTICS, c.ROBOT_DESCRIPTION)}
+        # the rig's topics only: a sensor its plant file has not is not published at all
+        topics = c.node_topics(self.params.sensors)["plant"].publishes
+        self.published: dict[str, int] = {t.name: 0 for t in topics}
+        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in topics}
         self._send(c.ROBOT_DESCRIPTION, String(data=furuta_urdf(self.params)))   # latched
         subscribe_decoded(self, c.COMMAND, decode_joint_state, self._on_command)
         self.create_subscription(c.PUSH.type, c.PUSH.name, self._on_push, c.PUSH.qos)

@@ -35,8 +35,8 @@
 # of a recorded run, `furuta identify`, reports its residual: a user sees there whether friction
 # the model lacks is left over).
 #
-# The QUBE senses with its two encoders; the IMU and the RTK antenna below are the paper's
-# simulated sensors, carried over so that the same estimator runs.
+# The QUBE senses with its two encoders only: no IMU, no RTK antenna (its sensors section),
+# and the estimator runs on the encoders alone.
 
 name: qube_servo2
 arm:
@@ -101,20 +101,20 @@ sensors:
     rate_hz: 100
     counts_per_rev: 2048          # 512 lines x 4 edges [E]
     effort_noise_std_nm: 0.0005   # current-sense torque estimate: 1 % of the stall torque
-  imu:                            # simulated (see above)
-    rate_hz: 100
-    distance_from_joint_m: 0.1
-    orientation_noise_std_rad: 0.005
-    gyro_noise_std_rad_s: 0.005
-    gyro_bias_initial_std_rad_s: 0.005
-    gyro_bias_walk_rad_s_sqrt_s: 0.0005
-    accel_noise_std_m_s2: 0.05
-    accel_bias_initial_std_m_s2: 0.02
-    accel_bias_walk_m_s2_sqrt_s: 0.002
-  rtk:                            # simulated (see above)
-    rate_hz: 10
-    horizontal_std_m: 0.01
-    vertical_std_m: 0.015
+
+estimator:                        # plant.yaml says what each key means
+  process_std: [1.0e-4, 1.0e-4, 0.01, 0.02]   # the rates' a fifth of the paper rig's: with no
+                                              # gyro they come from the model alone, which the
+                                              # angles correct (tuned on the swing-ups, seeds 1-2)
+  encoder_rates: false            # the angles alone: their differences are no measurement of
+                                  # their own (2048 counts: 0.31 rad/s a count a period), and
+                                  # fusing them as one leaves dtheta1 twice as far off (0.18
+                                  # against 0.08 rad/s at most on the fuzzy swing-up)
+  command_delay: true             # the 2 ms the command waits is a torque step misplaced by
+                                  # 2 ms: up to 0.7 rad/s on this light arm at a reversal of a
+                                  # full command (without it the rates are 0.55 rad/s off at
+                                  # most on the fuzzy swing-up, with it 0.09:
+                                  # tests/unit/test_rig_sensors.py)
 
 disturbance:
   push_duration_s: 0.1

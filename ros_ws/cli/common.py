@@ -29,6 +29,26 @@ def rig(args: argparse.Namespace) -> str:
     return args.plant
 
 
+def add_design_plant(parser: argparse.ArgumentParser) -> None:
+    from interfaces.paths import rig_names
+
+    parser.add_argument("--design-plant", default=None, metavar="NAME_OR_PATH",
+                        help="sim-to-real: build the estimator, the controllers and the "
+                        "supervisor from this rig (a shipped rig, " + ", ".join(rig_names())
+                        + ", or a rig file) while the plant runs --plant: what a mismatch "
+                        "in a rig file costs before it meets the hardware (default: --plant)")
+
+
+def design_rig(args: argparse.Namespace) -> str | None:
+    """``--design-plant NAME_OR_PATH``, checked as ``rig`` checks --plant (None: not given)."""
+    from interfaces.plant_params import rig_file_or_exit
+
+    if args.design_plant is None:
+        return None
+    rig_file_or_exit(args.design_plant)
+    return args.design_plant
+
+
 def add_out(parser: argparse.ArgumentParser, default: str, required: bool = False) -> None:
     parser.add_argument("--out", default=None, required=required, metavar="DIR",
                         help=f"output folder{'' if required else f' (default {default})'}")

@@ -7,10 +7,12 @@ import shlex
 import sys
 
 from ros_ws.cli.common import (
+    add_design_plant,
     add_foxglove,
     add_out,
     add_plant,
     add_results,
+    design_rig,
     foxglove_beside,
     rig,
 )
@@ -75,13 +77,16 @@ def run(args: argparse.Namespace) -> int:
         print("furuta run: --rt-priority applies to --realtime runs (a lockstep run is a "
               "simulation and runs at normal priority)", file=sys.stderr)
         return 2
-    scenario = load_scenario(args.scenario, seed=args.seed, plant_file=rig(args))
+    scenario = load_scenario(args.scenario, seed=args.seed, plant_file=rig(args),
+                             design_plant_file=design_rig(args))
     network = _network(args)
     env = dict(os.environ)
     domain = _domain(args, env)
     env["ROS_DOMAIN_ID"] = str(domain)
+    designed = ("" if scenario.design_plant_file is None else
+                f"; controllers designed for {load_plant_params(scenario.design_rig).name}")
     print(f"{scenario.name}: {scenario.description} (rig: "
-          f"{load_plant_params(scenario.plant_file).name})", flush=True)
+          f"{load_plant_params(scenario.plant_file).name}{designed})", flush=True)
     print(f"graph on ROS domain {domain}; to attach: ROS_DOMAIN_ID={domain} "
           f"ROS_AUTOMATIC_DISCOVERY_RANGE={network.discovery_range} <command>", flush=True)
     try:
@@ -106,7 +111,8 @@ def campaign(args: argparse.Namespace) -> int:
     from ros_ws.studies.campaign import run_campaign
 
     try:
-        report = run_campaign(args.out, plant_file=rig(args), results=args.results)
+        report = run_campaign(args.out, plant_file=rig(args), results=args.results,
+                              design_plant_file=design_rig(args))
     except LaunchError as exc:
         print(f"furuta campaign: {exc}", file=sys.stderr)
         return 1
@@ -163,12 +169,14 @@ def register_run(parser: argparse.ArgumentParser) -> None:
                         help="start NODE under COMMAND, e.g. plant='ip netns exec rig'")
     add_foxglove(parser)
     add_plant(parser)
+    add_design_plant(parser)
     parser.set_defaults(func=run)
 
 
 def register_campaign(parser: argparse.ArgumentParser) -> None:
     add_out(parser, "bags/campaign-<UTC>")
     add_plant(parser)
+    add_design_plant(parser)
     add_results(parser)
     parser.set_defaults(func=campaign)
 

@@ -3,7 +3,11 @@ seed; and the per-run parameter file the launcher hands every node (--params-fil
 
 A scenario is loaded for one rig (its plant file, ``paper`` by default): a push written as
 ``force_scale`` is that multiple of the rig's ``disturbance.push_force_n`` (the 6.2 push), so
-the same scenario pushes every rig in proportion; ``force_n`` is an absolute force."""
+the same scenario pushes every rig in proportion; ``force_n`` is an absolute force.
+
+Sim-to-real: with a design rig (``design_plant_file``) the plant node runs the rig and every
+other node is built from the design rig, as controllers designed from a rig file would run on
+the real rig; the two must sense alike (the same sensors at the same rates)."""
 from __future__ import annotations
 
 import math
@@ -61,6 +65,13 @@ class Scenario:
     faults: FaultSpec = field(default_factory=FaultSpec)
     parameters: dict = field(default_factory=dict)   # node -> {parameter: value}, over graph.yaml
     plant_file: str = "paper"            # the rig every node is built for: name or rig file
+    design_plant_file: str | None = None  # the rig the estimator, the controllers and the
+                                          # supervisor are built from, if not plant_file
+
+    @property
+    def design_rig(self) -> str:
+        """The rig file the nodes other than the plant (and the recorder) are built from."""
+        return self.design_plant_file or self.plant_file
 
     @property
     def tracking(self) -> bool:
@@ -86,12 +97,17 @@ def resolve(name_or_path: str) -> Path:
 
 
 def load_scenario(name_or_path: str, seed: int | None = None,
-                  plant_file: str | Path = "paper") -> Scenario:
-    """The scenario for the rig in ``plant_file`` (its pushes in newtons on that rig)."""
+                  plant_file: str | Path = "paper",
+                  design_plant_file: str | Path | None = None) -> Scenario:
+    """The scenario for the rig in ``plant_file`` (its pushes in newtons on that rig), its
+    controllers built from ``design_plant_file`` if given."""
     from interfaces.plant_params import load_plant_params
 
     path = resolve(name_or_path)
-    rig_push_n = load_plant_params(plant_file).push_force_n
+    rig = load_plant_params(plant_file)
+    if design_plant_file is not None:
+        _same_senses(rig, load_plant_params(design_plant_file))
+    rig_push_n = rig.push_force_n
     root = Section(load_yaml(path), str(path))
     description = root.raw("description", str)
     duration = root.number("duration_s", 0.01, 3600.0)
@@ -129,7 +145,22 @@ def load_scenario(name_or_path: str, seed: int | None = None,
     root.finish()
     return Scenario(path.stem, description, duration, list(z0), stabilizer, reference,
                     pushes, value if seed is None else seed, str(path), fallback, faults,
-                    parameters, str(plant_file))
+                    parameters, str(plant_file),
+                    None if design_plant_file is None else str(design_plant_file))
+
+
+def _same_senses(rig, design) -> None:
+    """ConfigError (one line) unless the design rig's nodes can run on the rig's topics: the
+    same sensors, at the same rates, and the same control rate."""
+    def senses(p):
+        rates = {"encoder": p.encoder, "imu": p.imu, "rtk": p.rtk}
+        return {"control": p.control_rate_hz,
+                **{name: rates[name].rate_hz for name in p.sensors}}
+
+    if senses(rig) != senses(design):
+        raise ConfigError(f"--design-plant {design.source}: it senses {senses(design)} (Hz), "
+                          f"the plant {rig.source} {senses(rig)}: controllers built for one rig "
+                          "read the other's topics only if the two sense alike")
 
 
 def _faults(sec: Section, duration: float) -> FaultSpec:
@@ -177,8 +208,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     def node(name: str) -> dict:
         return params.setdefault(name, {"ros__parameters": {}})["ros__parameters"]
 
-    for name in c.NODE_NAMES:           # every node models the same rig
-        node(name)["plant_file"] = scenario.plant_file
+    for name in c.NODE_NAMES:           # every node models the same rig, or the design rig
+        node(name)["plant_file"] = (scenario.plant_file if name in ("plant", "recorder")
+                                    else scenario.design_rig)
 
     plant = node("plant")
     plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,

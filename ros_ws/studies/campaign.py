@@ -257,12 +257,14 @@ def write_campaign_report(out: Path, metrics: dict[str, dict],
 
 def run_campaign(out: Path | None = None,
                  scenarios=PAPER_SCENARIOS + BEYOND_SCENARIOS,
-                 plant_file: Path = PLANT_FILE, results: Path | None = None) -> Path:
+                 plant_file: Path = PLANT_FILE, results: Path | None = None,
+                 design_plant_file: Path | None = None) -> Path:
     out = Path(out) if out else new_run_dir("campaign")
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}
     for i, name in enumerate(scenarios, 1):
-        scenario = load_scenario(name, plant_file=plant_file)
+        scenario = load_scenario(name, plant_file=plant_file,
+                                 design_plant_file=design_plant_file)
         print(f"[{i}/{len(scenarios)}] {name}: {scenario.description}", flush=True)
         start = time.monotonic()
         try:

@@ -133,3 +133,37 @@ def test_the_encoders_only_ekf_gets_the_qubes_rates_from_its_model():
           f"rad/s; the delay not modelled: rates {late.max(axis=0)[2:]} rad/s")
     assert errors[:2].max() < 2 * count and errors[2:].max() < 0.15
     assert late.max(axis=0)[2:].max() > 3 * errors[2:].max()
+
+
+# ---- sim-to-real: controllers designed from another rig file ------------------------------
+
+def test_a_design_rig_builds_every_node_but_the_plant_and_the_recorder(tmp_path):
+    """`--design-plant`: the plant node (and the recorder, which records the rig) runs the
+    rig, every other node is built from the design rig; the rig's push is the one applied."""
+    from ros_ws.graph.scenario import load_scenario, run_parameters
+
+    design = tmp_path / "design.yaml"
+    data = yaml.safe_load(QUBE_FILE.read_text())
+    data["pendulum"]["viscous_friction_nms"] = 5e-4           # the old nominal damping
+    design.write_text(yaml.safe_dump(data))
+    scenario = load_scenario("stabilize_tnmpc", plant_file="qube_servo2",
+                             design_plant_file=str(design))
+    params = run_parameters(scenario, tmp_path / "bag")
+    rigs = {name: section["ros__parameters"]["plant_file"] for name, section in params.items()}
+    assert rigs.pop("plant") == rigs.pop("recorder") == "qube_servo2"
+    assert set(rigs.values()) == {str(design)} and set(rigs) == set(c.NODE_NAMES) - {
+        "plant", "recorder"}
+    push = load_plant_params(QUBE_FILE).push_force_n
+    assert [p.force_n for p in scenario.pushes] == [pytest.approx(push)]
+    alike = load_scenario("stabilize_tnmpc", plant_file="qube_servo2")
+    assert {s["ros__parameters"]["plant_file"]
+            for s in run_parameters(alike, tmp_path / "b").values()} == {"qube_servo2"}
+
+
+def test_a_design_rig_that_senses_otherwise_is_refused_in_one_line():
+    from ros_ws.graph.scenario import load_scenario
+
+    with pytest.raises(ConfigError) as err:
+        load_scenario("stabilize_tnmpc", plant_file="qube_servo2", design_plant_file="paper")
+    text = str(err.value)
+    assert "--design-plant" in text and "sense alike" in text and "\n" not in text

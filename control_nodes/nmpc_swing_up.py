@@ -58,6 +58,7 @@ def load_nmpc_swing_up_config(plant: PlantParams, path: str | Path) -> NmpcSwing
     root = Section(load_yaml(path), str(path))
     root.raw("fuzzy", dict)          # read by control_nodes.swing_up
     root.raw("energy", dict)
+    root.raw("identify", dict)       # read by control_nodes.swing_up
     n = root.section("nmpc")
     u_max, torque = plant.torque_limit_nm, plant.swing_up_torque_nm
     plan_fraction = n.number("plan_torque_fraction", 0.1, 1.0)

@@ -116,6 +116,73 @@ class GuardedSwingUp:
         return self.fuzzy.torque(z)
 
 
+@dataclass(frozen=True)
+class IdentificationExcitation:
+    """The identification run's law (the scenario ``identify``; ``furuta identify`` fits the
+    rig's parameters to what it records): three phases on the run's clock t (the estimate's
+    stamp, 0 at the start).
+
+    * t < T_free: τ0 = 0. The bar swings freely from the scenario's offset and the arm moves
+      by its reaction alone: the bar's damping, its frequency √(m1 g r1 / J̄1), the coupling.
+    * T_free ≤ t < T_free + T_chirp: a chirp on the arm, t' = t − T_free,
+      τ0 = A w(t') sin 2π(f0 t' + ½ k t'²), k = (f1 − f0) / T_chirp, w a linear ramp over the
+      first and last ramp_s (no step to start the arm spinning). f0 and f1 are fractions of
+      the bar's natural frequency f_n, so the sweep crosses its resonance on every rig: the
+      actuator's gain and the arm's damping, and the bar driven through the coupling. A is a
+      fraction of the swing-up limit small enough that the bar stays in its lower half.
+    * later: the graph's swing-up (the guarded fuzzy law), which the supervisor's catch ends,
+      and the stabiliser balances the bar to the end of the run.
+    """
+
+    free_s: float
+    chirp_s: float
+    ramp_s: float
+    amplitude_nm: float
+    f0_hz: float
+    f1_hz: float
+    then: GuardedSwingUp
+
+    def torque_at(self, t: float, z: np.ndarray) -> float:
+        if t < self.free_s:
+            return 0.0
+        tc = t - self.free_s
+        if tc < self.chirp_s:
+            ramp = min(1.0, tc / self.ramp_s, (self.chirp_s - tc) / self.ramp_s)
+            rate = (self.f1_hz - self.f0_hz) / self.chirp_s
+            return self.amplitude_nm * ramp * math.sin(
+                TWO_PI * (self.f0_hz * tc + 0.5 * rate * tc * tc))
+        return self.then.torque(z)
+
+
+def natural_frequency_hz(plant: PlantParams) -> float:
+    """f_n = √(m1 g r1 / J̄1) / 2π: the bar's small swings about hanging, the arm held."""
+    return math.sqrt(plant.pendulum_gravity_nm / plant.pendulum_inertia_bar) / TWO_PI
+
+
+def load_identification_excitation(plant: PlantParams,
+                                   path: str | Path = DEFAULT_SWING_UP_FILE
+                                   ) -> IdentificationExcitation:
+    """The ``identify`` section of swing_up.yaml on this rig (ConfigError names file and key)."""
+    guarded = load_swing_up_laws(plant, path)[2]
+    root = Section(load_yaml(path), str(path))
+    for other in ("fuzzy", "energy", "nmpc"):      # read by the laws' own loaders
+        root.raw(other, dict)
+    sec = root.section("identify")
+    chirp = sec.positive("chirp_s", 600.0)
+    ramp = sec.number("chirp_ramp_s", 0.0, chirp / 2, lo_open=True)
+    lo, hi = sec.numbers("chirp_frequencies_of_natural", 2, 0.01, 100.0)
+    if not lo < hi:
+        raise sec.error("chirp_frequencies_of_natural", f"= {[lo, hi]} must be increasing")
+    f_n = natural_frequency_hz(plant)
+    excitation = IdentificationExcitation(
+        free_s=sec.number("free_swing_s", 0.0, 600.0), chirp_s=chirp, ramp_s=ramp,
+        amplitude_nm=of_limit(sec.number("chirp_torque_fraction", 0.0, 1.0, lo_open=True),
+                              plant.swing_up_torque_nm),
+        f0_hz=lo * f_n, f1_hz=hi * f_n, then=guarded)
+    root.finish()
+    return excitation
+
+
 def _fuzzy_table(sec: Section, plant: PlantParams) -> FuzzyTable:
     """The fuzzy section on this rig: the output sets are steps of the swing-up limit u_s
     (level n: n / output_levels × u_s, exact: 2/3 of 3 N·m is 2 N·m), the rate domain is the
@@ -186,5 +253,6 @@ def load_swing_up_laws(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_F
     )
     guard = rig.energy_guard_of_mgr * mgr
     root.raw("nmpc", dict)           # read by control_nodes.nmpc_swing_up
+    root.raw("identify", dict)       # read by load_identification_excitation
     root.finish()
     return fuzzy, energy, GuardedSwingUp(fuzzy, energy, guard)

@@ -19,7 +19,7 @@ from control_nodes.delay import DelayCompensation
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.nmpc_swing_up import NmpcSwingUp, load_nmpc_swing_up_config
 from control_nodes.reference import ArmBranch, ReferenceSettings
-from control_nodes.swing_up import load_swing_up_laws
+from control_nodes.swing_up import load_identification_excitation, load_swing_up_laws
 from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 from interfaces.histogram import StepTimeHistogram
 from interfaces.paths import LMPC_FILE, SWING_UP_FILE, TNMPC_FILE
@@ -54,8 +54,10 @@ class StabilizerParameters(PlantFileSetting):
 @dataclass(frozen=True)
 class SwingUpParameters(PlantFileSetting):
     controller: str = setting("fuzzy", "fuzzy (the paper's, energy-guarded), table_only (Table "
-                              "2 alone), energy, or nmpc (tracking the minimum-time plan)",
-                              choices=("fuzzy", "energy", "table_only", "nmpc"))
+                              "2 alone), energy, nmpc (tracking the minimum-time plan), or "
+                              "identify (free swing, a chirp, then fuzzy: the identification "
+                              "run)", choices=("fuzzy", "energy", "table_only", "nmpc",
+                                               "identify"))
     swing_up_file: str = setting(str(SWING_UP_FILE), "the swing-up laws' parameter file")
 
 
@@ -204,9 +206,14 @@ class SwingUpNode(ControllerNode):
             self.get_logger().info(f"NMPC swing-up ready (code: {self.nmpc.codegen}), plan "
                                    f"{self.nmpc.plan.duration_s:.2f} s")
         self.law = {"fuzzy": guarded, "energy": energy, "table_only": fuzzy,
-                    "nmpc": self.nmpc}[self.parameters.controller]
+                    "nmpc": self.nmpc}.get(self.parameters.controller)
+        self.timed = None                # a law of the run's clock as well as the state
+        if self.parameters.controller == "identify":
+            self.timed = load_identification_excitation(self.plant, path)
 
     def compute(self, t, z, applied):
+        if self.timed is not None:
+            return self.timed.torque_at(t, z), {}
         if self.nmpc is None:
             return self.law.torque(z), {}
         if not self.active:              # a proposal for a release, and afresh when in charge

@@ -89,3 +89,17 @@ nmpc:
   funnel: 1.0                       # d^2 = dtheta1^2 + w_a ddtheta0^2 + w_p ddtheta1^2 above
   phase_rate_weights: [0.002, 0.03] # this: choose the plan's phase afresh
   zone_angle_rad: 0.5235987755982988   # the plan ended with |theta1| beyond this: start again
+
+# Identification excitation (not in the paper; control_nodes.swing_up.IdentificationExcitation,
+# the swing-up node's controller `identify`, run by the scenario identify for `furuta
+# identify`): zero torque while the bar swings freely from the scenario's offset, then a chirp
+# on the arm through the bar's resonance, then the graph's swing-up (the guarded fuzzy law),
+# caught and balanced by the supervisor.
+identify:
+  free_swing_s: 4.0                 # about 7 swings of the QUBE's bar, 3.5 of the paper's
+  chirp_s: 6.0
+  chirp_ramp_s: 0.5                 # the chirp's amplitude ramps in and out over this
+  chirp_torque_fraction: 0.2        # x u_s: the bar stays in its lower half on both rigs (at
+                                    # 0.5 the paper's goes over the top)
+  chirp_frequencies_of_natural: [0.5, 2.5]   # x the bar's natural frequency sqrt(m1 g r1 /
+                                             # J1bar) / 2 pi (0.87 Hz on the paper's rig)

@@ -13,13 +13,15 @@ def preflight(params: dict) -> None:
     """Load every configuration file the nodes will read (ConfigError names the file, the key
     and the allowed range), so a bad file stops the run before any node starts."""
     from control_nodes.lmpc import DEFAULT_LMPC_FILE, load_lmpc_design
-    from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_swing_up_laws
+    from control_nodes.swing_up import DEFAULT_SWING_UP_FILE, load_identification_excitation
     from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, load_tnmpc_config
     from interfaces.plant_params import DEFAULT_PLANT_FILE, load_plant_params
 
     files = {"tnmpc": ("tnmpc_file", DEFAULT_TNMPC_FILE, load_tnmpc_config),
              "lmpc": ("lmpc_file", DEFAULT_LMPC_FILE, load_lmpc_design),
-             "swing_up": ("swing_up_file", DEFAULT_SWING_UP_FILE, load_swing_up_laws)}
+             # the laws and the identification run's excitation (which loads them too)
+             "swing_up": ("swing_up_file", DEFAULT_SWING_UP_FILE,
+                          load_identification_excitation)}
     for name, section in params.items():
         values = section.get("ros__parameters", {})
         plant = load_plant_params(values.get("plant_file", DEFAULT_PLANT_FILE))

@@ -122,15 +122,20 @@ def generalized_force(z: Sequence[float], force_world: Sequence[float], p: Plant
 
 # ---- CasADi -------------------------------------------------------------------------------
 
-def casadi_rhs(p: PlantParams):
-    """CasADi Function f(z[4], u[1]) -> ż[4], the same equations symbolically."""
+def casadi_rhs(p: PlantParams, parameters=None):
+    """CasADi Function f(z[4], u[1]) -> ż[4], the same equations symbolically.
+
+    ``parameters``: a CasADi SX vector that ``p``'s values are expressions of (a rig whose
+    parameters are unknowns, as ``furuta identify`` fits them): then f(z, u, parameters)."""
     import casadi as ca
 
     z = ca.SX.sym("z", 4)
     u = ca.SX.sym("u", 1)
     ddth0, ddth1 = _accelerations([z[i] for i in range(4)], u[0], p, ca.sin, ca.cos)
-    return ca.Function("furuta_rhs", [z, u], [ca.vertcat(z[2], z[3], ddth0, ddth1)],
-                       ["z", "u"], ["zdot"])
+    inputs, names = ([z, u], ["z", "u"]) if parameters is None else \
+        ([z, u, parameters], ["z", "u", "parameters"])
+    return ca.Function("furuta_rhs", inputs, [ca.vertcat(z[2], z[3], ddth0, ddth1)],
+                       names, ["zdot"])
 
 
 def casadi_bar_point(z, p: PlantParams, distance_m: float):

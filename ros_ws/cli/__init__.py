@@ -17,6 +17,8 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "study": ("study", "register", "margins, montecarlo, tube-montecarlo, delays, "
               "swing-up-starts"),
     "model": ("model", "register", "build, certify, lmpc-design, swing-up-limit"),
+    "identify": ("identify", "register", "fit a rig's parameters to a recorded run and write "
+                 "them as a rig file"),
     "bench": ("bench", "register", "controllers, graph, floor, bag, soak, codec, all: exit 1 on "
               "a missed target"),
     "foxglove": ("foxglove", "register", "serve the graph's topics live to Foxglove"),

@@ -60,3 +60,13 @@ def recorded_rig(bag_dir: Path) -> str | None:
         return None
     plant = (yaml.safe_load(params.read_text()) or {}).get("plant") or {}
     return (plant.get("ros__parameters") or {}).get("plant_file")
+
+
+def recorded_design_rig(bag_dir: Path) -> str | None:
+    """The rig a run's controllers were built from (its estimator's: the plant's own unless
+    the run had a design rig), from params.yaml (None where there is none)."""
+    params = Path(bag_dir).parent / "params.yaml"
+    if not params.is_file():
+        return None
+    estimator = (yaml.safe_load(params.read_text()) or {}).get("estimator") or {}
+    return (estimator.get("ros__parameters") or {}).get("plant_file")

@@ -163,6 +163,9 @@ class PlantParams:
     push_force_n: float
     swing_up: SwingUpRigParams
     estimator: EstimatorRigParams
+    # the estimate's error box, half widths on [θ0, θ1, θ̇0, θ̇1] (rad, rad/s), measured on the
+    # rig (`furuta study estimate-error`): what the T-NMPC's tube takes the estimate to be within
+    estimate_error_half_widths: tuple[float, float, float, float]
     source: str = "<memory>"
     name: str = "paper"
     motor: MotorParams | None = None      # None: a torque actuator
@@ -341,7 +344,7 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
     arm, pend = root.section("arm"), root.section("pendulum")
     act, sim, sens, dist = (root.section(k) for k in
                             ("actuator", "simulation", "sensors", "disturbance"))
-    enc = sens.section("encoder")
+    enc, estimator = sens.section("encoder"), root.section("estimator")
     physics = sim.number("physics_rate_hz", 100.0, 20000.0)
     motor, torque_limit = _actuator(act)
     params = PlantParams(
@@ -367,7 +370,9 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
         push_duration_s=dist.positive("push_duration_s", 60.0),
         push_force_n=dist.number("push_force_n", 0.0, 1000.0),
         swing_up=_swing_up(root.section("swing_up")),
-        estimator=_estimator(root.section("estimator")),
+        estimator=_estimator(estimator),
+        estimate_error_half_widths=tuple(
+            estimator.numbers("estimate_error_half_widths", 4, 0.0, 10.0)),
         source=source,
         name=root.raw("name", str),
         motor=motor,

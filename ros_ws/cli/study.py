@@ -1,5 +1,5 @@
-"""``furuta study {margins, montecarlo, tube-montecarlo, delays, swing-up-starts}``: studies
-over many runs, on the model or in the graph."""
+"""``furuta study {margins, montecarlo, tube-montecarlo, delays, swing-up-starts,
+estimate-error}``: studies over many runs, on the model or in the graph."""
 from __future__ import annotations
 
 import argparse
@@ -93,8 +93,27 @@ def swing_up_starts(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def estimate_error(args: argparse.Namespace) -> int:
+    from interfaces.config import ConfigError
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.graph.scenario import scenario_names
+    from ros_ws.studies.estimate_error import estimate_error as study
+
+    unknown = [s for s in args.scenarios if s not in scenario_names()]
+    if unknown or not args.scenarios:
+        raise ConfigError(f"--scenarios: unknown scenario '{unknown[0] if unknown else ''}' "
+                          f"(known: {', '.join(scenario_names())})")
+    out = out_dir(args, "estimate-error")
+    text, _ = study(out, rig(args), tuple(args.scenarios))
+    print(f"{text}\n\nreport: {out / 'estimate_error.md'}")
+    name = load_plant_params(rig(args)).name
+    write_results(args, f"estimate-error-{name}", f"The estimate's error, rig {name}", text)
+    return 0
+
+
 def register(parser: argparse.ArgumentParser) -> None:
     from ros_ws.studies import delays as delay_module
+    from ros_ws.studies import estimate_error as error_module
     from ros_ws.studies import montecarlo as mc_module
     from ros_ws.studies import swing_up_starts as starts_module
     from ros_ws.studies import tube_montecarlo as tube_module
@@ -151,6 +170,16 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help=f"graphs at once (default {default(f, 'parallel')})")
     add_results(p)
     p.set_defaults(func=delays)
+
+    p = action(verbs, "estimate-error", "the estimator's error against the truth in graph "
+                         "runs on a rig, and the error box for its rig file")
+    add_out(p, "bags/estimate-error-<UTC>")
+    p.add_argument("--scenarios", nargs="+", default=list(error_module.SCENARIOS),
+                   metavar="NAME", help="the runs (default: "
+                   f"{' '.join(error_module.SCENARIOS)})")
+    add_plant(p)
+    add_results(p)
+    p.set_defaults(func=estimate_error)
 
     f = starts_module.swing_up_starts
     p = action(verbs, "swing-up-starts", "the NMPC swing-up from seeded random starts "

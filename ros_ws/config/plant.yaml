@@ -89,6 +89,12 @@ estimator:                        # the EKF on this rig's sensors (control_nodes
                                   # lockstep_command_delay_s after each period's start, then the
                                   # new one (false: the new one over the whole period, as the
                                   # paper's estimator has run; the gyro keeps its rates)
+  estimate_error_half_widths: [0.002, 0.002, 0.05, 0.05]   # the estimate's error box on
+                                  # [theta0, theta1, dtheta0, dtheta1] (rad, rad/s), the T-NMPC
+                                  # tube's: `furuta study estimate-error --plant paper`, the
+                                  # largest errors while a stabiliser is in charge in swing_up
+                                  # and stabilize_tnmpc, [0.00163, 0.00164, 0.0351, 0.0342],
+                                  # rounded up to 1, 2 or 5 x 10^k
 
 disturbance:
   push_duration_s: 0.1            # default duration of a push on the pendulum tip

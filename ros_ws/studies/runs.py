@@ -19,7 +19,7 @@ from ros_ws.graph.scenario import load_scenario
 def write_scenario(path: Path, base: str, **changes) -> Path:
     scenario = dataclasses.replace(load_scenario(base), **changes)
     data = dataclasses.asdict(scenario)
-    for key in ("name", "source", "plant_file"):     # (the studies run on the paper's rig)
+    for key in ("name", "source", "plant_file", "design_plant_file"):   # (the paper's rig)
         data.pop(key)
     if not data["fallback"]:
         data.pop("fallback")

@@ -50,6 +50,20 @@ def test_a_sensor_rate_is_checked_only_where_the_rig_has_the_sensor(tmp_path):
     assert load_plant_params(path).sensors == ("encoder", "imu")
 
 
+def test_every_rig_file_gives_its_estimate_error_box_and_a_missing_one_is_one_line(tmp_path):
+    for rig in (PLANT_FILE, QUBE_FILE):
+        box = load_plant_params(rig).estimate_error_half_widths
+        assert len(box) == 4 and all(v > 0 for v in box)
+    data = yaml.safe_load(PLANT_FILE.read_text())
+    del data["estimator"]["estimate_error_half_widths"]
+    path = tmp_path / "no_box.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as err:
+        load_plant_params(path)
+    assert "'estimator.estimate_error_half_widths'" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
 def samples_of(plant, periods: int = 20) -> list:
     sim = PlantSimulation(plant, [0.0, 3.0, 0.0, 0.0], seed=3)
     out = list(sim.initial_samples())
@@ -120,19 +134,23 @@ def estimate_errors(plant, periods: int = 500, seed: int = 1) -> np.ndarray:
 
 def test_the_encoders_only_ekf_gets_the_qubes_rates_from_its_model():
     """On the QUBE's encoders alone (2048 counts: a count is 3.1 mrad, 0.31 rad/s a period)
-    the EKF, angles fused and the command's delay modelled as its file says, keeps the angles
-    within two counts and the rates within 0.15 rad/s of the truth through a swing-up; the same
-    filter predicting with the new command over the whole period is off by three times more
-    (on this light arm the misplaced torque step moves θ̇0 by tenths of a rad/s)."""
+    the EKF as its file configures it, the angles fused alone and the command's delay
+    modelled, keeps the angles within a count and the rates within 0.25 rad/s of the truth
+    through a swing-up. Each of the two choices is measured against the other way: fusing the
+    differenced rates as if they were a measurement of their own leaves θ̇1 more than three
+    times as far off; predicting with the new command over the whole period, θ̇0 (on this
+    light arm the misplaced torque step moves it by tenths of a rad/s)."""
     q = load_plant_params(QUBE_FILE)
     assert not q.estimator.encoder_rates and q.estimator.command_delay
     count = 2 * math.pi / q.encoder.counts_per_rev
     errors = estimate_errors(q).max(axis=0)
+    fused = estimate_errors(replace(q, estimator=replace(q.estimator, encoder_rates=True)))
     late = estimate_errors(replace(q, estimator=replace(q.estimator, command_delay=False)))
+    fused, late = fused.max(axis=0), late.max(axis=0)
     print(f"\nQUBE encoders-only EKF, largest error: angles {errors[:2]} rad, rates {errors[2:]} "
-          f"rad/s; the delay not modelled: rates {late.max(axis=0)[2:]} rad/s")
-    assert errors[:2].max() < 2 * count and errors[2:].max() < 0.15
-    assert late.max(axis=0)[2:].max() > 3 * errors[2:].max()
+          f"rad/s; differenced rates fused: {fused[2:]}; the delay not modelled: {late[2:]}")
+    assert errors[:2].max() < count and errors[2:].max() < 0.25
+    assert fused[3] > 3 * errors[3] and late[2] > 3 * errors[2]
 
 
 # ---- sim-to-real: controllers designed from another rig file ------------------------------

@@ -103,18 +103,23 @@ sensors:
     effort_noise_std_nm: 0.0005   # current-sense torque estimate: 1 % of the stall torque
 
 estimator:                        # plant.yaml says what each key means
-  process_std: [1.0e-4, 1.0e-4, 0.01, 0.02]   # the rates' a fifth of the paper rig's: with no
-                                              # gyro they come from the model alone, which the
-                                              # angles correct (tuned on the swing-ups, seeds 1-2)
+  process_std: [1.0e-4, 1.0e-4, 0.05, 0.2]    # the bar's rate twice the paper rig's: with no
+                                              # gyro an unmodelled push reaches the rates only
+                                              # through the angles (the 6.2 push: the largest
+                                              # dtheta1 error 0.47 rad/s, at 0.02 1.25)
   encoder_rates: false            # the angles alone: their differences are no measurement of
                                   # their own (2048 counts: 0.31 rad/s a count a period), and
-                                  # fusing them as one leaves dtheta1 twice as far off (0.18
-                                  # against 0.08 rad/s at most on the fuzzy swing-up)
+                                  # fusing them as one leaves dtheta1 five times as far off
+                                  # (1.15 against 0.23 rad/s at most on the fuzzy swing-up)
   command_delay: true             # the 2 ms the command waits is a torque step misplaced by
                                   # 2 ms: up to 0.7 rad/s on this light arm at a reversal of a
-                                  # full command (without it the rates are 0.55 rad/s off at
-                                  # most on the fuzzy swing-up, with it 0.09:
+                                  # full command (without it dtheta0 is 0.47 rad/s off at most
+                                  # on the fuzzy swing-up, with it 0.12;
                                   # tests/unit/test_rig_sensors.py)
+  estimate_error_half_widths: [0.002, 0.002, 0.2, 0.5]   # plant.yaml says what it is: `furuta
+                                  # study estimate-error --plant qube_servo2`, the largest
+                                  # errors while a stabiliser is in charge in swing_up and
+                                  # stabilize_tnmpc, [0.00175, 0.00171, 0.153, 0.469], rounded up
 
 disturbance:
   push_duration_s: 0.1

@@ -104,6 +104,25 @@ def test_the_second_rig_balances_and_rides_out_its_push_in_the_graph(tmp_path):
                for section in params.values())
 
 
+def test_the_qube_swings_up_and_balances_on_its_encoders_alone(tmp_path):
+    """The QUBE senses with its encoders only: its fuzzy swing-up from rest catches the bar
+    within 2.5 s (real QUBEs swing up in about 2 s) and the T-NMPC balances it, on an
+    estimate from the encoders alone; its bag holds the encoders' joint states and no IMU or
+    RTK topic at all."""
+    from interfaces.paths import RIG_DIR
+
+    m = run_scenario(tmp_path, "qube_swing_up", plant_file=RIG_DIR / "qube_servo2.yaml",
+                     duration_s=6.0)
+    print(f"\nQUBE graph swing-up on its encoders: {m['swing_up_time_s']} s, "
+          f"{m['swings']} reversals")
+    assert m["swing_up_time_s"] is not None and m["swing_up_time_s"] < 2.5
+    assert m["recovered"] and m["constraint_violations"] == 0 and m["safe_actions"] == 0
+    reader = BagReader(tmp_path / "run_qube_swing_up" / "bag")
+    written = {message.topic for message in reader.read_all()}
+    assert {c.absolute_name(c.JOINT_STATES), c.absolute_name(c.ESTIMATE)} <= written
+    assert not {c.absolute_name(c.IMU), c.absolute_name(c.RTK)} & set(reader.contents.topics)
+
+
 # lockstep models the graph's computational delay (plant.yaml), so a real-time run of the same
 # scenario answers the push as lockstep does: its 6.2 metrics within these (relative)
 LOCKSTEP_VS_REAL_TIME = {"max_abs_e_theta1_rad": 0.05, "max_abs_e_dtheta1_rad_s": 0.10}

@@ -4,7 +4,8 @@ Modes: SWING_UP, STABILIZE, FALLBACK (a second stabiliser in charge) and SAFE (z
 Each control period, given the estimate and the proposals:
 
 * SWING_UP → STABILIZE when |θ1| ≤ catch_angle and |θ̇1| ≤ catch_rate (in the zone, at a
-  speed the stabiliser's certified region covers: by default its |θ̇1| bound);
+  speed the stabiliser's certified region covers: by default its |θ̇1| bound less the
+  estimate's error box on θ̇1, ``resolve_rates``);
 * STABILIZE → SWING_UP when |θ1| > release_angle (> catch_angle: the hysteresis) or
   |θ̇1| > release_rate (the state left the region the stabiliser is certified for), or the
   stabiliser fails: its QP failed, or it saturated for longer than saturation_time_s;
@@ -19,7 +20,7 @@ Every switch carries its reason. The torque is the active controller's proposal 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 from interfaces.settings import setting
@@ -39,17 +40,34 @@ class SupervisorSettings:
                                      "|theta1| <= this (the paper's zone, pi/6)", lo=0.0, hi=1.5)
     catch_rate_rad_s: float = setting(math.nan, "... and |dtheta1| <= this (default: the "
                                       "certified region's |dtheta1| bound, from the T-NMPC's "
-                                      "file)", lo=0.0, hi=50.0)
+                                      "file, less the rig's estimate error box on dtheta1)",
+                                      lo=0.0, hi=50.0)
     release_angle_rad: float = setting(0.7, "hand back to the swing-up beyond |theta1| > this "
                                        "(the hysteresis; at least catch_angle_rad)",
                                        lo=0.0, hi=3.2)
     release_rate_rad_s: float = setting(math.nan, "... or beyond |dtheta1| > this (default: "
                                         "the certified region's |dtheta1| bound, from the "
-                                        "T-NMPC's file)", lo=0.0, hi=50.0)
+                                        "T-NMPC's file, less the rig's estimate error box on "
+                                        "dtheta1)", lo=0.0, hi=50.0)
     saturation_limit_nm: float = setting(9.9, "a stabiliser proposing |u| >= this is "
                                          "saturated", lo=0.0, hi=10.0)
     saturation_time_s: float = setting(0.3, "hand back after saturation for this long",
                                        lo=0.0, hi=60.0)
+
+
+def resolve_rates(settings: SupervisorSettings, region_rate_rad_s: float,
+                  estimate_rate_half_width: float) -> SupervisorSettings:
+    """The settings with their unset (NaN) catch and release rates at the certified region's
+    |θ̇1| bound less the estimate's error on θ̇1 (the rig file's box, its fourth half width).
+    The supervisor judges the estimate: an estimate within the box of the region's edge may
+    be a state beyond it, and the stabiliser is to be in charge inside the region only (on an
+    encoders-only rig a push reaches the estimated rate a period or two late)."""
+    edge = region_rate_rad_s - estimate_rate_half_width
+    return replace(settings,
+                   catch_rate_rad_s=edge if math.isnan(settings.catch_rate_rad_s)
+                   else settings.catch_rate_rad_s,
+                   release_rate_rad_s=edge if math.isnan(settings.release_rate_rad_s)
+                   else settings.release_rate_rad_s)
 
 
 @dataclass

@@ -20,7 +20,14 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from control_nodes.supervisor import Decision, Mode, Proposal, Supervisor, SupervisorSettings
+from control_nodes.supervisor import (
+    Decision,
+    Mode,
+    Proposal,
+    Supervisor,
+    SupervisorSettings,
+    resolve_rates,
+)
 from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
 from interfaces.config import ConfigError
 from interfaces.paths import TNMPC_FILE
@@ -85,9 +92,11 @@ class SupervisorNode(Node):
         node = declare_settings(self, SupervisorNodeParameters)
         plant = load_plant_params(node.plant_file)
         region = CertifiedRegion.of(load_tnmpc_config(plant, node.tnmpc_file))
+        rates = resolve_rates(SupervisorSettings(), region.release_rate(math.nan),
+                              plant.estimate_error_half_widths[3])
         settings = declare_settings(self, SupervisorSettings, {
-            "release_rate_rad_s": region.release_rate(math.nan),
-            "catch_rate_rad_s": region.catch_rate(math.nan)})
+            "release_rate_rad_s": rates.release_rate_rad_s,
+            "catch_rate_rad_s": rates.catch_rate_rad_s})
         if node.fallback == node.stabilizer:
             raise ConfigError("node 'supervisor': parameter 'fallback' must differ from "
                               "'stabilizer'")

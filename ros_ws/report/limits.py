@@ -12,7 +12,7 @@ from pathlib import Path
 import yaml
 
 from control_nodes.ros.controller_node import SwingUpParameters
-from control_nodes.supervisor import SupervisorSettings
+from control_nodes.supervisor import SupervisorSettings, resolve_rates
 from control_nodes.tnmpc import DEFAULT_TNMPC_FILE, CertifiedRegion, load_tnmpc_config
 from interfaces.plant_params import DEFAULT_PLANT_FILE, PlantParams, load_plant_params
 
@@ -42,8 +42,11 @@ def run_limits(run_dir: Path, plant_file: str | Path = DEFAULT_PLANT_FILE) -> Ru
     tnmpc = load_tnmpc_config(plant, _node(params, "tnmpc").get("tnmpc_file",
                                                                 DEFAULT_TNMPC_FILE))
     fields = {f.name for f in dataclasses.fields(SupervisorSettings)}
-    supervisor = CertifiedRegion.of(tnmpc).resolve(SupervisorSettings(**{
-        k: v for k, v in _node(params, "supervisor").items() if k in fields}))
+    designed = load_plant_params(_node(params, "supervisor").get("plant_file", plant.source))
+    supervisor = resolve_rates(SupervisorSettings(**{
+        k: v for k, v in _node(params, "supervisor").items() if k in fields}),
+        CertifiedRegion.of(tnmpc).release_rate(math.nan),
+        designed.estimate_error_half_widths[3])
     controller = _node(params, "swing_up").get("controller", SwingUpParameters.controller)
     return RunLimits(plant, plant.torque_limit_nm, float(tnmpc.state_limits[2]),
                      supervisor.catch_angle_rad, float(tnmpc.state_limits[1]),

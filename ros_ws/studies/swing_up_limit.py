@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from control_nodes.min_time import CatchSet, swing_up_bounds, swing_up_limits
-from control_nodes.supervisor import SupervisorSettings
+from control_nodes.supervisor import SupervisorSettings, resolve_rates
 from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
 from interfaces.config import ConfigError
 from interfaces.plant_params import PlantParams, load_plant_params
@@ -54,7 +54,8 @@ def changed_rig(plant_file, pendulum_damping_nms: float | None = None,
 def swing_up_limit(p: PlantParams) -> tuple[list[str], bool]:
     """(report lines, whether a swing-up into the catch set was found at both torques)."""
     region = CertifiedRegion.of(load_tnmpc_config(p))
-    settings = region.resolve(SupervisorSettings())
+    settings = resolve_rates(SupervisorSettings(), region.release_rate(math.nan),
+                             p.estimate_error_half_widths[3])
     catch = CatchSet(settings.catch_angle_rad, settings.catch_rate_rad_s)
     swing_nm, rate = swing_up_limits(p)
     lines = [f"rig {p.name}: command limit {p.torque_limit_nm:.4g} N*m, pendulum damping "

@@ -52,10 +52,12 @@ def test_declared_parameters_are_the_settings_fields(built_node, name):
     declared = set(node._parameters) - BUILTIN
     assert declared == set(fields)
     plant = load_plant_params()
-    rate_bound = load_tnmpc_config(plant).pendulum_rate_bound_rad_s
+    # the supervisor's rates: the certified region's bound less the rig's estimate error box
+    edge = (load_tnmpc_config(plant).pendulum_rate_bound_rad_s
+            - plant.estimate_error_half_widths[3])
     from_file = {"lockstep_timeout_s": plant.lockstep_timeout_s,
                  "lockstep_command_delay_s": plant.lockstep_command_delay_s,
-                 "release_rate_rad_s": rate_bound, "catch_rate_rad_s": rate_bound}
+                 "release_rate_rad_s": edge, "catch_rate_rad_s": edge}
     given = {"output"} if name == "recorder" else set()
     for key, f in fields.items():
         descriptor = node.describe_parameter(key)

@@ -26,6 +26,21 @@ def zone(**kwargs) -> SupervisorSettings:
     return SupervisorSettings(**{"catch_rate_rad_s": 3.0, **kwargs})
 
 
+def test_unset_rates_keep_the_estimates_error_box_inside_the_certified_region():
+    """The supervisor judges the estimate: by default it catches and releases at the region's
+    |θ̇1| bound less the rig's estimate error on θ̇1 (a true rate within the box of an
+    estimate inside stays inside); a rate that is set is kept."""
+    from control_nodes.supervisor import resolve_rates
+    from interfaces.paths import RIG_DIR
+    from interfaces.plant_params import load_plant_params
+
+    box = load_plant_params(RIG_DIR / "qube_servo2.yaml").estimate_error_half_widths[3]
+    got = resolve_rates(SupervisorSettings(), 12.0, box)
+    assert got.catch_rate_rad_s == got.release_rate_rad_s == pytest.approx(12.0 - box)
+    kept = resolve_rates(SupervisorSettings(release_rate_rad_s=9.0), 12.0, box)
+    assert kept.release_rate_rad_s == 9.0 and kept.catch_rate_rad_s == pytest.approx(12.0 - box)
+
+
 def test_an_unresolved_catch_rate_is_refused():
     with pytest.raises(ValueError, match="catch_rate_rad_s is not set"):
         Supervisor(SupervisorSettings(), 0.01)

@@ -126,4 +126,6 @@ disturbance:
   push_force_n: 0.04              # the 6.2 push, by the paper rig's rule: half the smaller of
                                   # the two stabilisers' push margins (`furuta margins --plant
                                   # qube_servo2`: T-NMPC 0.08 N, LMPC 0.1 N), rounded down to
-                                  # its force step (m1 g / 10 to one digit: 0.02 N)
+                                  # its force step (m1 g / 10 to one digit: 0.02 N); margins
+                                  # measured with the rig's previous figures (D_r 1.5e-3, D_p
+                                  # 5e-4 N*m*s/rad, the arm without hub and rotor)

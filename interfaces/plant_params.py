@@ -9,6 +9,12 @@ actuator is one of two kinds:
   neglected), |V| ≤ ``voltage_limit_v``. The command is the torque demand at standstill,
   k_t V / R_m (the driver applies V = R_m τ / k_t), so its limit is the stall torque
   k_t V_max / R_m and the back-EMF is arm damping k_t k_m / R_m in every model.
+
+A rig senses with its encoders and with what else its file's ``sensors`` section lists (an
+IMU, an RTK antenna; the QUBE has its encoders only): a sensor it has not is ``None`` here
+and has no topic on its graph. Its ``swing_up`` section holds the swing-up laws' magnitudes
+that are the rig's (control_nodes.swing_up), its ``estimator`` section the EKF's figures and
+the estimate's measured error box (`furuta study estimate-error`).
 """
 from __future__ import annotations
 

@@ -57,7 +57,8 @@ WINDOW_S = 0.5               # one shooting window: about a swing of the QUBE's 
 HOLD_OUT = 0.25              # the last quarter of the bag is held out
 MIN_FIT_S = 3.0              # at least this much to fit on (six windows)
 SWING_RAD = 0.2              # a free swing: the bar's angle spans this in its lower half
-COMMAND_STD_OF_LIMIT = 0.05  # a varying command: its std at least this share of the limit
+COMMAND_STD_OF_LIMIT = 0.05  # a varying command: its std at least this share of the swing-up
+                             # limit (what the identification run's chirp is a fraction of)
 SCALE_BOUNDS = (0.05, 20.0)  # the fit stays within these multiples of the START file's values
 Z95 = 1.959963984540054
 
@@ -147,7 +148,7 @@ def read_recording(bag: str | Path, plant: PlantParams) -> Recording:
 def check_excitation(rec: Recording, plant: PlantParams, bag: str | Path) -> None:
     """BagError (one line, saying what is missing) unless the part to fit is long enough, has
     a free swing (the bar's angle spanning SWING_RAD in its lower half) and a varying
-    command (std at least COMMAND_STD_OF_LIMIT of the limit)."""
+    command (std at least COMMAND_STD_OF_LIMIT of the swing-up limit u_s)."""
     span = rec.t[-1] - rec.t[0] if len(rec.t) else 0.0
     if span < MIN_FIT_S:
         raise BagError(f"{bag}: {span:.1f} s of encoder samples: too short, identify needs "
@@ -159,14 +160,14 @@ def check_excitation(rec: Recording, plant: PlantParams, bag: str | Path) -> Non
     swing = float(np.ptp(theta1[lower])) if lower.any() else 0.0
     u = rec.u[np.isfinite(rec.u)]
     spread = float(np.std(u)) if len(u) else 0.0
-    need = COMMAND_STD_OF_LIMIT * plant.torque_limit_nm
+    need = COMMAND_STD_OF_LIMIT * plant.swing_up_torque_nm
     missing = []
     if swing < SWING_RAD:
         missing.append(f"no free swing (the bar's angle spans {swing:.2f} rad in its lower "
                        f"half, {SWING_RAD:g} needed)")
     if spread < need:
         missing.append(f"no varying command (std {spread:.3g} N*m, {need:.3g} needed: "
-                       f"{COMMAND_STD_OF_LIMIT:.0%} of the limit)")
+                       f"{COMMAND_STD_OF_LIMIT:.0%} of the swing-up limit)")
     if missing:
         raise BagError(f"{bag}: no excitation to fit: {' and '.join(missing)}; record one with "
                        "`furuta run identify --plant RIG`")

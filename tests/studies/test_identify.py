@@ -85,5 +85,5 @@ def test_a_bag_without_excitation_is_refused_saying_what_is_missing(tmp_path, wh
     bag = write_bag(tmp_path / "bag", theta1)
     line = refused(identify(tmp_path, bag, capsys))
     assert "no excitation to fit" in line and "furuta run identify" in line
-    assert "no varying command" in line                  # 1 % of the limit: 5 % needed
+    assert "no varying command" in line          # 1 % of the swing-up limit: 5 % needed
     assert ("no free swing" in line) == (which == "balanced")

@@ -1,13 +1,16 @@
 """Swing-up controllers: the paper's Takagi–Sugeno fuzzy law and an energy-based reference.
 
-Both map the state z = [θ0, θ1, θ̇0, θ̇1] to an arm torque τ0 (N·m) within their own limit;
-their tables and gains come from ros_ws/config/swing_up.yaml, written as fractions of the rig's
-limits (u_max, the rate limits) and of its gravity torque m1 g r1 (energies, J).
+Both map the state z = [θ0, θ1, θ̇0, θ̇1] to an arm torque τ0 (N·m) within the rig's swing-up
+limit u_s (its file's swing_up.torque_fraction × u_max). Their tables and gains come from
+ros_ws/config/swing_up.yaml and from the rig file's swing_up section (what is the rig's: u_s,
+the fuzzy law's rate domain and energy guard, the energy law's gain), written as fractions of
+the rig's limits (u_s, u_max, the rate limits) and of its gravity torque m1 g r1 (energies, J).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -113,30 +116,99 @@ class GuardedSwingUp:
         return self.fuzzy.torque(z)
 
 
+@dataclass(frozen=True)
+class IdentificationExcitation:
+    """The identification run's law (the scenario ``identify``; ``furuta identify`` fits the
+    rig's parameters to what it records): three phases on the run's clock t (the estimate's
+    stamp, 0 at the start).
+
+    * t < T_free: τ0 = 0. The bar swings freely from the scenario's offset and the arm moves
+      by its reaction alone: the bar's damping, its frequency √(m1 g r1 / J̄1), the coupling.
+    * T_free ≤ t < T_free + T_chirp: a chirp on the arm, t' = t − T_free,
+      τ0 = A w(t') sin 2π(f0 t' + ½ k t'²), k = (f1 − f0) / T_chirp, w a linear ramp over the
+      first and last ramp_s (no step to start the arm spinning). f0 and f1 are fractions of
+      the bar's natural frequency f_n, so the sweep crosses its resonance on every rig: the
+      actuator's gain and the arm's damping, and the bar driven through the coupling. A is a
+      fraction of the swing-up limit small enough that the bar stays in its lower half.
+    * later: the graph's swing-up (the guarded fuzzy law), which the supervisor's catch ends,
+      and the stabiliser balances the bar to the end of the run.
+    """
+
+    free_s: float
+    chirp_s: float
+    ramp_s: float
+    amplitude_nm: float
+    f0_hz: float
+    f1_hz: float
+    then: GuardedSwingUp
+
+    def torque_at(self, t: float, z: np.ndarray) -> float:
+        if t < self.free_s:
+            return 0.0
+        tc = t - self.free_s
+        if tc < self.chirp_s:
+            ramp = min(1.0, tc / self.ramp_s, (self.chirp_s - tc) / self.ramp_s)
+            rate = (self.f1_hz - self.f0_hz) / self.chirp_s
+            return self.amplitude_nm * ramp * math.sin(
+                TWO_PI * (self.f0_hz * tc + 0.5 * rate * tc * tc))
+        return self.then.torque(z)
+
+
+def natural_frequency_hz(plant: PlantParams) -> float:
+    """f_n = √(m1 g r1 / J̄1) / 2π: the bar's small swings about hanging, the arm held."""
+    return math.sqrt(plant.pendulum_gravity_nm / plant.pendulum_inertia_bar) / TWO_PI
+
+
+def load_identification_excitation(plant: PlantParams,
+                                   path: str | Path = DEFAULT_SWING_UP_FILE
+                                   ) -> IdentificationExcitation:
+    """The ``identify`` section of swing_up.yaml on this rig (ConfigError names file and key)."""
+    guarded = load_swing_up_laws(plant, path)[2]
+    root = Section(load_yaml(path), str(path))
+    for other in ("fuzzy", "energy", "nmpc"):      # read by the laws' own loaders
+        root.raw(other, dict)
+    sec = root.section("identify")
+    chirp = sec.positive("chirp_s", 600.0)
+    ramp = sec.number("chirp_ramp_s", 0.0, chirp / 2, lo_open=True)
+    lo, hi = sec.numbers("chirp_frequencies_of_natural", 2, 0.01, 100.0)
+    if not lo < hi:
+        raise sec.error("chirp_frequencies_of_natural", f"= {[lo, hi]} must be increasing")
+    f_n = natural_frequency_hz(plant)
+    excitation = IdentificationExcitation(
+        free_s=sec.number("free_swing_s", 0.0, 600.0), chirp_s=chirp, ramp_s=ramp,
+        amplitude_nm=of_limit(sec.number("chirp_torque_fraction", 0.0, 1.0, lo_open=True),
+                              plant.swing_up_torque_nm),
+        f0_hz=lo * f_n, f1_hz=hi * f_n, then=guarded)
+    root.finish()
+    return excitation
+
+
 def _fuzzy_table(sec: Section, plant: PlantParams) -> FuzzyTable:
-    """The fuzzy section on this rig: torques are fractions of u_max, the rate domain of the
-    pendulum's rate limit, the arm-rate gain of u_max per the arm's rate limit."""
-    u_max = plant.torque_limit_nm
-    limit = of_limit(sec.number("torque_limit_fraction", 0.0, 1.0, lo_open=True), u_max)
-    arm_gain = of_limit(sec.number("arm_rate_gain_fraction", 0.0, 10.0), u_max) \
-        / plant.arm_rate_limit_rad_s
+    """The fuzzy section on this rig: the output sets are steps of the swing-up limit u_s
+    (level n: n / output_levels × u_s, exact: 2/3 of 3 N·m is 2 N·m), the rate domain is the
+    rig file's fraction of the pendulum's rate limit, the arm-rate gain of u_max per the arm's
+    rate limit."""
+    limit = plant.swing_up_torque_nm
+    arm_gain = of_limit(sec.number("arm_rate_gain_fraction", 0.0, 10.0),
+                        plant.torque_limit_nm) / plant.arm_rate_limit_rad_s
     a_lo, a_hi = sec.numbers("angle_error_domain_rad", 2, 0.0, TWO_PI)
     r_lo, r_hi = (of_limit(v, plant.pendulum_rate_limit_rad_s)
-                  for v in sec.numbers("rate_error_domain_fraction", 2, -10.0, 10.0))
+                  for v in plant.swing_up.rate_error_domain_fraction)
     angle_sets = tuple(sec.raw("angle_error_sets", list))
     rate_sets = tuple(sec.raw("rate_error_sets", list))
-    outputs = sec.raw("output_sets_fraction", dict)
+    levels = sec.integer("output_levels", 1, 1000)
+    outputs = sec.raw("output_sets", dict)
     rules = sec.raw("rules", dict)
     table_2 = sec.raw("table_2", list)
-    if not (a_lo < a_hi and r_lo < r_hi and len(angle_sets) >= 2 and len(rate_sets) >= 2):
-        raise sec.error("angle_error_domain_rad", "and the rate domain must be increasing, "
-                        "with at least two sets each")
+    if not (a_lo < a_hi and len(angle_sets) >= 2 and len(rate_sets) >= 2):
+        raise sec.error("angle_error_domain_rad", "must be increasing, with at least two sets "
+                        "of each input")
     for name, value in outputs.items():
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or abs(of_limit(value, u_max)) > limit:
-            raise sec.error("output_sets_fraction", f"'{name}' = {value!r} must be a number "
-                            f"within +-torque_limit_fraction")
-    outputs = {name: of_limit(value, u_max) for name, value in outputs.items()}
+        if not isinstance(value, int) or isinstance(value, bool) or abs(value) > levels:
+            raise sec.error("output_sets", f"'{name}' = {value!r} must be a whole number of "
+                            f"levels within +-output_levels ({levels})")
+    outputs = {name: float(Fraction(value, levels) * Fraction(limit))
+               for name, value in outputs.items()}
     if set(rules) != set(rate_sets):
         raise sec.error("rules", f"needs one row per rate set {list(rate_sets)}, got {list(rules)}")
     consequents = np.zeros((len(rate_sets), len(angle_sets)))
@@ -167,21 +239,20 @@ def load_swing_up_laws(plant: PlantParams, path: str | Path = DEFAULT_SWING_UP_F
                        ) -> tuple[FuzzySwingUp, EnergySwingUp, GuardedSwingUp]:
     """The fuzzy law, the energy law and the guarded fuzzy law the graph uses."""
     root = Section(load_yaml(path), str(path))
-    u_max, mgr = plant.torque_limit_nm, plant.pendulum_gravity_nm
-    fuzzy_section = root.section("fuzzy")
-    guard = fuzzy_section.number("energy_guard_of_mgr", 0.0, 10.0) * mgr
-    fuzzy = FuzzySwingUp(_fuzzy_table(fuzzy_section, plant))
+    u_max, mgr, rig = plant.torque_limit_nm, plant.pendulum_gravity_nm, plant.swing_up
+    fuzzy = FuzzySwingUp(_fuzzy_table(root.section("fuzzy"), plant))
     e = root.section("energy")
     energy = EnergySwingUp(
         plant=plant,
-        gain_nm_per_j=e.number("gain_of_limit_per_mgr", 0.0, 1e4) * u_max / mgr,
+        gain_nm_per_j=rig.energy_gain_of_limit_per_mgr * u_max / mgr,
         energy_ref_j=e.number("energy_ref_of_mgr", -10.0, 10.0) * mgr,
         arm_rate_gain_nms=of_limit(e.number("arm_rate_gain_fraction", 0.0, 100.0), u_max)
         / plant.arm_rate_limit_rad_s,
         kick_nm=of_limit(e.number("kick_fraction", -1.0, 1.0), u_max),
-        torque_limit_nm=of_limit(e.number("torque_limit_fraction", 0.0, 1.0, lo_open=True),
-                                 u_max),
+        torque_limit_nm=plant.swing_up_torque_nm,
     )
+    guard = rig.energy_guard_of_mgr * mgr
     root.raw("nmpc", dict)           # read by control_nodes.nmpc_swing_up
+    root.raw("identify", dict)       # read by load_identification_excitation
     root.finish()
     return fuzzy, energy, GuardedSwingUp(fuzzy, energy, guard)

@@ -9,6 +9,12 @@ actuator is one of two kinds:
   neglected), |V| ≤ ``voltage_limit_v``. The command is the torque demand at standstill,
   k_t V / R_m (the driver applies V = R_m τ / k_t), so its limit is the stall torque
   k_t V_max / R_m and the back-EMF is arm damping k_t k_m / R_m in every model.
+
+A rig senses with its encoders and with what else its file's ``sensors`` section lists (an
+IMU, an RTK antenna; the QUBE has its encoders only): a sensor it has not is ``None`` here
+and has no topic on its graph. Its ``swing_up`` section holds the swing-up laws' magnitudes
+that are the rig's (control_nodes.swing_up), its ``estimator`` section the EKF's figures and
+the estimate's measured error box (`furuta study estimate-error`).
 """
 from __future__ import annotations
 
@@ -18,6 +24,7 @@ from pathlib import Path
 from interfaces.config import Section, load_yaml
 from interfaces.paths import PLANT_FILE, rig_file
 from interfaces.settings import setting
+from interfaces.units import of_limit
 
 DEFAULT_PLANT_FILE = PLANT_FILE
 
@@ -93,6 +100,44 @@ class RtkParams:
     vertical_std_m: float
 
 
+SENSORS = ("encoder", "imu", "rtk")    # what a rig may sense with; every rig has the encoders
+
+
+@dataclass(frozen=True)
+class EstimatorRigParams:
+    """The EKF's figures that are the rig's (control_nodes.estimator): its process noise per
+    period on [θ0, θ1, θ̇0, θ̇1], whether the encoders' differenced rates are fused beside their
+    angles (without them the rates come from the model alone), and whether the prediction
+    takes the torque as it acts, the previous one for ``lockstep_command_delay_s`` after each
+    period's start (on a light arm a torque step misplaced by that much moves θ̇0 by tenths
+    of a rad/s)."""
+
+    process_std: tuple[float, float, float, float]
+    encoder_rates: bool
+    command_delay: bool
+
+
+@dataclass(frozen=True)
+class SwingUpRigParams:
+    """The swing-up laws' magnitudes that are the rig's, not only its limits' (the laws' shapes
+    are in swing_up.yaml; control_nodes.swing_up). A swing-up depends on the rig's dynamics: a
+    light arm strongly coupled to its bar (the QUBE: m1 l0 r1 / J̄1 = 0.99, the paper's rig
+    0.46) swings the bar's energy, measured alone, far more at the bottom, and is lifted by
+    other magnitudes than a heavy one.
+
+    * ``torque_fraction``: every swing-up torque is within u_s = this × the command limit;
+    * ``rate_error_domain_fraction``: the fuzzy law's e_θ̇1 domain, × the pendulum's rate limit;
+    * ``energy_guard_of_mgr``: above this energy (× m1 g r1) the fuzzy law brakes by the energy
+      law;
+    * ``energy_gain_of_limit_per_mgr``: the energy law's k = this × u_max / (m1 g r1), N·m/J.
+    """
+
+    torque_fraction: float
+    rate_error_domain_fraction: tuple[float, float]
+    energy_guard_of_mgr: float
+    energy_gain_of_limit_per_mgr: float
+
+
 @dataclass(frozen=True)
 class PlantParams:
     """Everything the plant is; derived inertias follow paper-notes.md.
@@ -118,13 +163,24 @@ class PlantParams:
     lockstep_timeout_s: float
     lockstep_command_delay_s: float
     encoder: EncoderParams
-    imu: ImuParams
-    rtk: RtkParams
+    imu: ImuParams | None                 # None: the rig has no IMU
+    rtk: RtkParams | None                 # None: no RTK antenna
     push_duration_s: float
     push_force_n: float
+    swing_up: SwingUpRigParams
+    estimator: EstimatorRigParams
+    # the estimate's error box, half widths on [θ0, θ1, θ̇0, θ̇1] (rad, rad/s), measured on the
+    # rig (`furuta study estimate-error`): what the T-NMPC's tube takes the estimate to be within
+    estimate_error_half_widths: tuple[float, float, float, float]
     source: str = "<memory>"
     name: str = "paper"
     motor: MotorParams | None = None      # None: a torque actuator
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The rig's sensors (of SENSORS, in that order): its file's sensors section."""
+        return tuple(s for s, present in zip(SENSORS, (True, self.imu is not None,
+                                                      self.rtk is not None)) if present)
 
     @property
     def actuator_kind(self) -> str:
@@ -144,6 +200,11 @@ class PlantParams:
         """The torque on the arm for a (clamped) command at arm rate θ̇0: the command for a
         torque actuator; k_t (V − k_m θ̇0) / R_m with V = R_m τ / k_t for a DC motor."""
         return command_nm - self.back_emf_damping_nms * arm_rate_rad_s
+
+    @property
+    def swing_up_torque_nm(self) -> float:
+        """u_s = swing_up.torque_fraction × the command limit: every swing-up law's bound."""
+        return of_limit(self.swing_up.torque_fraction, self.torque_limit_nm)
 
     @property
     def pendulum_gravity_nm(self) -> float:
@@ -226,6 +287,49 @@ def _body(sec: Section) -> BodyParams:
     )
 
 
+def _swing_up(sec: Section) -> SwingUpRigParams:
+    fuzzy, energy = sec.section("fuzzy"), sec.section("energy")
+    lo, hi = fuzzy.numbers("rate_error_domain_fraction", 2, -10.0, 10.0)
+    if not lo < hi:
+        raise fuzzy.error("rate_error_domain_fraction", f"= {[lo, hi]} must be increasing")
+    return SwingUpRigParams(
+        torque_fraction=sec.number("torque_fraction", 0.0, 1.0, lo_open=True),
+        rate_error_domain_fraction=(lo, hi),
+        energy_guard_of_mgr=fuzzy.number("energy_guard_of_mgr", 0.0, 10.0),
+        energy_gain_of_limit_per_mgr=energy.number("gain_of_limit_per_mgr", 0.0, 1e4),
+    )
+
+
+def _estimator(sec: Section) -> EstimatorRigParams:
+    return EstimatorRigParams(
+        process_std=tuple(sec.numbers("process_std", 4, 0.0, 10.0)),
+        encoder_rates=sec.boolean("encoder_rates"),
+        command_delay=sec.boolean("command_delay"),
+    )
+
+
+def _imu(sec: Section, physics: float) -> ImuParams:
+    return ImuParams(
+        rate_hz=sec.number("rate_hz", 1.0, physics),
+        distance_from_joint_m=sec.number("distance_from_joint_m", 0.0, 10.0),
+        orientation_noise_std_rad=sec.number("orientation_noise_std_rad", 0.0, 1.0),
+        gyro_noise_std_rad_s=sec.number("gyro_noise_std_rad_s", 0.0, 10.0),
+        gyro_bias_initial_std_rad_s=sec.number("gyro_bias_initial_std_rad_s", 0.0, 10.0),
+        gyro_bias_walk_rad_s_sqrt_s=sec.number("gyro_bias_walk_rad_s_sqrt_s", 0.0, 10.0),
+        accel_noise_std_m_s2=sec.number("accel_noise_std_m_s2", 0.0, 100.0),
+        accel_bias_initial_std_m_s2=sec.number("accel_bias_initial_std_m_s2", 0.0, 100.0),
+        accel_bias_walk_m_s2_sqrt_s=sec.number("accel_bias_walk_m_s2_sqrt_s", 0.0, 100.0),
+    )
+
+
+def _rtk(sec: Section, physics: float) -> RtkParams:
+    return RtkParams(
+        rate_hz=sec.number("rate_hz", 0.1, physics),
+        horizontal_std_m=sec.number("horizontal_std_m", 0.0, 10.0),
+        vertical_std_m=sec.number("vertical_std_m", 0.0, 10.0),
+    )
+
+
 def _integer_divisor(source: str, name: str, rate: float, physics: float) -> None:
     from interfaces.config import ConfigError
 
@@ -246,7 +350,7 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
     arm, pend = root.section("arm"), root.section("pendulum")
     act, sim, sens, dist = (root.section(k) for k in
                             ("actuator", "simulation", "sensors", "disturbance"))
-    enc, imu, rtk = sens.section("encoder"), sens.section("imu"), sens.section("rtk")
+    enc, estimator = sens.section("encoder"), root.section("estimator")
     physics = sim.number("physics_rate_hz", 100.0, 20000.0)
     motor, torque_limit = _actuator(act)
     params = PlantParams(
@@ -267,32 +371,23 @@ def load_plant_params(path: str | Path = DEFAULT_PLANT_FILE) -> PlantParams:
             counts_per_rev=enc.integer("counts_per_rev", 4, 1 << 30),
             effort_noise_std_nm=enc.number("effort_noise_std_nm", 0.0, 10.0),
         ),
-        imu=ImuParams(
-            rate_hz=imu.number("rate_hz", 1.0, physics),
-            distance_from_joint_m=imu.number("distance_from_joint_m", 0.0, 10.0),
-            orientation_noise_std_rad=imu.number("orientation_noise_std_rad", 0.0, 1.0),
-            gyro_noise_std_rad_s=imu.number("gyro_noise_std_rad_s", 0.0, 10.0),
-            gyro_bias_initial_std_rad_s=imu.number("gyro_bias_initial_std_rad_s", 0.0, 10.0),
-            gyro_bias_walk_rad_s_sqrt_s=imu.number("gyro_bias_walk_rad_s_sqrt_s", 0.0, 10.0),
-            accel_noise_std_m_s2=imu.number("accel_noise_std_m_s2", 0.0, 100.0),
-            accel_bias_initial_std_m_s2=imu.number("accel_bias_initial_std_m_s2", 0.0, 100.0),
-            accel_bias_walk_m_s2_sqrt_s=imu.number("accel_bias_walk_m_s2_sqrt_s", 0.0, 100.0),
-        ),
-        rtk=RtkParams(
-            rate_hz=rtk.number("rate_hz", 0.1, physics),
-            horizontal_std_m=rtk.number("horizontal_std_m", 0.0, 10.0),
-            vertical_std_m=rtk.number("vertical_std_m", 0.0, 10.0),
-        ),
+        imu=_imu(sens.section("imu"), physics) if sens.has("imu") else None,
+        rtk=_rtk(sens.section("rtk"), physics) if sens.has("rtk") else None,
         push_duration_s=dist.positive("push_duration_s", 60.0),
         push_force_n=dist.number("push_force_n", 0.0, 1000.0),
+        swing_up=_swing_up(root.section("swing_up")),
+        estimator=_estimator(estimator),
+        estimate_error_half_widths=tuple(
+            estimator.numbers("estimate_error_half_widths", 4, 0.0, 10.0)),
         source=source,
         name=root.raw("name", str),
         motor=motor,
     )
     root.finish()
-    for name, rate in (("simulation.control_rate_hz", params.control_rate_hz),
-                       ("sensors.encoder.rate_hz", params.encoder.rate_hz),
-                       ("sensors.imu.rate_hz", params.imu.rate_hz),
-                       ("sensors.rtk.rate_hz", params.rtk.rate_hz)):
+    rates = [("simulation.control_rate_hz", params.control_rate_hz),
+             ("sensors.encoder.rate_hz", params.encoder.rate_hz)]
+    rates += [(f"sensors.{name}.rate_hz", sensor.rate_hz)
+              for name, sensor in (("imu", params.imu), ("rtk", params.rtk)) if sensor]
+    for name, rate in rates:
         _integer_divisor(source, name, rate, physics)
     return params

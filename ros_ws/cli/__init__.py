@@ -15,8 +15,10 @@ VERBS: dict[str, tuple[str, str, str]] = {
                  "paper (the main job)"),
     "bag": ("bag", "register", "record, replay, info, repair, rerun, report, timeline"),
     "study": ("study", "register", "margins, montecarlo, tube-montecarlo, delays, "
-              "swing-up-starts"),
+              "swing-up-starts, estimate-error"),
     "model": ("model", "register", "build, certify, lmpc-design, swing-up-limit"),
+    "identify": ("identify", "register", "fit a rig's parameters to a recorded run and write "
+                 "them as a rig file"),
     "bench": ("bench", "register", "controllers, graph, floor, bag, soak, codec, all: exit 1 on "
               "a missed target"),
     "foxglove": ("foxglove", "register", "serve the graph's topics live to Foxglove"),

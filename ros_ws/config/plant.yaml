@@ -36,6 +36,19 @@ actuator:
   torque_limit_nm: 10.0           # |tau0| <= 10 N*m (Table 1)
   command_timeout_s: 0.05         # the actuator's own watchdog: zero torque without a fresh command
 
+swing_up:                         # the swing-up laws' magnitudes that are this rig's (the laws'
+                                  # shapes are in swing_up.yaml; interfaces/plant_params.py)
+  torque_fraction: 0.3            # every swing-up torque within this x the command limit: 3 N*m,
+                                  # the paper's choice for its rig (the fuzzy law, the energy
+                                  # law, the NMPC swing-up and the minimum-time bounds)
+  fuzzy:
+    rate_error_domain_fraction: [-1.0, 1.0]   # e_dtheta1's domain, x pendulum.rate_limit_rad_s:
+                                              # [-15, 15] rad/s (Table 2's)
+    energy_guard_of_mgr: 0.211    # above this energy, x m1 g r1 (0.03 J), the fuzzy law brakes
+                                  # by the energy law (a bar spinning over the top)
+  energy:
+    gain_of_limit_per_mgr: 0.5686 # k = this x u_max / (m1 g r1): 40 N*m/J
+
 simulation:
   physics_rate_hz: 1000           # PyBullet step
   control_rate_hz: 100            # one lockstep period; sensors and commands are synchronised to it
@@ -45,7 +58,9 @@ simulation:
                                   # it is the real one). The applied delay's p50 in real time
                                   # (SCHED_FIFO, `furuta bench graph`), on the 1 ms physics grid
 
-sensors:
+sensors:                          # the rig's sensors: a section each; a sensor not here is not on
+                                  # the rig (no topic, no bag topic, nothing fused). The encoders
+                                  # are on every rig
   encoder:                        # both joints, incremental quadrature encoders
     rate_hz: 100
     counts_per_rev: 8192          # 2048 lines x 4 edges
@@ -64,6 +79,22 @@ sensors:
     rate_hz: 10
     horizontal_std_m: 0.01
     vertical_std_m: 0.015
+
+estimator:                        # the EKF on this rig's sensors (control_nodes.estimator)
+  process_std: [1.0e-4, 1.0e-4, 0.05, 0.1]  # per period on [theta0, theta1, dtheta0, dtheta1]
+                                            # (rad, rad/s)
+  encoder_rates: true             # fuse the encoders' differenced rates beside their angles
+                                  # (false: the angles alone, the rates from the model)
+  command_delay: false            # predict with the torque as it acts: the previous command for
+                                  # lockstep_command_delay_s after each period's start, then the
+                                  # new one (false: the new one over the whole period, as the
+                                  # paper's estimator has run; the gyro keeps its rates)
+  estimate_error_half_widths: [0.002, 0.002, 0.05, 0.05]   # the estimate's error box on
+                                  # [theta0, theta1, dtheta0, dtheta1] (rad, rad/s), the T-NMPC
+                                  # tube's: `furuta study estimate-error --plant paper`, the
+                                  # largest errors while a stabiliser is in charge in swing_up
+                                  # and stabilize_tnmpc, [0.00163, 0.00164, 0.0351, 0.0342],
+                                  # rounded up to 1, 2 or 5 x 10^k
 
 disturbance:
   push_duration_s: 0.1            # default duration of a push on the pendulum tip

@@ -23,7 +23,8 @@ class Probe:
     plant's diagnostics (once a simulated second) and, with ``follow_clock`` (timed faults),
     from /clock."""
 
-    def __init__(self, env: dict, follow_clock: bool) -> None:
+    def __init__(self, env: dict, follow_clock: bool,
+                 sensors: tuple[str, ...] = c.EVERY_SENSOR) -> None:
         import rclpy
         from rclpy.node import Node
 
@@ -33,6 +34,7 @@ class Probe:
             rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
             self.node = Node("launcher", context=self.context)
         self.sim_ns = 0
+        self.sensors = sensors           # the rig's: its graph has their topics only
         self.own_subscriptions = [c.DIAGNOSTICS]
         self.node.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                       self._on_diagnostics, c.DIAGNOSTICS.qos)
@@ -59,7 +61,7 @@ class Probe:
         self.executor.spin_once(timeout_sec=timeout_s)
 
     def _expected(self, nodes: list[str]) -> dict[tuple[str, str], int]:
-        expected = c.expected_connections(nodes)
+        expected = c.expected_connections(nodes, self.sensors)
         for topic in self.own_subscriptions:
             expected[("sub", topic.name)] = expected.get(("sub", topic.name), 0) + 1
         return expected
@@ -75,12 +77,13 @@ class Probe:
         """The nodes of ``nodes`` that the graph does not show yet with every topic the
         contract's node table gives them (a node makes its topics once it is ready)."""
         seen = set(self.node.get_node_names())
+        table = c.node_topics(self.sensors)
         down = []
         for name in nodes:
             if name not in seen:
                 down.append(name)
                 continue
-            entry = c.NODE_TOPICS[name]
+            entry = table[name]
             try:
                 pubs = {n for n, _ in self.node.get_publisher_names_and_types_by_node(name, "/")}
                 subs = {n for n, _ in
@@ -111,7 +114,7 @@ class Probe:
                 continue
             matched = self._matches(name)
             for kind, other in (("pub", "sub"), ("sub", "pub")):
-                for topic in c.node_endpoints(name, nodes)[kind]:
+                for topic in c.node_endpoints(name, nodes, self.sensors)[kind]:
                     want = expected.get((other, topic.name), 0)
                     have = matched.get(kind, {}).get(c.absolute_name(topic), 0)
                     if have < want:

@@ -194,7 +194,8 @@ def test_a_period_waiting_on_a_controller_found_dead_is_decided_at_once(ros_cont
 
     timeout_s = 0.2
     sup = SupervisorNode(context=ros_context, parameter_overrides=[
-        Parameter("fallback", value="lmpc"), Parameter("proposal_timeout_s", value=timeout_s)])
+        Parameter("fallback", value="lmpc"), Parameter("proposal_timeout_s", value=timeout_s),
+        Parameter("wait_while_alive", value=False)])                   # real time
     probe = Node("probe", context=ros_context)
     commands = []
     probe.create_subscription(c.COMMAND.type, c.COMMAND.name,

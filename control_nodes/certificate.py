@@ -34,6 +34,8 @@ def certificate_record(config: TnmpcConfig, ancillary: AncillaryGain, sets: Tube
     return {
         "condition": "(15): P - (A + B K)' P (A + B K) - Q - K' R K is positive semidefinite "
                      "for every applied gain K at every vertex (A, B) of its cell",
+        "scope": "the vertex models, linearised at rest; not a bound for the nonlinear plant "
+                 "at the region's rates",
         "P": ancillary.p.tolist(),
         "A": [a.tolist() for a, _ in ancillary.vertices],
         "B": [b.tolist() for _, b in ancillary.vertices],
@@ -88,6 +90,13 @@ def applied_gain_margins(record: dict) -> list[tuple[float, int, float]]:
 def check(record: dict) -> list[str]:
     """What is wrong with the certificate ([] if it holds)."""
     problems = []
+    p = np.array(record["P"], dtype=float)
+    if not np.allclose(p, p.T, rtol=0.0, atol=1e-9 * np.abs(p).max()):
+        problems.append("P is not symmetric")
+    if np.linalg.eigvalsh(0.5 * (p + p.T)).min() <= 0.0:
+        problems.append(f"P is not positive definite (smallest eigenvalue "
+                        f"{np.linalg.eigvalsh(0.5 * (p + p.T)).min():.3e}): (15) then bounds "
+                        "nothing")
     worst = min(applied_gain_margins(record), key=lambda x: x[2])
     if worst[2] < 0.0:
         problems.append(f"(15) fails for the gain applied at |theta1| = {worst[0]:.4f} rad at "

@@ -294,9 +294,13 @@ class TubeNmpc:
 
     def __init__(self, plant: PlantParams, config: TnmpcConfig,
                  reference: Reference | None = None, *, compiled: bool = True,
-                 tightening: bool = True) -> None:
+                 tightening: bool = True, tube: bool = True) -> None:
         """tightening=False gives the QP the original constraints (for comparison); the tube
-        still decides when to re-centre."""
+        still decides when to re-centre. tube=False is the same nominal controller without
+        its tube: no tightening, no ancillary term, the nominal state set to the estimate
+        every sample (u = ū₀), what the tube is measured against."""
+        tightening = tightening and tube
+        self.with_tube = tube
         self.plant, self.config = plant, config
         self.reference = reference or Upright()
         d = config.nmpc
@@ -408,7 +412,8 @@ class TubeNmpc:
         start = time.perf_counter()
         z_hat = np.asarray(z_hat, dtype=float)
         error = z_hat - self.z_nominal
-        recentred = not self.sets.contains(error, self.ancillary.grid_gains)
+        recentred = not self.with_tube or not self.sets.contains(error,
+                                                                 self.ancillary.grid_gains)
         if recentred:
             self.z_nominal = z_hat.copy()
             error = np.zeros(4)

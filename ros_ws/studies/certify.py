@@ -35,9 +35,12 @@ def certify(out: Path | None, plant_file: Path = PLANT_FILE,
     margins = applied_gain_margins(record)
     worst = min(m[2] for m in margins)
     region = record["region"]
-    say(f"certified region: |theta1| in {region['theta1_abs_rad']} rad, |dtheta0| in "
+    say(f"region in charge: |theta1| in {region['theta1_abs_rad']} rad, |dtheta0| in "
           f"{region['dtheta0_abs_rad_s']} rad/s, |dtheta1| in {region['dtheta1_abs_rad_s']} "
           f"rad/s, mass scale in {region['mass_scale']}")
+    say("scope: (15) is proven for the vertex models, linearised at rest at the |theta1| "
+        "grid and mass scales above; it is not a bound for the nonlinear plant at the "
+        "region's rates (docs/design.md, 'What the certificate proves')")
     say(f"condition (15): {len(margins)} (applied gain, vertex) pairs over "
           f"{len(record['applied_gains'])} sampled gains, smallest margin {worst:.3e}")
     say(f"catch zone |theta1| <= {zone.catch_angle_rad:.4f} rad, |dtheta1| <= "

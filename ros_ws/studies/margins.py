@@ -28,17 +28,26 @@ from ros_ws.studies.push_margins import (
 PUSH_FRACTION = 0.5     # the 6.2 push: this fraction of the smaller margin
 
 
-def stabilisers(plant, reference: Reference) -> dict[str, Stabiliser]:
+def stabilisers(plant, reference: Reference, without_tube: bool = False
+                ) -> dict[str, Stabiliser]:
     """The T-NMPC, the paper's cascade LMPC and an LQR, all at the T-NMPC's sample time and on
-    the same reference."""
+    the same reference; ``without_tube`` adds ``tnmpc_no_tube``, the same nominal controller
+    without tightening and without its ancillary term (the nominal set to the estimate every
+    sample): what the tube is measured against."""
     config = load_tnmpc_config(plant)
     tnmpc = TubeNmpc(plant, config, reference)
     lmpc = LinearMpc(plant, load_lmpc_design(plant))
     d = config.nmpc
     lqr = Lqr(plant, d.sample_time_s, np.diag(d.state_weights), d.input_weight,
               config.torque_limit_nm, reference)
+    extra = {}
+    if without_tube:
+        bare = TubeNmpc(plant, config, reference, tube=False)
+        extra["tnmpc_no_tube"] = Stabiliser("tnmpc_no_tube", bare.reset,
+                                            lambda t, z: bare.step(t, z).u, bare.ts)
     return {
         "tnmpc": Stabiliser("tnmpc", tnmpc.reset, lambda t, z: tnmpc.step(t, z).u, tnmpc.ts),
+        **extra,
         "lmpc": Stabiliser("lmpc", lambda t, z: lmpc.reset(),
                            lambda t, z: lmpc.torque(t, z, reference), lmpc.design.sample_time_s),
         "lqr": Stabiliser("lqr", lqr.reset, lqr.torque, lqr.ts),
@@ -86,7 +95,7 @@ def run_margins(out: Path, max_force_n: float | None = None, step_n: float | Non
           f"{max_force_n:g} N, both directions, four phases; into {out}", file=sys.stderr,
           flush=True)
     result = {}
-    for name, stab in stabilisers(plant, ArmOscillation(plant)).items():
+    for name, stab in stabilisers(plant, ArmOscillation(plant), without_tube=True).items():
         start = time.monotonic()
         result[name] = margin_curve(stab, plant, max_force_n=max_force_n, step_n=step_n,
                                     noise_half=noise, release_rad=release,

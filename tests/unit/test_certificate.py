@@ -67,6 +67,18 @@ def test_the_check_is_not_vacuous(record):
     assert any("(15) fails" in p for p in check(other))
 
 
+def test_a_p_that_is_not_positive_definite_is_refused(record):
+    """(15) with an indefinite or negative definite P bounds nothing (a negative definite P
+    with expanding closed loops can satisfy it): the check refuses P itself."""
+    p = np.array(record["P"])
+    values, vectors = np.linalg.eigh(p)
+    for flipped in (-p, p - 2.0 * values[0] * np.outer(vectors[:, 0], vectors[:, 0])):
+        bad = copy.deepcopy(record)
+        bad["P"] = flipped.tolist()
+        assert any("not positive definite" in x for x in check(bad))
+    assert not any("positive definite" in x for x in check(record))
+
+
 def test_a_wider_catch_zone_than_the_certificate_covers_is_refused(record, ros_context,
                                                                    tmp_path):
     region = record["region"]

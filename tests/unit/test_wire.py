@@ -49,7 +49,7 @@ def test_joint_state_bytes_are_rclpys(msg):
 def _zero_padded(theirs: bytes, ours: bytes) -> bytes:
     """rclpy leaves alignment padding uninitialised; compare with ours where theirs differ
     only in bytes that ours has as zero padding."""
-    assert len(theirs) == len(ours)
+    assert len(theirs) == len(ours), (theirs.hex(), ours.hex())
     return bytes(o if t != o and o == 0 else t for t, o in zip(theirs, ours))
 
 

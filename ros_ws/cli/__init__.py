@@ -14,7 +14,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "campaign": ("run", "register_campaign", "every paper scenario, and report.md beside the "
                  "paper (the main job)"),
     "bag": ("bag", "register", "record, replay, info, repair, rerun, report, timeline"),
-    "study": ("study", "register", "margins, montecarlo, tube-montecarlo, delays, "
+    "study": ("study", "register", "margins, pareto, montecarlo, tube-montecarlo, delays, "
               "swing-up-starts, estimate-error"),
     "model": ("model", "register", "build, certify, lmpc-design, swing-up-limit"),
     "identify": ("identify", "register", "fit a rig's parameters to a recorded run and write "

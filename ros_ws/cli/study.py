@@ -35,6 +35,22 @@ def margins(args: argparse.Namespace) -> int:
     return 0
 
 
+def pareto(args: argparse.Namespace) -> int:
+    import sys
+
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.studies.pareto import pareto_table, run_pareto
+
+    plant = load_plant_params(rig(args))
+    out = out_dir(args, "pareto")
+    record = run_pareto(out, plant, show=lambda s: print(s, file=sys.stderr, flush=True))
+    text = pareto_table(record) + f"\n\n![the 6.2 push, every design]({out / 'pareto.png'})"
+    print(f"{text}\n\nreport: {out / 'pareto.md'}")
+    write_results(args, f"pareto-{plant.name}", f"The 6.2 push against arm travel, rig "
+                  f"{plant.name}", pareto_table(record))
+    return 0
+
+
 def montecarlo(args: argparse.Namespace) -> int:
     from interfaces.config import ConfigError
     from ros_ws.studies.montecarlo import monte_carlo
@@ -131,6 +147,14 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_plant(p)
     add_results(p)
     p.set_defaults(func=margins)
+
+    p = action(verbs, "pareto", "the 6.2 push on the model for a grid of designs of the T-NMPC, "
+               "the LMPC and the LQR: pendulum deviation against arm travel and input energy, "
+               "and the design each family's rule picks (pareto.json, .md, .png)")
+    add_out(p, "bags/pareto-<UTC>")
+    add_plant(p)
+    add_results(p)
+    p.set_defaults(func=pareto)
 
     f = mc_module.monte_carlo
     p = action(verbs, "montecarlo", "seeded random pushes, T-NMPC vs LMPC, many graphs "

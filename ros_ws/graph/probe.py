@@ -60,6 +60,15 @@ class Probe:
     def spin(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
 
+    def catch_up(self, most: int = 200) -> None:
+        """Take every message already waiting (spin_once takes one), so that ``sim_s`` is the
+        plant's clock now and not a period a loaded launcher has yet to read."""
+        for _ in range(most):
+            before = self.sim_ns
+            self.executor.spin_once(timeout_sec=0.0)
+            if self.sim_ns == before:
+                break
+
     def _expected(self, nodes: list[str]) -> dict[tuple[str, str], int]:
         expected = c.expected_connections(nodes, self.sensors)
         for topic in self.own_subscriptions:

@@ -100,6 +100,8 @@ class _Session:
         progress."""
         graph, probe = self.graph, self.probe
         probe.spin(0.02 if self.faults else 0.25)
+        if self.faults:
+            probe.catch_up()
         while self.faults and probe.sim_s >= self.faults[0][0] - 1e-9:
             _, action, name = self.faults.pop(0)
             getattr(graph, action)(name, probe.sim_s)

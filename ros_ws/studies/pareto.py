@@ -148,3 +148,124 @@ def lmpc_design(base, design: dict):
 def travel_limit(plant: PlantParams) -> float:
     """The rig's arm travel limit (rad), or a half turn where the rig file gives none."""
     return getattr(plant.arm, "travel_limit_rad", math.pi)
+
+
+def families(plant: PlantParams, compiled: bool = False) -> dict:
+    """The three families of the module docstring, each a list of (design, make)."""
+    from control_nodes.lmpc import LinearMpc, load_lmpc_design
+    from control_nodes.lqr import Lqr
+    from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
+
+    config = load_tnmpc_config(plant)
+    base_w, base_r = config.nmpc.state_weights, config.nmpc.input_weight
+    base_lmpc = load_lmpc_design(plant)
+
+    def tnmpc(design):
+        w, r = scaled_weights(base_w, base_r, design)
+        cfg = replace(config, nmpc=replace(config.nmpc, state_weights=w, input_weight=r))
+
+        def make():
+            c = TubeNmpc(plant, cfg, compiled=compiled)
+            return Stabiliser("tnmpc", c.reset, lambda t, z: c.step(t, z).u, c.ts)
+        return make
+
+    def lqr(design):
+        w, r = scaled_weights(base_w, base_r, design)
+
+        def make():
+            c = Lqr(plant, config.nmpc.sample_time_s, np.diag(w), r, config.torque_limit_nm)
+            return Stabiliser("lqr", c.reset, c.torque, c.ts)
+        return make
+
+    def lmpc(design):
+        d = lmpc_design(base_lmpc, design)
+
+        def make():
+            c = LinearMpc(plant, d)
+            return Stabiliser("lmpc", lambda t, z: c.reset(), lambda t, z: c.torque(t, z),
+                              d.sample_time_s)
+        return make
+
+    return {"tnmpc": [(d, tnmpc(d)) for d in weight_designs()],
+            "lmpc": [(d, lmpc(d)) for d in lmpc_designs()],
+            "lqr": [(d, lqr(d)) for d in weight_designs()]}
+
+
+def unit_design(name: str) -> dict:
+    """The design the controller files hold now (every scale 1)."""
+    if name == "lmpc":
+        return {"gamma_scale": 1.0, "arm_gain_scale": 1.0, "arm_damping_scale": 1.0}
+    return {"arm_weight_scale": 1.0, "input_weight_scale": 1.0}
+
+
+def run_pareto(out, plant: PlantParams, show=lambda _: None) -> dict:
+    """The sweep, the rule's picks, pareto.json, pareto.md and pareto.png in ``out``."""
+    import json
+    from pathlib import Path
+
+    from control_nodes.tnmpc import load_tnmpc_config
+
+    out = Path(out)
+    config = load_tnmpc_config(plant)
+    limit = travel_limit(plant)
+    record = sweep(plant, families(plant), config.estimate_half,
+                   float(config.state_limits[2]), limit, show)
+    record = {"rig": plant.name, "push_n": plant.push_force_n, "travel_limit_rad": limit,
+              "families": record,
+              "rule": "of the designs that keep the bar with no constraint violated and the arm "
+                      f"within {limit:.3g} rad of where it was pushed, the smallest max |e_θ1| "
+                      "(ties: the smaller input energy)"}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "pareto.json").write_text(json.dumps(record, indent=1))
+    (out / "pareto.md").write_text(pareto_table(record) + "\n")
+    plot_pareto(record, out / "pareto.png")
+    return record
+
+
+def pareto_table(record: dict) -> str:
+    lines = [f"The 6.2 push ({record['push_n']:g} N) at rest on the rig {record['rig']}'s model, "
+             "both directions, the lockstep delay and the same estimate noise for every design; "
+             f"rule: {record['rule']}.", "",
+             "| family | picked design | max \\|e_θ1\\| rad | max \\|e_θ̇1\\| rad/s | arm travel "
+             "rad | input energy N²m²s | designs admissible |", "|---|---|---|---|---|---|---|"]
+    for name, fam in record["families"].items():
+        ok = sum(admissible(PushResponse(**r["response"]), record["travel_limit_rad"])
+                 for r in fam["designs"])
+        p = fam["picked"]
+        if p is None:
+            lines.append(f"| {name} | none admissible | | | | | 0 of {len(fam['designs'])} |")
+            continue
+        r = p["response"]
+        design = ", ".join(f"{k} {v:g}" for k, v in p["design"].items())
+        lines.append(f"| {name} | {design} | {r['max_abs_e_theta1_rad']:.3f} | "
+                     f"{r['max_abs_e_dtheta1_rad_s']:.3f} | {r['arm_travel_rad']:.2f} | "
+                     f"{r['input_energy']:.2f} | {ok} of {len(fam['designs'])} |")
+    return "\n".join(lines)
+
+
+def plot_pareto(record: dict, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    limit = record["travel_limit_rad"]
+    for name, fam in record["families"].items():
+        pts = [r["response"] for r in fam["designs"] if r["response"]["kept"]]
+        line, = ax.plot([p["arm_travel_rad"] for p in pts],
+                        [p["max_abs_e_theta1_rad"] for p in pts], "o", alpha=0.6, label=name)
+        if fam["picked"] is not None:
+            r = fam["picked"]["response"]
+            ax.plot(r["arm_travel_rad"], r["max_abs_e_theta1_rad"], "*", ms=16,
+                    color=line.get_color(), mec="k")
+    ax.axvline(limit, color="0.4", ls="--", lw=1)
+    ax.set_xlabel("arm travel after the push (rad); dashed: the rig's travel limit")
+    ax.set_ylabel("max |e_θ1| after the push (rad)")
+    ax.set_title("6.2 push: every design of each family (star: the rule's pick)", fontsize=9)
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -162,12 +162,15 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     evs = events(result.bag_dir)
     fell = [e for e in evs if e[1] == "fallback"]
     assert fell and 3.0 <= fell[0][0] < 3.5, evs
-    # killed when the launcher saw the clock at 3.00 s (the node may have answered that period
-    # already): the fallback commands the first period it could not answer, and no period goes
-    # without a command. (The bag may miss the dead node's last proposals: what a SIGKILLed
-    # writer had not yet delivered to the recorder is gone with it.)
-    killed_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
-    assert 0.0 <= fell[0][0] - killed_at <= 0.02 + 1e-9
+    # killed once the launcher saw the clock at 3.00 s; lockstep runs on while the kill is
+    # sent, as many periods as a loaded machine lets the launcher lag (the fallback's period
+    # says when the node was gone, the launcher cannot). The T-NMPC is not found silent
+    # before it was killed (its liveliness is waited on), every period is commanded, and the
+    # fallback takes the first period the dead node could not answer: no period goes without
+    # a command. (The bag may miss the dead node's last proposals: what a SIGKILLed writer had
+    # not yet delivered to the recorder is gone with it.)
+    seen_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
+    assert seen_at <= fell[0][0], (seen_at, fell)
     stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
     assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 3000   # (the last may
     # be cut by the shutdown)

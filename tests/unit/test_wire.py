@@ -48,7 +48,12 @@ def test_joint_state_bytes_are_rclpys(msg):
 
 def _zero_padded(theirs: bytes, ours: bytes) -> bytes:
     """rclpy leaves alignment padding uninitialised; compare with ours where theirs differ
-    only in bytes that ours has as zero padding."""
+    only in bytes that ours has as zero padding. rclpy's buffer may also end in zero padding
+    to the next 8-byte boundary of the payload (seen now and then for the same message): bytes
+    past the last field that no reader reads, dropped here."""
+    extra = theirs[len(ours):]
+    if extra and not extra.strip(b"\0") and (len(theirs) - 4) % 8 == 0 and len(extra) < 8:
+        theirs = theirs[:len(ours)]
     assert len(theirs) == len(ours), (theirs.hex(), ours.hex())
     return bytes(o if t != o and o == 0 else t for t, o in zip(theirs, ours))
 

@@ -20,7 +20,8 @@ def run_check(timeout_s: float = CHECK_TIMEOUT_S) -> int:
     """Print versions; publish and receive one message on a private domain. 0 when it works."""
     from interfaces.ros_env import private_domain_id
 
-    os.environ.setdefault("ROS_DOMAIN_ID", str(private_domain_id()))
+    if not os.environ.get("ROS_DOMAIN_ID", "").strip():     # unset or empty: a private one
+        os.environ["ROS_DOMAIN_ID"] = str(private_domain_id())
     try:
         import casadi
         import rclpy

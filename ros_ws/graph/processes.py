@@ -32,7 +32,8 @@ class Graph:
         self.network = network
         self.env = network.apply(configure_environment(dict(env or os.environ)))
         self._claim = None
-        if "ROS_DOMAIN_ID" not in self.env:      # a private one, claimed while the graph runs
+        if not self.env.get("ROS_DOMAIN_ID", "").strip():   # unset or empty (ROS: unset): a
+            # private one, claimed while the graph runs
             self._claim = claim_private_domain()
             self.env["ROS_DOMAIN_ID"] = str(self._claim.domain_id)
         self.env["PYTHONUNBUFFERED"] = "1"

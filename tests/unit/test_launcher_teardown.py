@@ -38,3 +38,21 @@ def test_a_hung_teardown_in_a_run_folder_is_found(tmp_path):
     (tmp_path / "run_b").mkdir()
     (tmp_path / "run_b" / "faults.log").write_text(f"{TEARDOWN_HUNG} node 'lmpc' after ...\n")
     assert hung_teardowns(tmp_path) == [f"run_b: {TEARDOWN_HUNG} node 'lmpc' after ..."]
+
+
+def test_an_empty_domain_id_in_the_environment_is_taken_as_unset(tmp_path):
+    """ROS reads ROS_DOMAIN_ID="" as unset; so does a graph: it claims a private domain."""
+    from ros_ws.graph.processes import Graph
+    from ros_ws.graph.scenario import load_scenario
+    from support.runs import scenario_file
+
+    scenario = load_scenario(scenario_file(tmp_path, "stabilize_lmpc"))
+    for env in ({"ROS_DOMAIN_ID": ""}, {"ROS_DOMAIN_ID": " "}, {}):
+        graph = Graph(scenario, tmp_path / "run", False, env)
+        try:
+            assert graph.env["ROS_DOMAIN_ID"].isdigit(), graph.env["ROS_DOMAIN_ID"]
+        finally:
+            graph.stop()
+    graph = Graph(scenario, tmp_path / "run", False, {"ROS_DOMAIN_ID": "17"})
+    assert graph.env["ROS_DOMAIN_ID"] == "17"
+    graph.stop()

@@ -1,5 +1,5 @@
-"""``furuta model {build, certify, lmpc-design, swing-up-limit}``: what the controllers are
-built from, checked on the model (no graph)."""
+"""``furuta model {build, certify, obstruction, lmpc-design, swing-up-limit}``: what the
+controllers are built from, checked on the model (no graph)."""
 from __future__ import annotations
 
 import argparse
@@ -27,6 +27,17 @@ def certify(args: argparse.Namespace) -> int:
     return code
 
 
+def obstruction(args: argparse.Namespace) -> int:
+    from ros_ws.studies.obstruction import default_out
+    from ros_ws.studies.obstruction import obstruction as run_obstruction
+
+    out = Path(args.out) if args.out else default_out(args.box, args.arm_angle)
+    code, text = run_obstruction(args.box, args.rho, args.arm_angle, out, args.table)
+    write_results(args, "obstruction", "No fixed metric contracts the whole in-charge region",
+                  text)
+    return code
+
+
 def lmpc_design(args: argparse.Namespace) -> int:
     from interfaces.plant_params import load_plant_params
     from ros_ws.studies.lmpc_design import lmpc_design_report
@@ -45,7 +56,9 @@ def swing_up_limit(args: argparse.Namespace) -> int:
 
 
 def register(parser: argparse.ArgumentParser) -> None:
+    from control_nodes.certificate_limit import DEFAULT_RHO
     from ros_ws.graph.build import CONTROLLERS
+    from ros_ws.studies.obstruction import BOXES
 
     verbs = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
 
@@ -66,6 +79,28 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="the T-NMPC's parameter file (default: the shipped tnmpc.yaml)")
     add_results(p)
     p.set_defaults(func=certify)
+
+    p = action(verbs, "obstruction", "the proof that no fixed quadratic metric and no gains "
+                         "contract every linearisation of the T-NMPC's in-charge region by "
+                         "rho per sample (a dual certificate, re-checked in float64), written "
+                         "as data; exit 1 if none holds at rho")
+    p.add_argument("--rho", type=float, default=None, metavar="R",
+                   help="the rate to exclude (every rate up to it is excluded; default "
+                   f"{DEFAULT_RHO[False]:g}, with --arm-angle {DEFAULT_RHO[True]:g})")
+    p.add_argument("--box", choices=BOXES, default=BOXES[0],
+                   help="full: the region at pendulum mass and inertia x 0.9 and 1.1 each; "
+                   "nominal: at the rig file's (default full)")
+    p.add_argument("--arm-angle", action="store_true",
+                   help="the error keeps theta0 (metric and gains may use the arm's angle, as "
+                   "the T-NMPC's do); without it, the error is (theta1, dtheta0, dtheta1)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="write the certificate there (default "
+                   "docs/certificate/obstruction-BOX[-arm-angle].json)")
+    p.add_argument("--table", action="store_true",
+                   help="also the largest excluded rate on smaller boxes, and the rate a "
+                   "metric reaches above it (a few minutes)")
+    add_results(p)
+    p.set_defaults(func=obstruction)
 
     p = action(verbs, "lmpc-design", "the cascade LMPC's closed-loop eigenvalues at its "
                          "sample time, and why its arm loop has a derivative term")

@@ -85,7 +85,7 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
                 out: Path | None = None, table: bool = False,
                 show: Callable[..., None] = progress.show) -> tuple[int, str]:
     """(exit code, what it printed): 1 if no certificate holds at rho."""
-    start = time.monotonic()
+    start, cpu = time.monotonic(), time.process_time()
     lines: list[str] = []
     say = lines.append
     rho = DEFAULT_RHO[arm_angle] if rho is None else rho
@@ -132,7 +132,7 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
             say(f"wrote {out} ({out.stat().st_size / 1024:.1f} kB)")
     if table:
         lines += [""] + bracket_table(plant, ts, show)
-    say(f"took {time.monotonic() - start:.1f} s")
+    say(f"took {time.monotonic() - start:.1f} s ({time.process_time() - cpu:.1f} s of CPU)")
     text = "\n".join(lines)
     print(text)
     return code, text

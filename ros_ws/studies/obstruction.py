@@ -85,6 +85,10 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
                 out: Path | None = None, table: bool = False,
                 show: Callable[..., None] = progress.show) -> tuple[int, str]:
     """(exit code, what it printed): 1 if no certificate holds at rho."""
+
+    def step(text: str, last: bool = False) -> None:
+        show(f"obstruction: {text}".ljust(48), last=last)      # padded: redrawn in place
+
     start, cpu = time.monotonic(), time.process_time()
     lines: list[str] = []
     say = lines.append
@@ -92,24 +96,24 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
     plant = load_plant_params()
     grid, ts = region_grid(box)
     states = "theta0, theta1, dtheta0, dtheta1" if arm_angle else "theta1, dtheta0, dtheta1"
-    show("Jacobians")
+    step("Jacobians")
     jac = jacobians(plant, grid, ts, arm_angle)
     say(f"grid ({box}): {describe(grid)}: {len(jac)} Jacobians of the {ts * 1e3:g} ms map "
         f"(error states {states}; {SUBSTEPS} RK4 substeps; theta1 >= 0: the mirror points "
         f"have the same Jacobians)")
-    show(f"certificate at rho {rho:g}")
+    step(f"certificate at rho {rho:g}")
     cert = find_certificate(jac, grid, rho, ts, arm_angle)
     code = 0
     if cert is None:
         code = 1
-        show(f"metric at rho {rho:g}")
+        step(f"metric at rho {rho:g}", last=True)
         w = find_metric(jac, rho)
         say(f"NO CERTIFICATE at rho = {rho:g}" + (
             f": a metric exists, its best gains reach rho = {best_rates(jac, w).max():.5f}"
             if w is not None else " (and no metric was found either)"))
     else:
         margin = verify(jac, cert, rho)
-        show("checks", last=True)
+        step("checks", last=True)
         finer = jacobians(plant, grid, ts, arm_angle, 2 * SUBSTEPS)
         sub, fine = jac.take(cert.indices), finer.take(cert.indices)
         weights = np.trace(cert.m, axis1=1, axis2=2)
@@ -131,7 +135,7 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
             out.write_text(json.dumps(certificate_record(cert, plant, margin), indent=1) + "\n")
             say(f"wrote {out} ({out.stat().st_size / 1024:.1f} kB)")
     if table:
-        lines += [""] + bracket_table(plant, ts, show)
+        lines += [""] + bracket_table(plant, ts, step)
     say(f"took {time.monotonic() - start:.1f} s ({time.process_time() - cpu:.1f} s of CPU)")
     text = "\n".join(lines)
     print(text)

@@ -84,3 +84,7 @@ def private_domain_id(rng: random.Random | None = None) -> int:
     claim = claim_private_domain(rng)
     _HELD.append(claim)
     return claim.domain_id
+
+
+KILL_AT_ENV = "FURUTA_FAULT_KILL_AT_S"   # a fault: the node SIGKILLs itself once /clock reaches
+#                                        this (simulated s; interfaces.ros.node.arm_self_kill)

@@ -18,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 from interfaces import settings, wire
 from interfaces.config import ConfigError
 from interfaces.ros import contract as c
+from interfaces.ros_env import KILL_AT_ENV
 from interfaces.scheduling import MAX_PRIORITY, set_fair_slice, set_fifo
 from interfaces.units import NS_PER_S
 
@@ -239,8 +240,23 @@ def start_spinning(node: Node):
     return executor
 
 
+def arm_self_kill(node: Node, at_s: float) -> None:
+    """The launcher's kill of a lockstep run, made exact: the process SIGKILLs itself on the
+    first /clock at or past ``at_s`` (simulated), so the node answers every period before it
+    and none after, however far a loaded launcher lags behind the clock."""
+    import os
+
+    def on_clock(msg) -> None:
+        if msg.clock.sec + msg.clock.nanosec * 1e-9 >= at_s - 1e-9:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    node.create_subscription(c.CLOCK.type, c.CLOCK.name, on_clock, c.CLOCK.qos)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2."""
+    import os
+
     stop = {"flag": False}
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
@@ -248,6 +264,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     node = executor = None
     try:
         node = factory()
+        if os.environ.get(KILL_AT_ENV):
+            arm_self_kill(node, float(os.environ[KILL_AT_ENV]))
         executor = start_spinning(node)
         while not stop["flag"] and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)

@@ -19,6 +19,7 @@ The wheels do not ship tf2_msgs, so these exist in the bag only, not live on the
 """
 from __future__ import annotations
 
+import os
 import signal
 import struct
 import sys
@@ -33,6 +34,7 @@ from interfaces.config import ConfigError
 from interfaces.plant_params import PlantFileSetting, load_plant_params
 from interfaces.ros import contract as c
 from interfaces.ros.node import declare_settings
+from interfaces.ros_env import KILL_AT_ENV
 from interfaces.settings import setting
 from interfaces.units import NS_PER_S
 from ros_ws.bag.qos import profile_yaml, qos_yaml
@@ -138,6 +140,8 @@ class RecorderNode(Node):
                                                         _never_called, c.CLOCK.qos, raw=True),
                                None))
         self.now_ns = 0
+        kill_at = os.environ.get(KILL_AT_ENV)       # a fault: SIGKILL at this clock (lockstep)
+        self.kill_at_ns = round(float(kill_at) * NS_PER_S) if kill_at else None
         self._tf = None
         self._encoders = c.absolute_name(c.JOINT_STATES)
         if p.frame_tree and c.JOINT_STATES.name in names:
@@ -169,6 +173,8 @@ class RecorderNode(Node):
             for data, info in waiting(sub):
                 if sub.topic_name == c.CLOCK.name and self.sim_time:
                     self.now_ns = max(self.now_ns, serialized_stamp_ns(data) or 0)
+                    if self.kill_at_ns is not None and self.now_ns >= self.kill_at_ns:
+                        os.kill(os.getpid(), signal.SIGKILL)     # a fault (KILL_AT_ENV)
                 if bag_name is None:
                     continue
                 # publish time: the writer's DDS source timestamp (system clock)

@@ -110,6 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(verb).parse_args(argv)
     from interfaces.config import ConfigError
     from ros_ws.bag.writer import BagError
+    from ros_ws.graph.probe import LaunchError
 
     action = getattr(args, "action", None)
     name = f"furuta {args.command}{f' {action}' if action else ''}"
@@ -121,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
         return 130
+    except LaunchError as exc:        # a run inside a study: interrupted, or a node failed
+        print(f"{name}: {exc}", file=sys.stderr)
+        return 130 if str(exc) == "interrupted" else 1
 
 
 __all__ = ["ALIASES", "VERBS", "build_parser", "main", "translate"]

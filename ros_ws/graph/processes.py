@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from interfaces.ros_env import claim_private_domain, configure_environment
+from interfaces.ros_env import KILL_AT_ENV, claim_private_domain, configure_environment
 from ros_ws.graph.network import Network
 from ros_ws.graph.scenario import Scenario
 
@@ -40,6 +40,8 @@ class Graph:
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, object] = {}
         self.killed: set[str] = set()          # killed on purpose (a fault), not restarted yet
+        self.self_kills: dict[str, list[float]] = {}   # lockstep: node -> the clocks it
+        #                                               SIGKILLs itself at, in order
         self.fault_log: list[str] = []
         self.params_file: Path | None = None
 
@@ -47,13 +49,34 @@ class Graph:
     def node_names(self) -> list[str]:
         return self.scenario.nodes
 
-    def start(self, params_file: Path) -> None:
+    def start(self, params_file: Path, self_kills: dict[str, list[float]] | None = None
+              ) -> None:
+        """``self_kills``: nodes that SIGKILL themselves at these simulated times (lockstep kill
+        faults, exact to the period; interfaces.ros.node.arm_self_kill), each process armed
+        with the next one."""
         self.params_file = params_file
+        self.self_kills = {name: list(times) for name, times in (self_kills or {}).items()}
         (self.out_dir / "logs").mkdir(exist_ok=True)
         for name in self.node_names:
-            self._spawn(name, f"{name}.log")
+            self._spawn(name, f"{name}.log", self._armed(name))
 
-    def _spawn(self, name: str, log_name: str) -> None:
+    def _armed(self, name: str) -> dict | None:
+        times = self.self_kills.get(name)
+        return {KILL_AT_ENV: repr(times[0])} if times else None
+
+    def reap_self_kills(self) -> None:
+        """Note the nodes that killed themselves on their clock (as the fault asked)."""
+        for name, times in self.self_kills.items():
+            if not times or name in self.killed:
+                continue
+            code = self.procs[name].poll()
+            if code is not None and code == -signal.SIGKILL:
+                at = times.pop(0)
+                self.killed.add(name)
+                self.fault_log.append(f"t = {at:.2f} s: killed '{name}' (SIGKILL, at its own "
+                                      "clock)")
+
+    def _spawn(self, name: str, log_name: str, extra_env: dict | None = None) -> None:
         furuta = str(Path(sys.executable).parent / "furuta")
         log = open(self.out_dir / "logs" / log_name, "w")
         self.logs[log_name] = log
@@ -61,7 +84,8 @@ class Graph:
         prefix = list(self.network.node_prefix.get(name, []))
         self.procs[name] = subprocess.Popen(
             prefix + [furuta, "node", name, "--ros-args", "--params-file", str(self.params_file)],
-            env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            env=dict(self.env, **(extra_env or {})), stdout=log, stderr=subprocess.STDOUT,
+            start_new_session=True,
             preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
     def kill(self, name: str, sim_s: float) -> None:
@@ -72,9 +96,15 @@ class Graph:
         self.fault_log.append(f"t = {sim_s:.2f} s: killed '{name}' (SIGKILL)")
 
     def restart(self, name: str, sim_s: float) -> None:
+        self.reap_self_kills()
+        if name not in self.killed and self.procs[name].poll() is None:
+            times = self.self_kills.get(name) or []    # its own kill has not come: make it now
+            while times and times[0] <= sim_s:
+                times.pop(0)
+            self.kill(name, sim_s)
         self.killed.discard(name)
         count = sum(1 for k in self.logs if k.startswith(f"{name}."))
-        self._spawn(name, f"{name}.{count + 1}.log")
+        self._spawn(name, f"{name}.{count + 1}.log", self._armed(name))
         self.fault_log.append(f"t = {sim_s:.2f} s: restarted '{name}'")
 
     def exited(self) -> list[str]:

@@ -105,6 +105,7 @@ class _Session:
         while self.faults and probe.sim_s >= self.faults[0][0] - 1e-9:
             _, action, name = self.faults.pop(0)
             getattr(graph, action)(name, probe.sim_s)
+        graph.reap_self_kills()
         dead = graph.dead()
         if dead:
             name, line = dead[0], graph.last_log_line(dead[0])
@@ -149,10 +150,19 @@ def _teardown_hangs(graph: Graph, codes: dict) -> list[str]:
             and graph.last_log_line(name, HANG_MARK) != "(no output)"]
 
 
-def _timed_faults(scenario: Scenario) -> list[tuple[float, str, str]]:
+def _timed_faults(scenario: Scenario, realtime: bool) -> list[tuple[float, str, str]]:
+    """The launcher's faults in time order. In lockstep a kill is the node's own
+    (``_self_kills``): the launcher would land it as late as it lags behind the clock."""
     kills = scenario.faults.kills
-    return sorted([(k.time_s, "kill", k.node) for k in kills]
+    return sorted([(k.time_s, "kill", k.node) for k in kills if realtime]
                   + [(k.restart_s, "restart", k.node) for k in kills if k.restart_s is not None])
+
+
+def _self_kills(scenario: Scenario, realtime: bool) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for k in ([] if realtime else scenario.faults.kills):
+        out.setdefault(k.node, []).append(k.time_s)
+    return {name: sorted(times) for name, times in out.items()}
 
 
 def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
@@ -172,14 +182,15 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
                             realtime_priority=graph.realtime_priority)
     preflight(params)                  # before anything is written or started
     ensure_built(params, scenario.nodes)   # no node compiles or plans while it is awaited
-    faults = _timed_faults(scenario)
+    faults = _timed_faults(scenario, realtime)
     sensors = load_plant_params(scenario.plant_file).sensors
     session = _Session(graph, Probe(graph.env, follow_clock=bool(faults), sensors=sensors),
                        faults, progress and sys.stderr.isatty())
     previous = {s: signal.signal(s, session.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     codes: dict[str, int] = {}
     try:
-        graph.start(artifacts.write_inputs(out_dir, scenario, params))
+        graph.start(artifacts.write_inputs(out_dir, scenario, params),
+                    _self_kills(scenario, realtime))
         session.wait_connected()
         artifacts.record_scheduling(graph, "start")
         session.probe.start_plant()

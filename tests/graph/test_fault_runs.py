@@ -154,25 +154,25 @@ def test_late_samples_and_foreign_commands_are_rejected_and_counted(tmp_path, ro
 
 
 def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path):
-    # the restarted T-NMPC needs its start-up (seconds of wall clock) while the graph runs on
-    # at several times real time: 25 s of simulation leave it room
-    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=30.0, fallback="lmpc",
+    # the restarted T-NMPC needs its start-up (up to some 20 s of wall clock on a loaded
+    # machine) while the graph runs on at several times real time: 55 s of simulation leave
+    # it room
+    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=60.0, fallback="lmpc",
                           faults={"kills": [{"node": "tnmpc", "time_s": 3.0,
                                              "restart_s": 5.0}]})
     evs = events(result.bag_dir)
     fell = [e for e in evs if e[1] == "fallback"]
     assert fell and 3.0 <= fell[0][0] < 3.5, evs
-    # killed once the launcher saw the clock at 3.00 s; lockstep runs on while the kill is
-    # sent, as many periods as a loaded machine lets the launcher lag (the fallback's period
-    # says when the node was gone, the launcher cannot). The T-NMPC is not found silent
-    # before it was killed (its liveliness is waited on), every period is commanded, and the
-    # fallback takes the first period the dead node could not answer: no period goes without
-    # a command. (The bag may miss the dead node's last proposals: what a SIGKILLed writer had
-    # not yet delivered to the recorder is gone with it.)
-    seen_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
-    assert seen_at <= fell[0][0], (seen_at, fell)
+    # in lockstep the node SIGKILLs itself on its first clock at 3.00 s (the launcher would
+    # land the kill as late as a loaded machine lets it lag): it answers every period before
+    # (or that one too), the fallback commands the first period it could not answer, and no
+    # period goes without a command. (The bag may miss the dead node's last proposals: what a
+    # SIGKILLed writer had not yet delivered to the recorder is gone with it.)
+    log = (result.out_dir / "faults.log").read_text()
+    assert "t = 3.00 s: killed 'tnmpc' (SIGKILL, at its own clock)" in log, log
+    assert 3.0 <= fell[0][0] <= 3.0 + 0.01 + 1e-9, fell
     stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
-    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 3000   # (the last may
+    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 6000   # (the last may
     # be cut by the shutdown)
     back = [e for e in evs if e[1] == "stabilize" and e[0] > fell[0][0]]
     assert back and back[0][2] == "stabiliser back"

@@ -150,7 +150,7 @@ def load_tnmpc_config(plant: PlantParams, path: str | Path = DEFAULT_TNMPC_FILE)
         torque_limit_nm=torque, state_limits=limits, terminal_set=terminal_set != "none",
         disturbance_half=np.array(t.numbers("disturbance_half_widths", 4, 0.0, 10.0)),
         pendulum_rate_bound_rad_s=rate_bound,
-        estimate_half=np.array(t.numbers("estimate_half_widths", 4, 0.0, 10.0)),
+        estimate_half=np.array(plant.estimate_error_half_widths, dtype=float),   # per rig
         input_reserve_nm=of_limit(t.number("input_reserve_fraction", 0.0, 1.0), torque),
     )
     root.finish()

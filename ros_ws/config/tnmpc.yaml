@@ -7,8 +7,13 @@ nmpc:
   sample_time_s: 0.01
   horizon: 20
   integrator_substeps: 1            # RK4 steps per shooting interval
-  state_weights: [5.0, 200.0, 0.5, 5.0]   # Q on [theta0, theta1, dtheta0, dtheta1]
-  input_weight: 1.0                 # R on (u / u_max)^2 (0.01 per (N*m)^2 on the paper's rig)
+  # Q̄, R̄: the pick of `furuta study pareto` (the arm's weights and the input's scaled over a
+  # grid; of the designs that keep the bar within every constraint and the arm within half a
+  # turn after the 6.2 push, and within every constraint after twice that push, the smallest
+  # max |e_theta1|). The LMPC and the LQR meet the same rule; where no design of a family
+  # does, it keeps its own file's
+  state_weights: [0.05, 200.0, 0.005, 5.0]   # Q on [theta0, theta1, dtheta0, dtheta1]
+  input_weight: 0.1                 # R on (u / u_max)^2 (0.001 per (N*m)^2 on the paper's rig)
   terminal_weight: lqr              # lqr (discrete Riccati at upright) or stage (P = Q)
   terminal_set: maximal_admissible  # Z̄_N: O_inf of the LQR law in the T_inf-tightened
                                     # constraints (control_nodes.terminal_set), or none
@@ -40,6 +45,6 @@ tube:
   disturbance_half_widths: [2.0e-5, 2.0e-5, 2.0e-3, 4.0e-3]
   pendulum_rate_bound_fraction: 0.4       # x pendulum.rate_limit_rad_s (6 rad/s on the paper's)
   # D = T_inf + the estimate's error (what the error is allowed to be without a re-centre),
-  # V = max |K e| over D + a torque reserve.
-  estimate_half_widths: [0.002, 0.002, 0.05, 0.05]
+  # V = max |K e| over D + a torque reserve. The estimate's error box is the rig's, measured
+  # per rig (its file's estimator.estimate_error_half_widths, `furuta study estimate-error`).
   input_reserve_fraction: 0.02            # x u_max

@@ -15,7 +15,10 @@ box, per sample), for every family. The measures, worst of the two directions:
 
 The rule, the same for every family (so it favours none): of the designs that keep the bar,
 violate no constraint and keep the arm's travel within the rig's ``arm.travel_limit_rad`` (a
-cable), the one with the smallest max |e_θ1|; ties by the smaller input energy. The families:
+cable), and that also keep the bar within every constraint after twice the push (a design tuned
+to the edge of its stability for one push is no design), the one with the smallest max |e_θ1|;
+ties by the smaller input energy. A family none of whose designs meets the rule keeps the
+design its file holds (the table says so). The families:
 
 * T-NMPC: the nominal stage weights on the arm (θ0, θ̇0) and the input weight scaled by the
   grid below (the terminal weight follows: the LQR cost-to-go of the same weights);
@@ -39,8 +42,12 @@ from ros_ws.studies.push_margins import SETTLED_RATE_RAD_S, SETTLED_THETA1_RAD, 
 PUSH_AT_S = 3.0
 RUN_S = 7.0
 NOISE_SEED = 20261218
-ARM_SCALES = (1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001)     # × the arm's stage weights
-INPUT_SCALES = (1.0, 0.1)                                   # × the input weight
+ARM_SCALES = (1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001)     # × the grid's arm weights
+INPUT_SCALES = (1.0, 0.1)                                   # × the grid's input weight
+# the T-NMPC's and the LQR's grid is anchored here, not at the file (which holds the pick), so
+# the sweep is the same whatever the file holds: Q̄ on [θ0, θ1, θ̇0, θ̇1], R̄ on (u/u_max)²
+GRID_STATE_WEIGHTS = (5.0, 200.0, 0.5, 5.0)
+GRID_INPUT_WEIGHT = 1.0
 GAMMA_SCALES = (0.25, 1.0, 4.0)                             # × the paper's Γ
 ARM_GAINS = (0.5, 1.0, 2.0, 4.0)                            # × the file's K_p
 ARM_DAMPINGS = (0.5, 1.0, 2.0, 3.0)                         # × the file's K_d
@@ -54,6 +61,7 @@ class PushResponse:
     input_energy: float
     violations: int
     kept: bool
+    kept_twice_the_push: bool = True
 
 
 def push_response(stab: Stabiliser, plant: PlantParams, noise_half: np.ndarray,
@@ -93,7 +101,17 @@ def push_response(stab: Stabiliser, plant: PlantParams, noise_half: np.ndarray,
 
 
 def admissible(r: PushResponse, travel_limit_rad: float) -> bool:
-    return r.kept and r.violations == 0 and r.arm_travel_rad <= travel_limit_rad
+    return (r.kept and r.violations == 0 and r.arm_travel_rad <= travel_limit_rad
+            and r.kept_twice_the_push)
+
+
+def robust_response(stab: Stabiliser, plant: PlantParams, noise_half: np.ndarray,
+                    arm_rate_limit: float) -> PushResponse:
+    """The 6.2 push's response, and whether twice the push is ridden out within every
+    constraint as well."""
+    once = push_response(stab, plant, noise_half, arm_rate_limit)
+    twice = push_response(stab, plant, noise_half, arm_rate_limit, 2.0 * plant.push_force_n)
+    return replace(once, kept_twice_the_push=twice.kept and twice.violations == 0)
 
 
 def pick(rows: list[dict], travel_limit_rad: float) -> dict | None:
@@ -111,10 +129,11 @@ def sweep(plant: PlantParams, families: dict[str, list[tuple[dict, Callable[[], 
     for name, designs in families.items():
         rows = []
         for design, make in designs:
-            response = push_response(make(), plant, noise_half, arm_rate_limit)
+            response = robust_response(make(), plant, noise_half, arm_rate_limit)
             rows.append({"design": design, "response": asdict(response)})
             show(f"{name} {design}: max |e_θ1| {response.max_abs_e_theta1_rad:.3f} rad, arm "
-                 f"travel {response.arm_travel_rad:.2f} rad")
+                 f"travel {response.arm_travel_rad:.2f} rad, twice the push "
+                 f"{'kept' if response.kept_twice_the_push else 'not kept'}")
         out[name] = {"designs": rows, "picked": pick(rows, travel_limit_rad)}
     return out
 
@@ -157,7 +176,7 @@ def families(plant: PlantParams, compiled: bool = False) -> dict:
     from control_nodes.tnmpc import TubeNmpc, load_tnmpc_config
 
     config = load_tnmpc_config(plant)
-    base_w, base_r = config.nmpc.state_weights, config.nmpc.input_weight
+    base_w, base_r = GRID_STATE_WEIGHTS, GRID_INPUT_WEIGHT / plant.torque_limit_nm ** 2
     base_lmpc = load_lmpc_design(plant)
 
     def tnmpc(design):
@@ -191,11 +210,16 @@ def families(plant: PlantParams, compiled: bool = False) -> dict:
             "lqr": [(d, lqr(d)) for d in weight_designs()]}
 
 
-def unit_design(name: str) -> dict:
-    """The design the controller files hold now (every scale 1)."""
+def file_design(name: str, plant: PlantParams) -> dict:
+    """The design the controller files hold now, in the grid's terms."""
     if name == "lmpc":
         return {"gamma_scale": 1.0, "arm_gain_scale": 1.0, "arm_damping_scale": 1.0}
-    return {"arm_weight_scale": 1.0, "input_weight_scale": 1.0}
+    from control_nodes.tnmpc import load_tnmpc_config
+
+    d = load_tnmpc_config(plant).nmpc
+    return {"arm_weight_scale": round(d.state_weights[0] / GRID_STATE_WEIGHTS[0], 12),
+            "input_weight_scale": round(d.input_weight * plant.torque_limit_nm ** 2
+                                        / GRID_INPUT_WEIGHT, 12)}
 
 
 def run_pareto(out, plant: PlantParams, show=lambda _: None) -> dict:
@@ -211,10 +235,12 @@ def run_pareto(out, plant: PlantParams, show=lambda _: None) -> dict:
     record = sweep(plant, families(plant), config.estimate_half,
                    float(config.state_limits[2]), limit, show)
     record = {"rig": plant.name, "push_n": plant.push_force_n, "travel_limit_rad": limit,
+              "file_designs": {name: file_design(name, plant) for name in record},
               "families": record,
               "rule": "of the designs that keep the bar with no constraint violated and the arm "
-                      f"within {limit:.3g} rad of where it was pushed, the smallest max |e_θ1| "
-                      "(ties: the smaller input energy)"}
+                      f"within {limit:.3g} rad of where it was pushed, and twice the push within "
+                      "every constraint too, the smallest max |e_θ1| (ties: the smaller input "
+                      "energy)"}
     out.mkdir(parents=True, exist_ok=True)
     (out / "pareto.json").write_text(json.dumps(record, indent=1))
     (out / "pareto.md").write_text(pareto_table(record) + "\n")
@@ -232,8 +258,18 @@ def pareto_table(record: dict) -> str:
         ok = sum(admissible(PushResponse(**r["response"]), record["travel_limit_rad"])
                  for r in fam["designs"])
         p = fam["picked"]
-        if p is None:
-            lines.append(f"| {name} | none admissible | | | | | 0 of {len(fam['designs'])} |")
+        if p is None:        # the file's own design, for the reader to compare
+            p = next((r for r in fam["designs"] if r["design"] == record["file_designs"][name]),
+                     None)
+            if p is None:
+                lines.append(f"| {name} | none admissible | | | | | 0 of "
+                             f"{len(fam['designs'])} |")
+                continue
+            r = p["response"]
+            lines.append(f"| {name} | none admissible: the file's design | "
+                         f"{r['max_abs_e_theta1_rad']:.3f} | {r['max_abs_e_dtheta1_rad_s']:.3f} | "
+                         f"{r['arm_travel_rad']:.2f} | {r['input_energy']:.2f} | 0 of "
+                         f"{len(fam['designs'])} |")
             continue
         r = p["response"]
         design = ", ".join(f"{k} {v:g}" for k, v in p["design"].items())

@@ -69,14 +69,23 @@ def write_section(path: Path, key: str, title: str, body: str, command: str | No
     """Replace (or add) section ``key`` of the results file at ``path``: its title, the date,
     machine and command, then ``body`` (Markdown). Sections are kept in ``order`` (known keys
     first), then in their order in the file."""
+    import fcntl
+
     path = Path(path)
-    kept = sections(path.read_text()) if path.is_file() else {}
-    now = datetime.now(UTC)
-    kept[key] = "\n".join([f"{KEY}{key} -->", f"## {title}", "",
-                           f"{now:%Y-%m-%d %H:%M} UTC, `{command or command_line()}`, on "
-                           f"{machine()}.", "", body.strip()])
-    keys = [k for k in order if k in kept] + [k for k in kept if k not in order]
-    text = [TITLE, "", PREAMBLE, ""] + [kept[k] + "\n" for k in keys]
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(text))
+    now = datetime.now(UTC)
+    section = "\n".join([f"{KEY}{key} -->", f"## {title}", "",
+                         f"{now:%Y-%m-%d %H:%M} UTC, `{command or command_line()}`, on "
+                         f"{machine()}.", "", body.strip()])
+    # two commands finishing together must not lose each other's section: read, replace and
+    # write under a lock, the new text moved into place whole
+    with open(path.with_name(path.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        kept = sections(path.read_text()) if path.is_file() else {}
+        kept[key] = section
+        keys = [k for k in order if k in kept] + [k for k in kept if k not in order]
+        text = [TITLE, "", PREAMBLE, ""] + [kept[k] + "\n" for k in keys]
+        staged = path.with_name(path.name + ".new")
+        staged.write_text("\n".join(text))
+        staged.replace(path)
     return path

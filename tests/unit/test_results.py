@@ -32,3 +32,22 @@ def test_bench_all_writes_each_run_and_its_verdict(tmp_path, monkeypatch):
     assert "× 2, by furuta bench all" in kept["bench-graph"]
     text = path.read_text()
     assert text.index("bench-codec") < text.index("bench-graph")     # benchmarks in their order
+
+
+def _write_many(args):
+    path, worker = args
+    for j in range(20):
+        key = f"study-{worker}-{j}"
+        write_section(path, key, key, f"{key} table", command="furuta study")
+
+
+def test_commands_finishing_together_keep_every_section(tmp_path):
+    """Studies run side by side, each with --results on the same file: none loses another's
+    section (the read, replace and write is done under a lock)."""
+    from multiprocessing import get_context
+
+    path = tmp_path / "results.md"
+    with get_context("spawn").Pool(4) as pool:
+        pool.map(_write_many, [(path, i) for i in range(4)])
+    assert set(sections(path.read_text())) == {f"study-{i}-{j}" for i in range(4)
+                                               for j in range(20)}

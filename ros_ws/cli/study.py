@@ -46,8 +46,16 @@ def pareto(args: argparse.Namespace) -> int:
     record = run_pareto(out, plant, show=lambda s: print(s, file=sys.stderr, flush=True))
     text = pareto_table(record) + f"\n\n![the 6.2 push, every design]({out / 'pareto.png'})"
     print(f"{text}\n\nreport: {out / 'pareto.md'}")
-    write_results(args, f"pareto-{plant.name}", f"The 6.2 push against arm travel, rig "
-                  f"{plant.name}", pareto_table(record))
+    if args.results:            # the figure beside the results file, linked from its section
+        from pathlib import Path
+
+        from ros_ws.studies.pareto import plot_pareto
+
+        figure = Path(args.results).parent / f"pareto-{plant.name}.png"
+        plot_pareto(record, figure)
+        write_results(args, f"pareto-{plant.name}", f"The 6.2 push against arm travel, rig "
+                      f"{plant.name}", pareto_table(record) + f"\n\n![every design of each "
+                      f"family after the 6.2 push, the rule's picks starred]({figure.name})")
     return 0
 
 

@@ -36,5 +36,5 @@ supervisor:
 recorder:
   ros__parameters:
     plant_file: paper
-    output: /tmp/q/ref/bag
+    output: /tmp/refrun/bag
     sim_time: true

@@ -23,3 +23,4 @@ faults:
   kills: []
 parameters: {}
 plant_file: paper
+design_plant_file: null

@@ -17,9 +17,16 @@ admits the terminal law for ever within the tightened constraints, on the linear
 """
 from __future__ import annotations
 
+import hashlib
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from interfaces.paths import cache_dir
+
+CACHE_DIR = cache_dir("terminal_set")
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,29 @@ def _max_along(direction: np.ndarray, rows: np.ndarray, bounds: np.ndarray) -> f
     if result.status != 0:
         raise RuntimeError(f"terminal set LP failed: {result.message}")
     return float(-result.fun)
+
+
+def cached_maximal_admissible_set(a_cl: np.ndarray, c: np.ndarray, b: np.ndarray,
+                                  cache_dir: Path | None = CACHE_DIR) -> TerminalSet:
+    """maximal_admissible_set, solved once (hundreds of LPs: seconds, tens of seconds on a
+    loaded machine, every time a node starts) and loaded from the cache after, keyed by the
+    exact data it is solved from."""
+    if cache_dir is None:
+        return maximal_admissible_set(a_cl, c, b)
+    digest = hashlib.sha256()
+    for x in (a_cl, c, b):
+        digest.update(np.ascontiguousarray(x, dtype=float).tobytes())
+        digest.update(str(np.shape(x)).encode())
+    path = Path(cache_dir) / f"{digest.hexdigest()[:24]}.npz"
+    if path.is_file():
+        data = np.load(path)
+        return TerminalSet(data["rows"], data["bounds"], int(data["step"]))
+    result = maximal_admissible_set(a_cl, c, b)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez(tmp, rows=result.rows, bounds=result.bounds, step=result.determined_at_step)
+    tmp.replace(path)
+    return result
 
 
 def maximal_admissible_set(a_cl: np.ndarray, c: np.ndarray, b: np.ndarray,

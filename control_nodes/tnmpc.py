@@ -53,7 +53,7 @@ from control_nodes.codegen import compile_functions
 from control_nodes.linear import discretize
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions, terminal_lqr
-from control_nodes.terminal_set import TerminalSet, maximal_admissible_set
+from control_nodes.terminal_set import TerminalSet, cached_maximal_admissible_set
 from control_nodes.tube import ZonotopeTube, casadi_tube
 from interfaces.config import Section, load_yaml
 from interfaces.paths import TNMPC_FILE
@@ -286,7 +286,7 @@ def derive_terminal_set(plant: PlantParams, config: TnmpcConfig, sets: TubeSets
     z_bound = (config.state_limits - sets.d_half - config.estimate_half - sets.limit_half)[states]
     u_bound = config.torque_limit_nm - sets.v_nm - sets.limit_input_margin_nm
     rows = np.vstack([np.eye(4)[states], k_lqr])
-    return maximal_admissible_set(ad - bd @ k_lqr, rows, np.append(z_bound, u_bound))
+    return cached_maximal_admissible_set(ad - bd @ k_lqr, rows, np.append(z_bound, u_bound))
 
 
 class TubeNmpc:

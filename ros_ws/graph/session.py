@@ -11,6 +11,7 @@ from pathlib import Path
 from interfaces.config import ConfigError
 from interfaces.paths import new_run_dir
 from interfaces.plant_params import load_plant_params
+from interfaces.ros import contract as c
 from ros_ws.graph import artifacts
 from ros_ws.graph.build import ensure_built
 from ros_ws.graph.network import Network
@@ -150,6 +151,27 @@ def _teardown_hangs(graph: Graph, codes: dict) -> list[str]:
             and graph.last_log_line(name, HANG_MARK) != "(no output)"]
 
 
+def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
+    """A recorder that lost messages only on topics a node killed by the scenario writes: the
+    samples a SIGKILLed writer had in flight die with it (a fault's effect, said in faults.log),
+    not a bag the graph failed to record. '' when that is not the case (any other loss fails
+    the run)."""
+    killed = {k.node for k in graph.scenario.faults.kills}
+    if codes.get("recorder") != 1 or not killed:
+        return ""
+    path = graph.out_dir / "logs" / "recorder.log"
+    text = path.read_text() if path.is_file() else ""
+    lost = {line.split()[0]: int(line.split("LOST")[1]) for line in text.splitlines()
+            if "LOST" in line and line.strip().startswith("/")}
+    written = {c.absolute_name(t) for name in killed if name in c.NODE_TOPICS
+               for t in c.NODE_TOPICS[name].publishes}
+    if not lost or not set(lost) <= written:
+        return ""
+    return (f"recorder: {sum(lost.values())} messages lost on {sorted(lost)}, every one a topic "
+            f"the killed {sorted(killed)} wrote (what a SIGKILLed writer has in flight dies "
+            "with it)")
+
+
 def _timed_faults(scenario: Scenario, realtime: bool) -> list[tuple[float, str, str]]:
     """The launcher's faults in time order. In lockstep a kill is the node's own
     (``_self_kills``): the launcher would land it as late as it lags behind the clock."""
@@ -214,6 +236,9 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
             artifacts.write_usage(out_dir, wall, cpu, session.memory)
         codes = graph.stop()
         hung = _teardown_hangs(graph, codes) if plant_done(graph) else []
+        expected_loss = _loss_from_killed_writers(graph, codes)
+        if expected_loss:                  # recorded as a fault's effect, not a failed run
+            graph.fault_log.append(expected_loss)
         for name in hung:
             note = (f"{TEARDOWN_HUNG} node '{name}' after the run had ended (rclpy's "
                     f"destroy_node; its log has every thread's stack): its data is complete, "
@@ -226,7 +251,7 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         for s, handler in previous.items():
             signal.signal(s, handler)
     failed = [n for n, code in codes.items() if code not in (0, None) and n not in graph.killed
-              and n not in hung]
+              and n not in hung and not (n == "recorder" and expected_loss)]
     if failed:
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")

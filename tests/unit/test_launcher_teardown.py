@@ -56,3 +56,26 @@ def test_an_empty_domain_id_in_the_environment_is_taken_as_unset(tmp_path):
     graph = Graph(scenario, tmp_path / "run", False, {"ROS_DOMAIN_ID": "17"})
     assert graph.env["ROS_DOMAIN_ID"] == "17"
     graph.stop()
+
+
+def test_a_loss_is_forgiven_only_on_what_the_killed_node_wrote(tmp_path):
+    """A SIGKILLed writer's samples in flight die with it: a recorder that lost messages only
+    on topics the killed node writes is a fault's effect (noted), any other loss fails."""
+    from types import SimpleNamespace
+
+    from ros_ws.graph.session import _loss_from_killed_writers
+
+    (tmp_path / "logs").mkdir()
+    log = tmp_path / "logs" / "recorder.log"
+    graph = SimpleNamespace(out_dir=tmp_path, scenario=SimpleNamespace(faults=SimpleNamespace(
+        kills=[SimpleNamespace(node="tnmpc")])))
+    log.write_text("  /diagnostics        received 2359 written 2359  LOST 2\n"
+                   "recorder: 2 messages were lost before reaching the recorder\n")
+    assert "2 messages lost on ['/diagnostics']" in _loss_from_killed_writers(
+        graph, {"recorder": 1})
+    assert _loss_from_killed_writers(graph, {"recorder": 0}) == ""
+    log.write_text("  /sensors/imu        received 599 written 599  LOST 1\n")
+    assert _loss_from_killed_writers(graph, {"recorder": 1}) == ""      # the plant's: fails
+    graph.scenario.faults.kills = []
+    log.write_text("  /diagnostics        received 2359 written 2359  LOST 2\n")
+    assert _loss_from_killed_writers(graph, {"recorder": 1}) == ""      # nothing was killed

@@ -41,9 +41,6 @@ class FoxgloveBridge(Node):
         import foxglove
 
         super().__init__("foxglove", **kwargs)
-        self.server = foxglove.start_server(name="furuta_tnmpc", host=host, port=port,
-                                            capabilities=[foxglove.Capability.Time])
-        self.port = self.server.port
 
         def channel(name: str, type_name: str):
             return foxglove.Channel(name, message_encoding="cdr", schema=foxglove.Schema(
@@ -61,6 +58,12 @@ class FoxgloveBridge(Node):
                 self._stamped.add(name)
         self.tf = channel(c.TF_NAME, TF_TYPE)
         self.tf_static = channel(c.TF_STATIC_NAME, TF_TYPE)
+        # the server once every channel exists: a client that connects while channels are still
+        # being made can be advertised one and have its subscription refused ("Unknown channel
+        # ID"), and then it sees nothing
+        self.server = foxglove.start_server(name="furuta_tnmpc", host=host, port=port,
+                                            capabilities=[foxglove.Capability.Time])
+        self.port = self.server.port
         self.frame_tree = FrameTree(plant)
         self.static_bytes = self.frame_tree.static_message()
         self.description: bytes | None = None

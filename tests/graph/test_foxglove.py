@@ -84,7 +84,7 @@ def test_a_websocket_client_sees_the_graph_live(tmp_path, ros_domain):
     port = _free_port()
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     # lockstep runs several times faster than real time: 20 s of simulation leave a client
-    # that connects and subscribes late on a loaded machine its 50 estimates (4 s did not)
+    # that is slow to connect on a loaded machine room for its 50 estimates
     run = subprocess.Popen([FURUTA, "run", scenario_file(tmp_path, "live", duration_s=20.0),
                             "--out", str(tmp_path / "run"), "--no-report", "--foxglove",
                             str(port)], env=env, stdout=subprocess.PIPE,

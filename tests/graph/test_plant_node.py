@@ -236,17 +236,28 @@ def test_real_time_command_acts_at_the_first_physics_step_after_it_arrives(ros_c
     plant, _ = run_plant(ros_context, (c.TRUE_STATE,), 2.0, setup=setup, initial_state=HANGING,
                          lockstep=False)
     effects = list(plant.sim.effects)
-    step_ns = plant.sim.step_ns
-    assert len(effects) >= 190
+    step_ns, period_ns = plant.sim.step_ns, plant.sim.period_ns
+    # every period's command acts, none is lost: the stamps acted on are every period's from
+    # the first answered to the last (how late they come is the machine's, not checked here)
+    stamps = sorted(stamp for stamp, _, _ in effects)
+    assert len(stamps) >= 100
+    assert stamps == list(range(stamps[0], stamps[-1] + period_ns, period_ns))
     # (stamp, arrival on the simulated time base, the step boundary it acted from)
     assert all(0 <= applied - arrived < step_ns for _, arrived, applied in effects)
     delays_ms = [(applied - stamp) / 1e6 for stamp, _, applied in effects]
     print(f"\napplied delay with a 3 ms controller: min {min(delays_ms):.0f}, median "
-          f"{np.median(delays_ms):.0f}, max {max(delays_ms):.0f} ms")
+          f"{np.median(delays_ms):.0f}, max {max(delays_ms):.0f} ms, "
+          f"{plant.missed_periods} periods missed")
     assert min(delays_ms) >= 3.0
-    # a loop that does not answer misses every period; how many a busy machine misses is the
-    # benchmarks' to judge
-    assert plant.missed_periods < 0.1 * plant.sim.step_index / plant.sim.steps_per_period
+    # a period counted missed is one whose command acted after it ended, or never did; one
+    # whose command acted within it is never counted
+    in_time = {stamp for stamp, _, applied in effects if applied - stamp <= period_ns}
+    periods = plant.sim.step_index // plant.sim.steps_per_period
+    late = sum(1 for k in range(periods) if k * period_ns not in in_time)
+    first_applied = min(applied for _, _, applied in effects)
+    never = sum(1 for k in range(periods - 2)
+                if (k + 1) * period_ns >= first_applied and k * period_ns not in stamps)
+    assert never <= plant.missed_periods <= late
     plant.destroy_node()
 
 

@@ -286,18 +286,23 @@ def test_real_time_clock_and_truth_wait_for_the_command(ros_context, monkeypatch
     """Real time: a period's /clock and true state are published once its command is in, not
     with its samples, so the loop's nodes are not woken for them while they answer. On the
     plant's own time base (its physics steps, which a loaded machine delays but does not skip)
-    each went out at most half a period after its samples; a listener sees /clock after the
-    command at the median (without the wait it would come about 3 ms before). How late a loaded
-    machine delivers them is the benchmarks' to judge."""
+    each went out once its command was in, or half a period after its samples if it was not
+    (without the wait it would go out with them, before). When a listener sees /clock against
+    the command is printed: on a loaded machine it is the benchmarks' to judge."""
     import threading
 
     from sim_node.ros.plant_node import PlantNode
 
     published = []         # (samples' stamp, plant time when published)
+    flushes = []           # (the oldest held back, plant time, its command was in, the run's end)
     original = PlantNode.publish_deferred
 
     def publish_deferred(self) -> None:
         published.extend((stamp, self.sim.now_ns) for stamp, _ in self.deferred)
+        if self.deferred:
+            oldest = self.deferred[0][0]
+            flushes.append((oldest, self.sim.now_ns, self.sim.last_command_stamp_ns >= oldest,
+                            self.sim.now_s >= self.duration_s - 1e-9))
         original(self)
 
     monkeypatch.setattr(PlantNode, "publish_deferred", publish_deferred)
@@ -326,12 +331,15 @@ def test_real_time_clock_and_truth_wait_for_the_command(ros_context, monkeypatch
     half_ns = plant.sim.period_ns // 2
     assert len(published) >= 100
     assert all(0 <= at - stamp <= half_ns for stamp, at in published)
+    assert all(command_in or at - oldest == half_ns or end
+               for oldest, at, command_in, end in flushes)
     both = sorted(set(listener.command_s) & set(listener.clock_s))
     assert len(both) >= 100
     lags_ms = [(listener.clock_s[ns] - listener.command_s[ns]) * 1e3 for ns in both]
     print(f"\n/clock after its command: median {np.median(lags_ms):.2f} ms, min "
-          f"{min(lags_ms):.2f}, max {max(lags_ms):.2f}")
-    assert np.median(lags_ms) > 0.0
+          f"{min(lags_ms):.2f}, max {max(lags_ms):.2f}; "
+          f"{sum(not command_in for _, _, command_in, _ in flushes)} of {len(flushes)} went "
+          "out without it")
     assert len(col.messages[c.TRUE_STATE.name]) >= 140      # every period's truth still comes
     side.shutdown()
     listener.destroy_node()

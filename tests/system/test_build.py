@@ -1,9 +1,15 @@
 """Compiled and planned artefacts are built before a node needs them: from an empty cache,
 ``furuta model build`` solves and compiles them, and a node started afterwards loads them
-instead of compiling (its log says so)."""
+instead of compiling (its log says so).
+
+The compiler the build finds is gcc at -O0 here (a wrapper first on PATH): the cache's key is
+the generated source and the project's flags, so what is compiled and where it is found are
+the same; only how fast the code runs differs, which this test does not judge (the -O2 build
+of the NMPC swing-up alone takes minutes)."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -33,9 +39,22 @@ def _node_log(name: str, env: dict, *params: str, needle: str, timeout_s: float 
     return "".join(lines)
 
 
+def _unoptimising_gcc(folder: Path) -> str:
+    """A folder holding `gcc` that compiles as the real one with -O0 last (gcc takes the last
+    -O); to be put first on PATH."""
+    real = shutil.which("gcc")
+    assert real is not None, "the build test needs gcc"
+    folder.mkdir()
+    wrapper = folder / "gcc"
+    wrapper.write_text(f'#!/bin/sh\nexec "{real}" "$@" -O0\n')
+    wrapper.chmod(0o755)
+    return str(folder)
+
+
 def test_a_node_started_after_the_build_compiles_nothing(tmp_path, ros_domain):
     env = dict(os.environ, FURUTA_CACHE_DIR=str(tmp_path / "cache"),
-               ROS_DOMAIN_ID=str(ros_domain))
+               ROS_DOMAIN_ID=str(ros_domain),
+               PATH=_unoptimising_gcc(tmp_path / "bin") + os.pathsep + os.environ["PATH"])
     built = subprocess.run([FURUTA, "model", "build"], env=env, capture_output=True, text=True,
                            timeout=1200)
     assert built.returncode == 0, built.stderr

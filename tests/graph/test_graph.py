@@ -246,7 +246,10 @@ def test_invalid_parameter_file_stops_the_node(tmp_path, ros_domain):
 
 
 def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_context, ros_domain):
-    """A run's sensor topics replayed (with /clock) into a fresh estimator and swing-up."""
+    """A run's sensor topics replayed (with /clock) into a fresh estimator and swing-up.
+    Nothing is lost in a replay, so the estimator's grace for a missing sample is long: with
+    its default (5 ms of wall clock after /clock passed a period) a test process starved that
+    long would declare a sample on its way lost and coast, and the estimates would differ."""
     from control_nodes.ros.controller_node import SwingUpNode
     from control_nodes.ros.estimator_node import EstimatorNode
 
@@ -263,7 +266,8 @@ def test_replayed_sensors_reproduce_estimates_and_proposals(tmp_path, ros_contex
         return out
 
     sim_time = [Parameter("use_sim_time", value=True)]
-    est = EstimatorNode(context=ros_context, parameter_overrides=sim_time)
+    est = EstimatorNode(context=ros_context,
+                        parameter_overrides=[*sim_time, Parameter("clock_grace_s", value=0.5)])
     swing = SwingUpNode(context=ros_context, parameter_overrides=sim_time)
     got_est, got_prop = {}, {}
     probe = Node("replay_probe", context=ros_context)

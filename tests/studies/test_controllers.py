@@ -24,7 +24,7 @@ from ros_ws.studies.closed_loop import (
     push_test,
     simulate_closed_loop,
 )
-from ros_ws.studies.tube_montecarlo import tube_monte_carlo
+from ros_ws.studies.tube_montecarlo import MISMATCH, tube_monte_carlo
 
 HANGING = [0.0, math.pi, 0.0, 0.0]
 CATCHABLE_RATE_RAD_S = 3.0     # pendulum speed at entry to the zone the stabiliser can catch
@@ -261,6 +261,54 @@ def test_tube_monte_carlo_keeps_the_constraints(tnmpc, plant_params):
     # recursive feasibility with the terminal set, measured: most runs start feasible (the
     # others start where Z̄_N is out of reach in N steps) and none of those needs the slack later
     assert result.feasible_at_start >= 0.8 * runs and result.feasibility_lost == 0
+
+
+def test_under_the_true_mismatch_the_tube_keeps_the_constraints_and_its_absence_does_not(
+        tnmpc, plant_params):
+    """No draw from W: mass, inertia and friction changed, the estimator's own estimate from
+    the sensors on that plant, the command delay and the campaign's push (the Monte Carlo's
+    mismatch level). The T-NMPC keeps every constraint; the same nominal controller without
+    its tube, on the same runs, does not (it asks the actuator for more than it has)."""
+    runs = 20
+    tubed = tube_monte_carlo(tnmpc, plant_params, runs, seed=2026, w_scale=MISMATCH)
+    bare = TubeNmpc(plant_params, load_tnmpc_config(plant_params), tube=False)
+    untubed = tube_monte_carlo(bare, plant_params, runs, seed=2026, w_scale=MISMATCH)
+    print(f"\nthe true mismatch, {runs} runs: {tubed.violations} with a violation with the tube, "
+          f"{untubed.violations} without; worst {tubed.worst} / {untubed.worst}")
+    assert tubed.runs == untubed.runs == runs
+    assert tubed.violations == 0 and tubed.active >= runs // 4
+    assert untubed.violations > 0
+
+
+def test_the_model_estimate_errs_as_the_graphs_estimator_does(tnmpc, plant_params):
+    """The Monte Carlo's estimate on the model (the rig's sensor models and the estimator,
+    no graph) is not the truth, and errs as much as the estimator in the graph: its 99th
+    percentile inside the box `furuta study estimate-error` measured in graph runs and wrote
+    in the rig file, through the 6.2 push."""
+    from ros_ws.studies.closed_loop import TipPush
+    from ros_ws.studies.model_estimate import ModelEstimate
+
+    p, errors, acting = plant_params, [], [0.0]
+    estimate = ModelEstimate(p, p, seed=5)
+    z0 = np.array([0.0, 0.1, 0.0, 0.0])
+    tnmpc.reset(0.0, z0)
+
+    def law(t, z):
+        x_hat = estimate(int(round(t / tnmpc.ts)), z, acting[0])
+        errors.append(np.abs(x_hat - z))
+        out = tnmpc.step(t, x_hat)
+        acting[0] = min(max(out.u, -p.torque_limit_nm), p.torque_limit_nm)
+        return out.u
+
+    simulate_closed_loop(law, p, z0, 6.0, tnmpc.ts,
+                         pushes=[TipPush(3.0, p.push_duration_s, p.push_force_n)],
+                         command_delay_s=p.lockstep_command_delay_s)
+    settled = np.array(errors[20:])               # the graph's study skips its first 0.2 s
+    box = np.array(p.estimate_error_half_widths)
+    p99 = np.percentile(settled, 99, axis=0)
+    print(f"\nmodel estimate error: p99 {p99}, max {settled.max(axis=0)}, box {box}")
+    assert np.all(p99 <= box)
+    assert np.all(settled.max(axis=0) >= box / 20)
 
 
 def test_the_terminal_set_is_invariant_and_admissible_under_the_terminal_law(tnmpc,

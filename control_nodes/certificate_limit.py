@@ -401,6 +401,23 @@ def best_rates(jac: Jacobians, w: np.ndarray) -> np.ndarray:
     return np.linalg.norm(scaled, ord=2, axis=(1, 2))
 
 
+def applied_gain_rates(jac: Jacobians, points: np.ndarray,
+                       gain_at: Callable[[float], np.ndarray]) -> np.ndarray:
+    """The spectral radius of A_i + B_i K(|θ1_i|) per point, for a law u = v + K(|θ1|)(x̂ − z)
+    whose gain (SI units, on the error with θ0) does not know the mass; ``jac`` with θ0
+    (arm_angle). A lower bound on the rate any norm can certify for that law at that point:
+    a contraction ‖e⁺‖ ≤ ρ‖e‖ of every small error at a nominal (z, v) needs ‖A + BK‖ ≤ ρ in
+    that norm (the law is differentiable, as above), and every induced norm is at least the
+    spectral radius. A gauge of a bounded convex set symmetric about 0 with 0 inside is a
+    norm: the bound holds for an ellipsoid's and a polytope's alike."""
+    d = coordinates_scale(True)
+    if jac.a.shape[1] != 4:
+        raise ValueError("applied_gain_rates needs the Jacobians with theta0 (arm_angle)")
+    gains = np.array([np.asarray(gain_at(abs(pt[0])), dtype=float) / d for pt in points])
+    closed = jac.a + jac.b[:, :, None] * gains[:, None, :]
+    return np.abs(np.linalg.eigvals(closed)).max(axis=1)
+
+
 # ---- the largest excluded rate -------------------------------------------------------------------
 
 @dataclass(frozen=True)

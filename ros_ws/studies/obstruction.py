@@ -20,6 +20,7 @@ from control_nodes.certificate_limit import (
     PROVEN_MARGIN,
     SUBSTEPS,
     JacobianGrid,
+    applied_gain_rates,
     best_rates,
     certificate_record,
     find_certificate,
@@ -142,25 +143,40 @@ def obstruction(box: str = "full", rho: float | None = None, arm_angle: bool = F
     return code, text
 
 
+def applied_gain():
+    """K(|θ1|) of the shipped T-NMPC (its ancillary law, as it runs)."""
+    from control_nodes.tnmpc import TubeNmpc
+
+    plant = load_plant_params()
+    return TubeNmpc(plant, load_tnmpc_config(plant)).ancillary.gain
+
+
 def bracket_table(plant, ts: float, show: Callable[..., None]) -> list[str]:
-    """The largest excluded rate per box, reduced and with theta0 (rate_bracket)."""
+    """The largest excluded rate per box, reduced and with theta0 (rate_bracket), and the
+    largest rate the applied gains allow (applied_gain_rates)."""
     full, _ = region_grid("full")
+    gain = applied_gain()
     rows = [(JacobianGrid(*box, spread, counts)) for box, spread, counts in TABLE_BOXES] + \
         [replace(full, mass_inertia_spread=0.0), full]
     out = ["The largest rate rho proven excluded on each box (a certificate verified at it), "
            "and the lowest rate a metric with its best gains was found to reach (-: none "
            "found; a bisection of 12 steps on [0, 1.6]). Box: the largest |theta1| (rad), "
            "|dtheta0|, |dtheta1| (rad/s), |u| (N*m), the points per axis, the pendulum's mass "
-           "and inertia.", "",
+           "and inertia. The applied gains: the largest spectral radius of A_i + B_i K(|theta1|) "
+           "over the box with the T-NMPC's own ancillary gains, a rate no norm (ellipsoid or "
+           "polytope gauge) can certify below for the law that runs.", "",
            "| box | points | mass, inertia | Jacobians | reduced: excluded up to | reduced: "
-           "metric reaches | with theta0: excluded up to | with theta0: metric reaches |",
-           "|---|---|---|---|---|---|---|---|"]
+           "metric reaches | with theta0: excluded up to | with theta0: metric reaches | "
+           "applied gains: no norm below |",
+           "|---|---|---|---|---|---|---|---|---|"]
     start = time.monotonic()
     for k, grid in enumerate(rows):
         cells = []
         for arm_angle in (False, True):
-            bracket = rate_bracket(jacobians(plant, grid, ts, arm_angle), grid, ts, arm_angle)
+            jac = jacobians(plant, grid, ts, arm_angle)
+            bracket = rate_bracket(jac, grid, ts, arm_angle)
             cells += [_rate(bracket.excluded_rho), _rate(bracket.metric_rho)]
+        cells.append(_rate(float(applied_gain_rates(jac, grid.points(), gain).max())))
         show(f"table: {k + 1}/{len(rows)} boxes ({time.monotonic() - start:.0f} s)",
              last=k + 1 == len(rows))
         box = (grid.theta1_max_rad, grid.dtheta0_max_rad_s, grid.dtheta1_max_rad_s,

@@ -280,6 +280,36 @@ def test_under_the_true_mismatch_the_tube_keeps_the_constraints_and_its_absence_
     assert untubed.violations > 0
 
 
+def test_the_applied_gains_rate_bound_matches_the_linearisation_and_exceeds_1_in_the_region(
+        tnmpc, plant_params):
+    """At rest on the nominal pendulum, the rate bound of the T-NMPC's own ancillary law is the
+    spectral radius of its closed loop on the discretised linearisation (a second path: the
+    continuous linearisation and its matrix exponential, not the RK4 flow's Jacobians); over
+    the region the T-NMPC is in charge of it exceeds 1 (docs/design.md states it): no norm
+    makes that law contract there."""
+    from control_nodes.certificate_limit import (
+        JacobianGrid,
+        applied_gain_rates,
+        in_charge_grid,
+        jacobians,
+    )
+    from control_nodes.linear import discretize
+    from control_nodes.tnmpc import CertifiedRegion
+    from interfaces.plant_model import linearize
+
+    ts, gain = tnmpc.ts, tnmpc.ancillary.gain
+    rest = JacobianGrid(0.0, 0.0, 0.0, 0.0, 0.0, (1, 1, 1, 1))
+    at_rest = applied_gain_rates(jacobians(plant_params, rest, ts, True), rest.points(), gain)
+    ad, bd = discretize(*linearize(plant_params), ts)
+    expected = np.abs(np.linalg.eigvals(ad + bd @ gain(0.0)[None, :])).max()
+    assert at_rest[0] == pytest.approx(expected, abs=1e-6)
+    region = in_charge_grid(CertifiedRegion.of(tnmpc.config), plant_params.torque_limit_nm)
+    rates = applied_gain_rates(jacobians(plant_params, region, ts, True), region.points(), gain)
+    print(f"\napplied gains: rate bound {at_rest[0]:.4f} at rest, {rates.max():.4f} over the "
+          "region")
+    assert rates.max() > 1.0
+
+
 def test_the_model_estimate_errs_as_the_graphs_estimator_does(tnmpc, plant_params):
     """The Monte Carlo's estimate on the model (the rig's sensor models and the estimator,
     no graph) is not the truth, and errs as much as the estimator in the graph: its 99th

@@ -16,9 +16,11 @@ $(STAMP): requirements.lock pyproject.toml
 
 setup: $(STAMP)
 
-# the controllers' solved and compiled artefacts, into the cache (nothing to do when built)
+# the controllers' solved and compiled artefacts, into the cache (nothing to do when built):
+# every controller of the paper's rig, and the T-NMPC of the second rig the tests run
 build: $(STAMP)
 	$(BIN)/furuta model build
+	$(BIN)/furuta model build --plant qube_servo2 --controllers tnmpc
 
 demo: build
 	$(BIN)/furuta check

@@ -7,7 +7,9 @@ same run on the same states, the same OCP solved fully by IPOPT, warm-started fr
 solution, over the very states the T-NMPC's nominal model visited (a second pass, so neither
 solver runs with the other's data in the caches).
 Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
-median ≤ 1 ms and p99 ≤ 3 ms; T-NMPC whole step ≥ 15× faster than IPOPT (medians); the NMPC
+median ≤ 1 ms and p99 ≤ 3 ms, and its median within 1.5× the nominal RTI step's (the nominal
+RTI has neither the tube nor the terminal set's rows); T-NMPC whole step ≥ 15× faster than
+IPOPT (medians); the NMPC
 swing-up's whole step (re-phasing included) p99 ≤ 3 ms. The paced row (the T-NMPC asleep for
 the rest of each period, as in the graph) is a comparison, not a target.
 """
@@ -243,11 +245,16 @@ def bench(args) -> int:
         print(row("IPOPT full solve, warm-started", tn["ipopt"]))
         ratio = tn["ipopt"]["median"] / tn["whole"]["median"]
         print(f"| T-NMPC vs IPOPT (medians)              | {ratio:8.1f}x |           |           |")
+        over_rti = tn["whole"]["median"] / nominal["step"]["median"]
+        print(f"| T-NMPC whole vs nominal RTI (medians)  | {over_rti:8.2f}x |           |"
+              "           |")
         if horizon == 20:
             checks = [("nominal RTI median <= 500 us", nominal["step"]["median"] <= 500),
                       ("nominal RTI p99 <= 1500 us", nominal["step"]["p99"] <= 1500),
                       ("T-NMPC whole median <= 1000 us", tn["whole"]["median"] <= 1000),
                       ("T-NMPC whole p99 <= 3000 us", tn["whole"]["p99"] <= 3000),
+                      ("T-NMPC whole median <= 1.5x the nominal RTI's",
+                       tn["whole"]["median"] <= 1.5 * nominal["step"]["median"]),
                       ("T-NMPC >= 15x faster than IPOPT", ratio >= 15.0),
                       ("daqp no slower than qrqp", nominal["step"]["median"]
                        <= nominal_qrqp["step"]["median"])]

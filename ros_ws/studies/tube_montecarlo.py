@@ -70,7 +70,6 @@ def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
     With ``w_scale`` ≤ 1 this is exactly what the tube is designed for. Initial states tip the
     pendulum far enough that the torque bound is reached.
     """
-    cfg = controller.config
     rng = np.random.default_rng([seed, index])
     noise = rng.uniform(-1.0, 1.0, (int(round(duration_s / controller.ts)) + 1, 4))
     if index % 2 == 0:
@@ -90,12 +89,19 @@ def tube_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int,
     w_half = controller.sets.w_half * w_scale
     traj = simulate_closed_loop(law, plant, z0, duration_s, controller.ts,
                                 disturbance=lambda k: noise[k] * w_half)
+    return _outcome(controller, traj, reached, failed, softened, recentres, clips)
+
+
+def _outcome(controller: TubeNmpc, traj, reached: list, failed: list, softened: list,
+             recentres: int, clips: int) -> MonteCarloResult:
+    """One run's result: a violation is a state outside Z, a torque request outside U, or a
+    request the actuator clipped (asked beyond U)."""
+    cfg = controller.config
     worst_state = np.abs(traj.z).max(axis=0)
     worst = dict(zip(WORST_KEYS, (*map(float, worst_state[1:]), float(np.abs(traj.u).max()))))
-    limits = cfg.state_limits
-    violated = (np.any(worst_state > limits + VIOLATION_TOLERANCE)
+    violated = (np.any(worst_state > cfg.state_limits + VIOLATION_TOLERANCE)
                 or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE
-                or controller.actuator_clips > clips)     # asked beyond U, clipped
+                or controller.actuator_clips > clips)
     feasible = not softened[0]
     return MonteCarloResult(1, int(violated), int(any(reached)), worst,
                             controller.recentre_count - recentres, int(sum(failed)),
@@ -119,7 +125,6 @@ def mismatch_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int
     from ros_ws.studies.model_estimate import ModelEstimate
     from ros_ws.studies.push_margins import mismatched_plant
 
-    cfg = controller.config
     rng = np.random.default_rng([seed, index, 1])
     mass, inertia = rng.uniform(*MASS_SCALE, 2)
     true_plant = mismatched_plant(plant, {"mass": mass, "inertia": inertia,
@@ -144,15 +149,7 @@ def mismatch_run(controller: TubeNmpc, plant: PlantParams, seed: int, index: int
 
     traj = simulate_closed_loop(law, true_plant, z0, duration_s, controller.ts,
                                 pushes=[push], command_delay_s=plant.lockstep_command_delay_s)
-    worst_state = np.abs(traj.z).max(axis=0)
-    worst = dict(zip(WORST_KEYS, (*map(float, worst_state[1:]), float(np.abs(traj.u).max()))))
-    violated = (np.any(worst_state > cfg.state_limits + VIOLATION_TOLERANCE)
-                or worst["torque"] > cfg.torque_limit_nm + VIOLATION_TOLERANCE
-                or controller.actuator_clips > clips)
-    feasible = not softened[0]
-    return MonteCarloResult(1, int(violated), int(any(reached)), worst,
-                            controller.recentre_count - recentres, int(sum(failed)),
-                            int(feasible), int(feasible and any(softened[1:])))
+    return _outcome(controller, traj, reached, failed, softened, recentres, clips)
 
 
 def tube_monte_carlo(controller: TubeNmpc, plant: PlantParams, runs: int, seed: int,

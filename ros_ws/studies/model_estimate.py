@@ -13,9 +13,8 @@ import numpy as np
 from control_nodes.estimator import EstimatorSettings, StateEstimator
 from interfaces.plant_model import rhs
 from interfaces.plant_params import PlantParams
+from interfaces.units import NS_PER_S
 from sim_node.sensors import EncoderModel, ImuModel, RtkModel
-
-NS_PER_S = 1_000_000_000
 
 
 class ModelEstimate:

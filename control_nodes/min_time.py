@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from control_nodes.interrupt import raise_if_interrupt
 from interfaces.paths import cache_dir
 from interfaces.plant_model import casadi_rhs, casadi_rk4
 from interfaces.plant_params import PlantParams
@@ -67,7 +68,8 @@ def _solve_quietly(opti, max_iter: int):
                 {"print_level": 0, "max_iter": max_iter, "sb": "yes"})
     try:
         return opti.solve()
-    except RuntimeError:
+    except RuntimeError as exc:
+        raise_if_interrupt(exc)
         return None
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from control_nodes.fast_call import BufferedFunction
+from control_nodes.interrupt import raise_if_interrupt
 from control_nodes.linear import discretize, dlqr
 from interfaces.plant_model import casadi_rk4, linearize
 from interfaces.plant_params import PlantParams
@@ -239,7 +240,8 @@ class NominalRti:
         try:
             self.qp()
             self.success = self._qp_ok(y)
-        except RuntimeError:
+        except RuntimeError as exc:
+            raise_if_interrupt(exc)
             self.success = False
         self.status = "solved" if self.success else "failed"
         if not self.success:

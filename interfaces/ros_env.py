@@ -24,6 +24,11 @@ def configure_environment(env: dict | None = None) -> dict:
     env.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
     # the nodes' matrices are 4x4: a BLAS thread pool per process only adds threads
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # UDP over loopback, not Fast DDS's shared memory: a process killed with SIGKILL (a fault
+    # run's kill, the launcher's last resort) leaves its segments and port locks in /dev/shm,
+    # and later participants on the machine can block on them (eProsima/Fast-DDS#1144: the
+    # maintainers' remedy is to disable the transport); the graph's messages are small
+    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     return env
 
 

@@ -108,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = translate(list(sys.argv[1:] if argv is None else argv))
     verb = argv[0] if argv and argv[0] in VERBS else None
     args = build_parser(verb).parse_args(argv)
+    from control_nodes.interrupt import is_interrupt
     from interfaces.config import ConfigError
     from ros_ws.bag.writer import BagError
     from ros_ws.graph.probe import LaunchError
@@ -120,6 +121,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except RuntimeError as exc:       # CasADi's form of a Ctrl-C during one of its calls
+        if not is_interrupt(exc):
+            raise
         print(f"{name}: interrupted", file=sys.stderr)
         return 130
     except LaunchError as exc:        # a run inside a study: interrupted, or a node failed

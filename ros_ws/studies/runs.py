@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import yaml
@@ -61,16 +61,21 @@ def run_all(jobs: list[tuple[Path, Path]], parallel: int) -> list[dict]:
                       last=True)
     _build_first(jobs)
     results: list[dict | None] = [None] * len(jobs)
-    done = 0
     context = multiprocessing.get_context("spawn")
+    # at most ``parallel`` runs handed to the pool at a time: a run handed over starts at once,
+    # so on Ctrl-C (which reaches the running graphs too) no queued run starts after it
+    waiting = list(enumerate(jobs))[::-1]
+    running: dict = {}
     with ProcessPoolExecutor(max_workers=parallel, mp_context=context) as pool:
-        futures = {}
-        for i, (scenario, out) in enumerate(jobs):
-            futures[pool.submit(_run_one, str(scenario), str(out), None)] = i
-        for future in as_completed(futures):
-            results[futures[future]] = future.result()
-            done += 1
-            progress.show(f"{done} / {len(jobs)} runs done", last=done == len(jobs))
+        while waiting or running:
+            while waiting and len(running) < parallel:
+                i, (scenario, out) = waiting.pop()
+                running[pool.submit(_run_one, str(scenario), str(out), None)] = i
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                results[running.pop(future)] = future.result()
+                done = len(jobs) - len(waiting) - len(running)
+                progress.show(f"{done} / {len(jobs)} runs done", last=done == len(jobs))
     return results
 
 

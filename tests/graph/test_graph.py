@@ -123,8 +123,10 @@ def test_the_qube_swings_up_and_balances_on_its_encoders_alone(tmp_path):
     assert not {c.absolute_name(c.IMU), c.absolute_name(c.RTK)} & set(reader.contents.topics)
 
 
-# lockstep models the graph's computational delay (plant.yaml), so a real-time run of the same
-# scenario answers the push as lockstep does: its 6.2 metrics within these (relative)
+# lockstep models the graph's computational delay as one fixed delay (plant.yaml's, in the
+# campaign): given the delay a real-time run of the same scenario had (its median), lockstep
+# answers the push as that run did: its 6.2 metrics within these (relative). The real run
+# goes first: how long its commands take depends on the machine, and lockstep is told that.
 LOCKSTEP_VS_REAL_TIME = {"max_abs_e_theta1_rad": 0.05, "max_abs_e_dtheta1_rad_s": 0.10}
 
 
@@ -132,12 +134,16 @@ def test_lockstep_and_real_time_agree_on_the_campaign_push(tmp_path):
     from interfaces.plant_params import load_plant_params
 
     push = [{"time_s": 3.0, "force_n": load_plant_params().push_force_n, "duration_s": 0.1}]
-    lock = run_scenario(tmp_path, "lock", duration_s=6.0, initial_state=[0.0] * 4, pushes=push)
     real = run_scenario(tmp_path, "real", realtime=True, duration_s=6.0,
                         initial_state=[0.0] * 4, pushes=push)
-    print(f"\n6.2, lockstep (delay {lock['lockstep_command_delay_ms']:.0f} ms) vs real time "
-          f"(applied delay p50 {real['applied_delay_ms_p50']:.0f} ms): "
-          + ", ".join(f"{k} {lock[k]:.4f} / {real[k]:.4f}" for k in LOCKSTEP_VS_REAL_TIME))
+    delay_s = real["applied_delay_ms_p50"] / 1e3
+    lock = run_scenario(tmp_path, "lock", duration_s=6.0, initial_state=[0.0] * 4, pushes=push,
+                        parameters={"plant": {"lockstep_command_delay_s": delay_s}})
+    print(f"\n6.2, real time (applied delay p50 {real['applied_delay_ms_p50']:.1f} ms, p99 "
+          f"{real['applied_delay_ms_p99']:.1f} ms) vs lockstep (delay "
+          f"{lock['lockstep_command_delay_ms']:.1f} ms): "
+          + ", ".join(f"{k} {real[k]:.4f} / {lock[k]:.4f}" for k in LOCKSTEP_VS_REAL_TIME))
+    assert lock["lockstep_command_delay_ms"] == pytest.approx(delay_s * 1e3, abs=1.0)
     assert lock["recovered"] and real["recovered"]
     for key, tolerance in LOCKSTEP_VS_REAL_TIME.items():
         assert real[key] == pytest.approx(lock[key], rel=tolerance), key

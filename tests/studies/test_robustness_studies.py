@@ -108,3 +108,51 @@ def test_at_10_ms_of_delay_the_compensation_lowers_the_lmpc_s_deviation(plant_pa
           f"without, {with_['max_abs_e_theta1_rad']:.3f} rad with the compensation")
     assert without["kept_the_bar"] and with_["kept_the_bar"]
     assert with_["max_abs_e_theta1_rad"] < without["max_abs_e_theta1_rad"]
+
+
+def test_ctrl_c_during_a_studys_controller_solves_stops_it(tmp_path):
+    """CasADi hands a SIGINT that arrives during one of its calls back as a RuntimeError; a
+    solve that fails is a RuntimeError too, and a study must not read the user's Ctrl-C as
+    one (it would run on for minutes). 3 s into the margins' closed-loop solves: gone."""
+    from support.interrupt import FURUTA, interrupt_after
+
+    got = interrupt_after([*FURUTA, "study", "margins", "--out", str(tmp_path / "m")],
+                          "margins on the rig", then_s=3.0, wait_s=20.0)
+    assert got.returncode == 130, (got.returncode, got.stop_s, got.stderr[-2000:])
+    assert "interrupted" in got.stderr and "Traceback" not in got.stderr, got.stderr
+    assert not (tmp_path / "m" / "margins.json").exists()
+
+
+def test_casadis_form_of_a_ctrl_c_is_recognised():
+    """The oracle is CasADi itself: a SIGINT during a real QP call, as CasADi reports it."""
+    import os
+    import signal
+    import threading
+
+    import casadi as ca
+
+    from control_nodes.interrupt import is_interrupt, raise_if_interrupt
+
+    x = ca.SX.sym("x", 60)             # a QP long enough that a SIGINT lands inside the call
+    qp = ca.qpsol("qp", "qrqp", {"x": x, "f": ca.sumsqr(x - 1), "g": ca.cumsum(x)},
+                  {"print_iter": False, "print_header": False})
+    failed = RuntimeError("qp: infeasible")
+    assert not is_interrupt(failed)
+    raise_if_interrupt(failed)                      # an ordinary failure passes through
+    caught = None
+    for _ in range(50):                             # a SIGINT between two calls: try again
+        timer = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            while True:
+                qp(lbg=0, ubg=1)
+        except RuntimeError as exc:
+            caught = exc
+            break
+        except KeyboardInterrupt:
+            continue
+        finally:
+            timer.join()
+    assert caught is not None and is_interrupt(caught), caught
+    with pytest.raises(KeyboardInterrupt):
+        raise_if_interrupt(caught)

@@ -151,3 +151,20 @@ def test_a_real_time_soak_reports_latency_and_missed_periods(tmp_path):
     p99 = float(summary.rsplit("p99 ", 1)[1].split()[0])
     assert p99 > 0.0 and (p99 <= soak.LATENCY_P99_BOUND_MS) == (not any(
         f.startswith("latency p99") for f in failures))
+
+
+def test_ctrl_c_stops_a_graph_study_and_starts_none_of_its_waiting_runs(tmp_path):
+    """Ctrl-C reaches the graphs that run (one process group); the study's runs that had not
+    started never start: the study is gone within a graph's teardown, with only the runs that
+    were going in its folder."""
+    from support.interrupt import FURUTA, interrupt_after
+
+    out = tmp_path / "delays"
+    got = interrupt_after([*FURUTA, "study", "delays", "--out", str(out), "--parallel", "2"],
+                          "graph runs", then_s=5.0, wait_s=60.0)
+    assert got.returncode == 130, (got.returncode, got.stop_s, got.stderr[-2000:])
+    assert "Traceback" not in got.stderr, got.stderr
+    started = [p.name for p in out.iterdir() if p.is_dir()]
+    print(f"\nstopped {got.stop_s:.1f} s after Ctrl-C; runs started: {started}")
+    assert len(started) == 2, started
+    assert got.stop_s < 30.0

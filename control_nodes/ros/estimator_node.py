@@ -142,8 +142,9 @@ class EstimatorNode(Node):
     def _process(self, period) -> None:
         est, ns, enc = self.estimator, period.stamp_ns, period.encoder
         if not self.initialized:
-            if enc is None:
-                return                  # no estimate before the first encoder reading
+            if enc is None:             # no estimate before the first encoder reading: said,
+                self._publish_no_estimate(ns)       # so the supervisor does not wait for one
+                return
             est.initialize(np.array([*enc.position[:2], *enc.velocity[:2]]), ns, enc.effort[0])
             self.initialized = True
         if enc is not None:
@@ -171,6 +172,12 @@ class EstimatorNode(Node):
         self.pub.publish(joint_state_cdr(ns, est.z[:2], est.z[2:], [self.torque_nm, 0.0]))
         if not changed and self.periods % DIAGNOSTICS_EVERY == 0:
             self._publish_health(ns, degraded)
+
+    def _publish_no_estimate(self, ns: int) -> None:
+        self.diag.publish(diagnostics(
+            ns, "estimator", {c.NO_ESTIMATE_KEY: False, "rejected_nonfinite":
+                              self.rejected_nonfinite, "incomplete_periods": self.sync.incomplete},
+            level=DiagnosticStatus.ERROR, message="no estimate: no encoder reading yet"))
 
     def _publish_health(self, ns: int, degraded: bool) -> None:
         est = self.estimator

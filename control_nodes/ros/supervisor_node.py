@@ -42,6 +42,7 @@ from interfaces.ros.node import (
     torque_cdr,
 )
 from interfaces.settings import setting
+from interfaces.units import ns_from_stamp
 from interfaces.wire import JointStateData, decode_clock, decode_joint_state
 
 HEALTH_EVERY = 100     # decisions between two statuses on /diagnostics (1 s at 100 Hz)
@@ -161,10 +162,23 @@ class SupervisorNode(Node):
                 self._estimate_due.reset()      # counts from this clock
 
     def _on_diagnostics(self, msg) -> None:
-        """The estimator's status: degraded while its level is not OK."""
+        """The estimator's status: degraded while its level is not OK; or, for one period, that
+        it has no estimate for it (the safe action for that period then, without waiting)."""
         for status in msg.status:
-            if status.name == "estimator":
+            if status.name != "estimator":
+                continue
+            if any(v.key == c.NO_ESTIMATE_KEY and v.value == "False" for v in status.values):
+                self._no_estimate(ns_from_stamp(msg.header.stamp))
+            else:
                 self.degraded = status.level != DiagnosticStatus.OK
+
+    def _no_estimate(self, ns: int) -> None:
+        if ns <= self.last_commanded_ns or ns in self.estimates:
+            return
+        decision = self.logic.decide(np.zeros(4), False, None, None,
+                                     f"no estimate for t = {ns / 1e9:.2f} s")
+        self._command(ns, decision)
+        self._rearm()
 
     def _on_estimate(self, msg: JointStateData) -> None:
         ns = msg.stamp_ns

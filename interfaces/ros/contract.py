@@ -91,6 +91,9 @@ DIAGNOSTICS = Topic("/diagnostics", DiagnosticArray, RELIABLE,
                     "factor), estimator (standard deviations, degraded = WARN), controllers "
                     "(solve times, QP status, tube), supervisor (mode, switches)")
 HARDWARE_ID = "furuta_pendulum"
+# The estimator's status stamped t_k with this key "false": it closed period t_k without an
+# estimate (no encoder reading yet to start from), so the supervisor need not wait for one.
+NO_ESTIMATE_KEY = "estimate"
 
 START_SERVICE = "plant/start"   # std_srvs/Trigger: start stepping (when autostart is false)
 # std_srvs/Trigger of every node of the graph, under its name ("plant/matched"): the message is

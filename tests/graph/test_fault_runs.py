@@ -93,9 +93,12 @@ def test_non_finite_sensor_fields_are_rejected_and_never_reach_a_controller(tmp_
     assert f["estimator_rejected_nonfinite"] == f["plant_corrupted"]
     assert all_finite(result.bag_dir, c.ESTIMATE)
     assert all_finite(result.bag_dir, c.COMMAND)
-    # the filter starts from the first good encoder sample: a bad first one means no estimate
-    # (and the safe action) for t = 0 only
-    assert m["recovered"] and all(e[0] == 0.0 for e in events(result.bag_dir) if e[1] == "safe")
+    # the filter starts from the first good encoder sample: a bad first one (this run's) means
+    # no estimate and the safe action for t = 0 only, at once: the estimator says it has none,
+    # and nobody waits for the estimate (the plant never steps on its lockstep timeout)
+    safe = [e[0] for e in events(result.bag_dir) if e[1] == "safe"]
+    assert m["recovered"] and safe == [0.0], safe
+    assert f["plant_lockstep_timeouts"] == 0, f
 
 
 class Intruder(Node):

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
-from support.graph_tools import Collector, run_plant, spin_until
+from support.graph_tools import Collector, drain, run_plant, spin_until
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -130,8 +130,11 @@ def test_command_watchdog_zeroes_torque(ros_context, plant_params):
         executor.add_node(commander)
         return [commander]
 
+    # a commander the plant has not yet seen alive (none before its first command) is waited
+    # for lockstep_timeout_s: long enough for its first answer on a loaded machine, short
+    # enough for the 30 periods it leaves unanswered
     plant, col = run_plant(ros_context, (c.TRUE_STATE,), 0.6, setup=setup,
-                           initial_state=HANGING, lockstep_timeout_s=0.02)
+                           initial_state=HANGING, lockstep_timeout_s=0.1)
     torques = applied_torques(col)
     timeout = plant_params.command_timeout_s
     assert all(tau == 2.0 for t, tau in torques if 0.0 < t <= 0.3 + 1e-9)
@@ -170,7 +173,7 @@ def test_plant_in_its_own_process(ros_domain, ros_context, tmp_path):
     executor.add_node(col)
     try:
         spin_until(executor, lambda: proc.poll() is not None, 60.0)
-        spin_until(executor, lambda: False, 0.3)
+        drain(executor, col)            # its writers waited for our acknowledgements at exit
         out = proc.communicate(timeout=30)[0]
     finally:
         if proc.poll() is None:

@@ -48,6 +48,31 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_s: float) -> boo
     return predicate()
 
 
+def drain(executor, collector: Collector, quiet_spins: int = 3) -> None:
+    """Take what is still queued for ``collector``: spin until ``quiet_spins`` waits in a row
+    (50 ms each) bring no message, however slowly a loaded machine runs them (a fixed wall-
+    clock wait can end before the executor has taken what had arrived). Call it once the
+    writers are done: their samples are in the reader's queue (acknowledged) by then."""
+    quiet, seen = 0, -1
+    while quiet < quiet_spins:
+        executor.spin_once(timeout_sec=0.05)
+        count = sum(len(v) for v in collector.messages.values())
+        quiet, seen = (quiet + 1, seen) if count == seen else (0, count)
+
+
+def peers_matched(nodes: Iterable[Node]) -> bool:
+    """Every reader of ``nodes`` has its writer and every command writer its reader: before
+    that, a sample or a command of t = 0 could be missed."""
+    command = c.absolute_name(c.COMMAND)
+    for node in nodes:
+        if not all(s.get_publisher_count() > 0 for s in node.subscriptions):
+            return False
+        if not all(p.get_subscription_count() > 0 for p in node.publishers
+                   if p.topic_name == command):
+            return False
+    return True
+
+
 def make_plant(context, **overrides) -> PlantNode:
     params = [Parameter(k, value=v) for k, v in {"autostart": False, **overrides}.items()]
     return PlantNode(context=context, parameter_overrides=params)
@@ -72,10 +97,10 @@ def run_plant(context, collector_topics, duration_s: float, *, setup=None, timeo
     executor.add_node(collector)
     extra = setup(executor) if setup else []
     assert spin_until(executor, collector.all_matched, 10.0), "collector never matched"
+    assert spin_until(executor, lambda: peers_matched(extra), 10.0), "peers unmatched"
     start_plant(executor, collector)
     assert spin_until(executor, lambda: plant.finished, timeout_s), "plant did not finish"
-    # Let the last messages arrive.
-    spin_until(executor, lambda: False, 0.2)
+    drain(executor, collector)
     executor.shutdown()
     for node in extra:
         node.destroy_node()

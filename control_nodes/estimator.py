@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from control_nodes.fast_call import BufferedFunction
+from control_nodes.interrupt import deferred_interrupt
 from interfaces.plant_model import casadi_bar_point, casadi_rk4
 from interfaces.plant_params import PlantParams
 from interfaces.settings import setting
@@ -66,6 +67,7 @@ def angles_from_quaternion(q_xyzw) -> tuple[float, float]:
     return math.atan2(r10, r00), math.atan2(-r21, r22)
 
 
+@deferred_interrupt()
 def ekf_prediction(plant: PlantParams, ts: float):
     """CasADi Function (z, τ, P, Q) -> (F(z, τ), A P Aᵀ + Q) with A = ∂F/∂z, F = RK4 over ts."""
     import casadi as ca
@@ -198,6 +200,7 @@ class StateEstimator:
         self._update("rtk", position, np.asarray(covariance, dtype=float) + np.eye(3) * 1e-10)
 
 
+@deferred_interrupt()
 def measurement_models(plant: PlantParams) -> dict:
     """name -> (h(z), indices of angle outputs whose innovation is wrapped)."""
     import casadi as ca
@@ -211,6 +214,7 @@ def measurement_models(plant: PlantParams) -> dict:
             "rtk": (z, casadi_bar_point(z, plant, plant.pendulum.length_m), ())}
 
 
+@deferred_interrupt()
 def ekf_update(name: str, z, h, wrapped: tuple[int, ...]):
     """CasADi Function (z, P, y, R) -> (z⁺, P⁺) for the measurement y = h(z) + v, v ~ N(0, R)."""
     import casadi as ca

@@ -1,8 +1,20 @@
-"""CasADi and Ctrl-C: a SIGINT that arrives while a CasADi function runs comes back as a
-``RuntimeError`` whose message ends in ``KeyboardInterrupt`` (CasADi checks Python's pending
-signals during a call). Code that reads a RuntimeError as "this solve failed" would swallow the
-user's Ctrl-C and go on; it passes the error through ``raise_if_interrupt`` first."""
+"""CasADi and Ctrl-C. CasADi checks Python's pending signals during its calls, and what it does
+with a SIGINT it finds there depends on the call:
+
+* a numeric call (a QP, IPOPT) hands it back as a ``RuntimeError`` whose message ends in
+  ``KeyboardInterrupt``, which code that reads a RuntimeError as "this solve failed" would
+  swallow: such code passes the error through ``raise_if_interrupt`` first;
+* a symbolic call (``jacobian``, ``+`` on expressions) can lose it outright (measured: most
+  SIGINTs that land in a loop of them; the wrapper's fall-back to another overload or to the
+  reflected operator is the likely path). Code that builds expressions runs inside
+  ``deferred_interrupt``: a SIGINT there is noted, not raised, and acts once the block is done.
+"""
 from __future__ import annotations
+
+import os
+import signal
+import threading
+from contextlib import contextmanager
 
 
 def is_interrupt(exc: BaseException) -> bool:
@@ -14,3 +26,23 @@ def raise_if_interrupt(exc: BaseException) -> None:
     """Re-raise CasADi's form of a KeyboardInterrupt as the KeyboardInterrupt it is."""
     if is_interrupt(exc):
         raise KeyboardInterrupt from exc
+
+
+@contextmanager
+def deferred_interrupt():
+    """SIGINT during the block is held and handed to the handler that was in place (Python's
+    KeyboardInterrupt, or a node's own) when the block ends. Outside the main thread, where
+    no signal handler runs, it does nothing. Also a decorator."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(signal.SIGINT, caught[0])
+        elif caught and previous == signal.SIG_DFL:
+            os.kill(os.getpid(), signal.SIGINT)

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from control_nodes.interrupt import raise_if_interrupt
+from control_nodes.interrupt import deferred_interrupt, raise_if_interrupt
 from interfaces.paths import cache_dir
 from interfaces.plant_model import casadi_rhs, casadi_rk4
 from interfaces.plant_params import PlantParams
@@ -73,6 +73,7 @@ def _solve_quietly(opti, max_iter: int):
         return None
 
 
+@deferred_interrupt()
 def _solve_one(plant: PlantParams, start, target: CatchSet | None, torque_limit_nm: float,
                arm_rate_limit_rad_s: float, intervals: int, duration_s: float, direction: int):
     """One IPOPT solve from a guess: θ1 interpolated from the start to upright the way

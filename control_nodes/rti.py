@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from control_nodes.fast_call import BufferedFunction
-from control_nodes.interrupt import raise_if_interrupt
+from control_nodes.interrupt import deferred_interrupt, raise_if_interrupt
 from control_nodes.linear import discretize, dlqr
 from interfaces.plant_model import casadi_rk4, linearize
 from interfaces.plant_params import PlantParams
@@ -70,6 +70,7 @@ def terminal_weight(plant: PlantParams, design: NmpcDesign) -> np.ndarray:
     return terminal_lqr(plant, design)[0]
 
 
+@deferred_interrupt()
 def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     """The RTI's symbolic (SX) functions: step, prepare, feedback data and update."""
     import casadi as ca

@@ -50,6 +50,7 @@ from control_nodes.ancillary_gain import (
     scaled_plant,
 )
 from control_nodes.codegen import compile_functions
+from control_nodes.interrupt import deferred_interrupt
 from control_nodes.linear import discretize
 from control_nodes.reference import Reference, Upright
 from control_nodes.rti import NmpcDesign, NominalRti, build_rti_functions, terminal_lqr
@@ -292,6 +293,7 @@ def derive_terminal_set(plant: PlantParams, config: TnmpcConfig, sets: TubeSets
 class TubeNmpc:
     """Call ``feedback(t, ẑ)`` when the estimate arrives, then ``prepare(t + Ts)``."""
 
+    @deferred_interrupt()
     def __init__(self, plant: PlantParams, config: TnmpcConfig,
                  reference: Reference | None = None, *, compiled: bool = True,
                  tightening: bool = True, tube: bool = True) -> None:

@@ -156,3 +156,74 @@ def test_casadis_form_of_a_ctrl_c_is_recognised():
     assert caught is not None and is_interrupt(caught), caught
     with pytest.raises(KeyboardInterrupt):
         raise_if_interrupt(caught)
+
+
+def _build_expressions_until_interrupted(x, u, sent: dict, wait_s: float) -> bool:
+    """CasADi expression building until a SIGINT has been out for ``wait_s``; True if the
+    KeyboardInterrupt came (in either of CasADi's forms, or Python's)."""
+    import time
+
+    import casadi as ca
+
+    from control_nodes.interrupt import is_interrupt
+
+    try:
+        while not (sent.get("at") and time.monotonic() - sent["at"] > wait_s):
+            e = x
+            for _ in range(20):
+                e = ca.sin(e) + e * u + x
+            ca.jacobian(e, x)
+    except KeyboardInterrupt:
+        return True
+    except RuntimeError as exc:
+        return is_interrupt(exc)
+    return False
+
+
+def test_a_ctrl_c_while_casadi_builds_expressions_acts_once_the_build_is_done():
+    """CasADi's symbolic calls lose a SIGINT that lands inside them (measured: most of 40,
+    the oracle being a plain loop of them); inside ``deferred_interrupt`` none is lost, and
+    the KeyboardInterrupt comes when the block ends."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import casadi as ca
+
+    from control_nodes.interrupt import deferred_interrupt
+
+    x, u = ca.MX.sym("x", 8), ca.MX.sym("u")
+
+    def one(deferred: bool, delay_s: float) -> bool:
+        sent: dict = {}
+
+        def fire() -> None:
+            sent["at"] = time.monotonic()
+            os.kill(os.getpid(), signal.SIGINT)
+
+        timer = threading.Timer(delay_s, fire)
+        timer.start()
+        try:
+            if not deferred:
+                return _build_expressions_until_interrupted(x, u, sent, 0.3)
+            try:
+                with deferred_interrupt():
+                    while not (sent.get("at") and time.monotonic() - sent["at"] > 0.05):
+                        e = x
+                        for _ in range(20):
+                            e = ca.sin(e) + e * u + x
+                        ca.jacobian(e, x)
+            except KeyboardInterrupt:
+                return True
+            return False
+        finally:
+            timer.join()
+
+    delays = [0.02 + 0.001 * k for k in range(20)]
+    lost_plain = sum(not one(False, d) for d in delays)
+    lost_deferred = sum(not one(True, d) for d in delays)
+    print(f"\nSIGINTs lost while CasADi builds expressions: {lost_plain} of 20 plain, "
+          f"{lost_deferred} of 20 inside deferred_interrupt")
+    assert lost_plain > 0              # the oracle: CasADi does lose them
+    assert lost_deferred == 0

@@ -254,14 +254,17 @@ def arm_self_kill(node: Node, at_s: float) -> None:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2."""
+    """Create the node, spin until SIGINT/SIGTERM; a ConfigError is one line and exit 2. The
+    process ends here (``end_node_process``), with the exit code."""
     import os
+    import traceback
 
     stop = {"flag": False}
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
     node = executor = None
+    code = 1
     try:
         node = factory()
         if os.environ.get(KILL_AT_ENV):
@@ -269,16 +272,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         executor = start_spinning(node)
         while not stop["flag"] and rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
-        return 0
+        code = 0
     except ConfigError as exc:
         print(f"furuta: {exc}", file=sys.stderr, flush=True)
-        return 2
+        code = 2
     except PARAMETER_ERRORS as exc:    # e.g. a wrong type in a --params-file
         print(f"furuta: node parameter: {exc}", file=sys.stderr, flush=True)
-        return 2
+        code = 2
+    except BaseException:              # a bug: its traceback, then exit 1
+        traceback.print_exc()
+        code = 1
     finally:
         watch_exit()
-        close_node(node, executor, exit_on_hang=True)
+        end_node_process(node, executor, code)
+    return code
 
 
 EXIT_HANG_S = 12.0     # wall: a shutdown taking longer prints every thread's stack and exits 1
@@ -308,14 +315,7 @@ def flush_publishers(node, timeout_s: float = FLUSH_S) -> bool:
                for pub in list(node.publishers))
 
 
-DESTROY_S = 3.0        # wall: how long the node's teardown may take before the process exits
-
-
-def close_node(node, executor, exit_on_hang: bool = False) -> None:
-    """Writers flushed, then the node taken out of its executor and the executor shut down,
-    then the node destroyed, then rclpy: destroying a node an executor still holds can hang
-    the process at exit. Should the teardown still not return within DESTROY_S (its samples
-    are delivered by then), a node process (exit_on_hang) exits without it."""
+def _flush_and_stop(node, executor) -> None:
     if node is not None and rclpy.ok():
         try:
             flush_publishers(node)
@@ -329,6 +329,27 @@ def close_node(node, executor, exit_on_hang: bool = False) -> None:
         except Exception:  # an executor that is already gone needs no shutdown
             pass
 
+
+def end_node_process(node, executor, code: int) -> None:
+    """A node process's end: its writers flushed (every reader has acknowledged every sample),
+    its executor stopped, then the process exits with ``code`` without destroying the node:
+    rclpy's ``destroy_node`` can hang there inside rcl/Fast DDS, holding the GIL (seen in the
+    supervisor, after the run's data was complete), and a process about to exit has nothing
+    left for it to do; the peers see the participant go when its lease runs out."""
+    import os
+
+    _flush_and_stop(node, executor)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def close_node(node, executor) -> None:
+    """For a node that lives on in its process (tests, tools): writers flushed, then the node
+    taken out of its executor and the executor shut down, then the node destroyed, then rclpy:
+    destroying a node an executor still holds can hang the process at exit."""
+    _flush_and_stop(node, executor)
+
     def teardown() -> None:
         if node is not None:
             node.destroy_node()
@@ -339,11 +360,4 @@ def close_node(node, executor, exit_on_hang: bool = False) -> None:
 
     done = threading.Thread(target=teardown, name="teardown", daemon=True)
     done.start()
-    done.join(DESTROY_S)
-    if done.is_alive() and exit_on_hang:
-        import os
-
-        print(f"node teardown did not return within {DESTROY_S:g} s: exiting without it",
-              file=sys.stderr, flush=True)
-        sys.stdout.flush()
-        os._exit(0)
+    done.join(3.0)     # a hang in destroy_node (see end_node_process) leaves the caller going

@@ -506,10 +506,11 @@ class PlantNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its duration is over or it is interrupted."""
-    from interfaces.ros.node import PARAMETER_ERRORS, close_node, start_spinning, watch_exit
+    from interfaces.ros.node import PARAMETER_ERRORS, end_node_process, start_spinning, watch_exit
 
     rclpy.init(args=args)
     node = executor = None
+    code = 1
     try:
         node = PlantNode()
         executor = start_spinning(node)
@@ -517,17 +518,23 @@ def main(args: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
         node.flush()
         print(node.summary(), flush=True)
-        return 0
+        code = 0
     except ConfigError as exc:
         print(f"plant: {exc}", flush=True)
-        return 2
+        code = 2
     except PARAMETER_ERRORS as exc:    # e.g. a wrong type in a --params-file
         print(f"plant: node parameter: {exc}", flush=True)
-        return 2
+        code = 2
     except KeyboardInterrupt:
         if node is not None:
             print(node.summary(), flush=True)
-        return 130
+        code = 130
+    except BaseException:              # a bug: its traceback, then exit 1
+        import traceback
+
+        traceback.print_exc()
+        code = 1
     finally:
         watch_exit()
-        close_node(node, executor, exit_on_hang=True)
+        end_node_process(node, executor, code)
+    return code

@@ -158,26 +158,17 @@ def test_casadis_form_of_a_ctrl_c_is_recognised():
         raise_if_interrupt(caught)
 
 
-def _build_expressions_until_interrupted(x, u, sent: dict, wait_s: float) -> bool:
-    """CasADi expression building until a SIGINT has been out for ``wait_s``; True if the
-    KeyboardInterrupt came (in either of CasADi's forms, or Python's)."""
+def _build_expressions_until(x, u, sent: dict, wait_s: float) -> None:
+    """CasADi expression building until a SIGINT has been out for ``wait_s``."""
     import time
 
     import casadi as ca
 
-    from control_nodes.interrupt import is_interrupt
-
-    try:
-        while not (sent.get("at") and time.monotonic() - sent["at"] > wait_s):
-            e = x
-            for _ in range(20):
-                e = ca.sin(e) + e * u + x
-            ca.jacobian(e, x)
-    except KeyboardInterrupt:
-        return True
-    except RuntimeError as exc:
-        return is_interrupt(exc)
-    return False
+    while not (sent.get("at") and time.monotonic() - sent["at"] > wait_s):
+        e = x
+        for _ in range(20):
+            e = ca.sin(e) + e * u + x
+        ca.jacobian(e, x)
 
 
 def test_a_ctrl_c_while_casadi_builds_expressions_acts_once_the_build_is_done():
@@ -191,7 +182,7 @@ def test_a_ctrl_c_while_casadi_builds_expressions_acts_once_the_build_is_done():
 
     import casadi as ca
 
-    from control_nodes.interrupt import deferred_interrupt
+    from control_nodes.interrupt import deferred_interrupt, is_interrupt
 
     x, u = ca.MX.sym("x", 8), ca.MX.sym("u")
 
@@ -205,17 +196,16 @@ def test_a_ctrl_c_while_casadi_builds_expressions_acts_once_the_build_is_done():
         timer = threading.Timer(delay_s, fire)
         timer.start()
         try:
-            if not deferred:
-                return _build_expressions_until_interrupted(x, u, sent, 0.3)
-            try:
+            if deferred:
                 with deferred_interrupt():
-                    while not (sent.get("at") and time.monotonic() - sent["at"] > 0.05):
-                        e = x
-                        for _ in range(20):
-                            e = ca.sin(e) + e * u + x
-                        ca.jacobian(e, x)
-            except KeyboardInterrupt:
-                return True
+                    _build_expressions_until(x, u, sent, 0.05)
+            else:
+                _build_expressions_until(x, u, sent, 0.3)
+        except KeyboardInterrupt:
+            return True
+        except RuntimeError as exc:           # CasADi's form of it
+            return is_interrupt(exc)
+        else:
             return False
         finally:
             timer.join()

@@ -26,8 +26,8 @@ def configure_environment(env: dict | None = None) -> dict:
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     # UDP over loopback, not Fast DDS's shared memory: a process killed with SIGKILL (a fault
     # run's kill, the launcher's last resort) leaves its segments and port locks in /dev/shm,
-    # and later participants on the machine can block on them (eProsima/Fast-DDS#1144: the
-    # maintainers' remedy is to disable the transport); the graph's messages are small
+    # a state for which eProsima advises disabling the transport (eProsima/Fast-DDS#1144);
+    # the graph's messages are small
     env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     return env
 

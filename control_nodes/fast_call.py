@@ -42,6 +42,16 @@ class BufferedFunction:
         self.inputs[name] = array
         self._buffer.set_arg(index, memoryview(array))
 
+    def bind_output(self, name: str, array: np.ndarray) -> None:
+        """Make ``array`` (flat, float64, contiguous) the storage of output ``name``."""
+        index = self.function.index_out(name)
+        if array.dtype != np.float64 or not array.flags["C_CONTIGUOUS"] or array.ndim != 1 \
+                or array.size != self.function.sparsity_out(index).nnz():
+            raise ValueError(f"output '{name}' needs a flat contiguous float64 array of "
+                             f"{self.function.sparsity_out(index).nnz()} values")
+        self.outputs[name] = array
+        self._buffer.set_res(index, memoryview(array))
+
     def __call__(self) -> None:
         self._evaluate()
 

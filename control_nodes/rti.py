@@ -12,7 +12,8 @@ x_{i+1}, condensed onto Δu:  ΔX = Φ Δx0 + Γ Δu + g.  The work is split:
 * preparation (before the state is known): linearise along the shifted guess and condense
   into the QP's Hessian, constraint matrix and the parts of the gradient and bounds;
 * feedback (when z̄(t_k) arrives): Δx0 = z̄(t_k) − x_0, gradient and bounds, one dense QP
-  (DAQP, chosen by measurement: ros_ws/bench/bench_controllers.py), ū_0 = u_0 + Δu_0;
+  (DAQP, chosen by measurement: ros_ws/bench/bench_controllers.py; with a terminal set,
+  first with a few of its rows, ``TerminalWorkingSet``), ū_0 = u_0 + Δu_0;
 * update: expand ΔX, shift the guess one sample (warm start).
 
 Every phase is one compiled CasADi function; data stay CasADi DMs between them, because
@@ -23,6 +24,7 @@ from θ1 = 0.3 rad at N = 20 or 40.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +36,8 @@ from interfaces.plant_model import casadi_rk4, linearize
 from interfaces.plant_params import PlantParams
 
 INF = 1e20
+# terminal-set rows the first QP of a sample carries (TerminalWorkingSet); more go to the full QP
+TERMINAL_WORKING_ROWS = 16
 
 
 @dataclass(frozen=True)
@@ -156,16 +160,71 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
             "rti_update": update}
 
 
-def make_qp(design: NmpcDesign):
+def make_qp(design: NmpcDesign, rows: int | None = None):
+    """The condensed QP's solver for ``rows`` soft state rows (default: all of the design's)."""
     import casadi as ca
 
     nvar = design.horizon + 1
-    ncon = 2 * design.constraint_rows
+    ncon = 2 * (design.constraint_rows if rows is None else rows)
     options = {"error_on_fail": False}
     if design.qp_solver == "qrqp":
         options.update(print_iter=False, print_header=False)
     return ca.conic("rti_qp", design.qp_solver, {"h": ca.Sparsity.dense(nvar, nvar),
                                                  "a": ca.Sparsity.dense(ncon, nvar)}, options)
+
+
+class TerminalWorkingSet:
+    """The QP with the terminal set's rows taken a few at a time: the same solution, faster.
+
+    Most of the QP's rows are Z̄_N's (some 150 against the stages' 60) and at a sample few of
+    them are near active. The first QP of a sample carries every stage row and only
+    ``size`` terminal rows: those with the least room (in units of their bound) at the last
+    solution of the full QP. It is a relaxation of the full QP, so if its solution meets every
+    row of the full one it is the full QP's solution (the QP is strictly convex); otherwise the
+    full QP is solved, and its solution chooses the rows from then on. The result is that of
+    the full QP either way; only the time differs."""
+
+    def __init__(self, design: NmpcDesign, size: int, prep: BufferedFunction,
+                 fb: BufferedFunction, solution: np.ndarray) -> None:
+        self.stage_rows = len(design.constrained_states) * design.horizon
+        self.terminal_bounds = np.array(design.terminal_bounds, dtype=float)
+        self.size = min(size, len(self.terminal_bounds))
+        self.total_rows = design.constraint_rows
+        self.qp = BufferedFunction(make_qp(design, self.stage_rows + self.size))
+        self.qp.bind_input("h", prep.outputs["H"])
+        for name in ("g", "lbx", "ubx"):
+            self.qp.bind_input(name, fb.outputs[name])
+        self.qp.bind_output("x", solution)
+        self._a_full, self._a = prep.view("A"), self.qp.view("a", output=False)
+        self._lba, self._uba = fb.outputs["lba"], fb.outputs["uba"]
+        s, n = self.stage_rows, self.total_rows
+        self._upper = slice(s, n)                 # the terminal rows' two sides in A
+        self._lower = slice(n + s, 2 * n)
+        # carried rows: stages, then `size` terminal rows, for each side of A
+        self.rows = np.concatenate([np.arange(s), np.arange(s, s + self.size),
+                                    n + np.arange(s), n + np.arange(s, s + self.size)])
+        self._chosen = [slice(s, s + self.size), slice(2 * s + self.size, 2 * (s + self.size))]
+        self._room = np.empty(len(self.terminal_bounds))
+        self.full_solves = 0            # samples whose relaxation missed a row (full QP solved)
+
+    def __call__(self) -> None:
+        np.take(self._a_full, self.rows, axis=0, out=self._a)
+        np.take(self._lba, self.rows, out=self.qp.inputs["lba"])
+        np.take(self._uba, self.rows, out=self.qp.inputs["uba"])
+        self.qp()
+
+    def choose(self, rows_at_solution: np.ndarray) -> None:
+        """The next sample's rows: those with the least room at this solution (A y), in
+        units of their bound."""
+        room = self._room
+        np.minimum(self._uba[self._upper] - rows_at_solution[self._upper],
+                   rows_at_solution[self._lower] - self._lba[self._lower], out=room)
+        room /= self.terminal_bounds
+        chosen = np.argpartition(room, self.size - 1)[:self.size] \
+            if self.size < len(room) else np.arange(self.size)
+        chosen += self.stage_rows
+        self.rows[self._chosen[0]] = chosen
+        self.rows[self._chosen[1]] = chosen + self.total_rows
 
 
 class NominalRti:
@@ -199,6 +258,11 @@ class NominalRti:
         self.qp.bind_input("a", self.prep.outputs["A"])
         for name in ("g", "lba", "uba", "lbx", "ubx"):
             self.qp.bind_input(name, self.fb.outputs[name])
+        self.working_set = TerminalWorkingSet(
+            design, TERMINAL_WORKING_ROWS, self.prep, self.fb, self.qp.outputs["x"]) \
+            if len(design.terminal_rows) > TERMINAL_WORKING_ROWS else None
+        self._a_full = self.prep.view("A")
+        self._qp_bounds = tuple(self.fb.outputs[k] for k in ("lbx", "ubx", "lba", "uba"))
         self.x, self.u = x, u
         self.success = True
         self.status = "not run"
@@ -225,22 +289,41 @@ class NominalRti:
         self.prep.inputs["uref"][:] = uref
         self.prep()
 
-    def _qp_ok(self, y: np.ndarray, tol: float = 1e-6) -> bool:
-        if not np.all(np.isfinite(y)):
-            return False
-        fb = self.fb.outputs
-        if np.any(y < fb["lbx"] - tol) or np.any(y > fb["ubx"] + tol):
-            return False
-        ay = self.prep.view("A") @ y
-        return bool(np.all(ay >= fb["lba"] - tol) and np.all(ay <= fb["uba"] + tol))
+    def _qp_ok(self, y: np.ndarray, tol: float = 1e-6) -> np.ndarray | None:
+        """A y (every row of the full QP) if y is a feasible step, else None. (A sum is finite
+        exactly when every term is, short of an overflow, which only refuses a step.)"""
+        if not math.isfinite(y.sum()):
+            return None
+        lbx, ubx, lba, uba = self._qp_bounds
+        if (lbx - y).max() > tol or (y - ubx).max() > tol:
+            return None
+        ay = self._a_full @ y
+        return None if (lba - ay).max() > tol or (ay - uba).max() > tol else ay
+
+    def _solve_qp(self, y: np.ndarray) -> np.ndarray | None:
+        """The full QP's solution in y (through the working set where there is one); A y."""
+        if self.working_set is not None:
+            try:
+                self.working_set()
+                rows = self._qp_ok(y)
+            except RuntimeError as exc:      # refused to start: the full QP decides
+                raise_if_interrupt(exc)
+                rows = None
+            if rows is not None:
+                return rows
+            self.working_set.full_solves += 1
+        self.qp()
+        rows = self._qp_ok(y)
+        if rows is not None and self.working_set is not None:
+            self.working_set.choose(rows)
+        return rows
 
     def solve(self) -> float:
         """Feedback phase after ``fb`` has run: the QP, then ū_0 (guess's u_0 on failure). A QP
         the solver refuses to start (bounds crossed, from a guess gone astray) is a failed one."""
         y = self.qp.outputs["x"]
         try:
-            self.qp()
-            self.success = self._qp_ok(y)
+            self.success = self._solve_qp(y) is not None
         except RuntimeError as exc:
             raise_if_interrupt(exc)
             self.success = False

@@ -243,8 +243,13 @@ class TubeSets:
 
     def contains(self, error: np.ndarray, grid_gains: np.ndarray) -> bool:
         """e ∈ D."""
-        return bool(np.all(np.abs(error) <= self.d_half)
-                    and np.all(np.abs(grid_gains @ error) <= self.gain_support_nm))
+        rows, bounds = self.halfspaces(grid_gains)
+        return bool((np.abs(rows @ error) <= bounds).all())
+
+    def halfspaces(self, grid_gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """D = {e : |C e| ≤ c} with C = [I; κ_0; …; κ_G], c = [d; v]."""
+        return (np.vstack([np.eye(len(self.d_half)), grid_gains]),
+                np.concatenate([self.d_half, self.gain_support_nm]))
 
 
 def derive_tube_sets(plant: PlantParams, config: TnmpcConfig, ancillary: AncillaryGain,
@@ -311,6 +316,7 @@ class TubeNmpc:
             plant, config.grid, d.sample_time_s, config.q_lqr, config.r_lqr,
             config.input_budget_nm, config.design_margin)
         self.sets = derive_tube_sets(plant, config, self.ancillary)
+        self._d_rows, self._d_bounds = self.sets.halfspaces(self.ancillary.grid_gains)
         self.terminal_set = derive_terminal_set(plant, config, self.sets) \
             if config.terminal_set and tightening else None
         if self.terminal_set is not None:
@@ -397,7 +403,7 @@ class TubeNmpc:
         another state can diverge."""
         self.rti.update()
         zref, uref = self.reference.horizon(t_next, self.ts, self.horizon)
-        if self._restart_guess or not np.all(np.abs(self.rti.x) < GUESS_LIMIT):
+        if self._restart_guess or not np.abs(self.rti.x).max() < GUESS_LIMIT:
             self.rti.initialize(self.z_nominal, uref)
             self.guess_restarts += 1
         self._prepare_at(zref, uref)
@@ -414,8 +420,8 @@ class TubeNmpc:
         start = time.perf_counter()
         z_hat = np.asarray(z_hat, dtype=float)
         error = z_hat - self.z_nominal
-        recentred = not self.with_tube or not self.sets.contains(error,
-                                                                 self.ancillary.grid_gains)
+        recentred = not self.with_tube or \
+            not (np.abs(self._d_rows @ error) <= self._d_bounds).all()      # e ∉ D
         if recentred:
             self.z_nominal = z_hat.copy()
             error = np.zeros(4)

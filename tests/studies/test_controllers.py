@@ -401,7 +401,7 @@ def test_a_failed_qp_keeps_the_bar_up_with_the_shifted_plan(plant_params, monkey
 
     def qp_ok(y, tol=1e-6):
         if failing["from"] <= calls["t"] < failing["from"] + failing["count"] * c.ts - 1e-9:
-            return False
+            return None
         return solved(y, tol)
 
     monkeypatch.setattr(c.rti, "_qp_ok", qp_ok)
@@ -420,6 +420,39 @@ def test_a_failed_qp_keeps_the_bar_up_with_the_shifted_plan(plant_params, monkey
     assert all(s.plan_ok for s in steps)
     assert np.abs(traj.z[:, 1]).max() < 0.3 and np.abs(traj.z[-1]).max() < 0.01
     assert np.abs(traj.u).max() <= plant_params.torque_limit_nm
+
+
+def test_the_qp_with_a_few_terminal_rows_gives_the_full_qps_torque(plant_params):
+    """The T-NMPC's QP carries 16 of the terminal set's ~150 rows and falls back to the full
+    QP when its solution misses one (control_nodes.rti.TerminalWorkingSet). At every sample of
+    runs where the terminal set binds (from 0.3 and 0.45 rad, and a push), the full QP is
+    solved afresh on the same data: its solution, and so the torque, is the same."""
+    c = TubeNmpc(plant_params, load_tnmpc_config(plant_params))
+    work = c.rti.working_set
+    assert work is not None and len(c.terminal_set.rows) > work.size
+    y = c.rti.qp.outputs["x"]
+    worst, samples = 0.0, 0
+
+    def law(t, z):
+        nonlocal worst, samples
+        out = c.feedback(t, z)
+        if out.success:
+            used = y.copy()
+            c.rti.qp()                       # the full QP, on the same data, into y
+            assert c.rti._qp_ok(y) is not None
+            worst = max(worst, float(np.abs(y - used).max()))
+            samples += 1
+        c.prepare(t + c.ts)
+        return out.u
+
+    for theta1 in (0.3, 0.45):
+        c.reset(0.0, np.array([0.0, theta1, 0.0, 0.0]))
+        simulate_closed_loop(law, plant_params, [0.0, theta1, 0.0, 0.0], 3.0, c.ts,
+                             pushes=[TipPush(1.5, 0.1, plant_params.push_force_n)])
+    assert samples >= 590
+    assert work.full_solves >= 1                # the terminal set bound, and was caught
+    assert work.full_solves < samples / 10      # most samples needed the few rows only
+    assert worst <= 1e-6, f"the few-row QP's solution differs from the full QP's by {worst}"
 
 
 def test_a_diverged_guess_is_rolled_out_afresh_and_the_node_keeps_answering(plant_params):

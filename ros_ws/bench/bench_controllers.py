@@ -8,7 +8,8 @@ solution, over the very states the T-NMPC's nominal model visited (a second pass
 solver runs with the other's data in the caches).
 Targets (N = 20): nominal RTI median ≤ 0.5 ms and p99 ≤ 1.5 ms; whole T-NMPC step
 median ≤ 1 ms and p99 ≤ 3 ms, and its median within 1.5× the nominal RTI step's (the nominal
-RTI has neither the tube nor the terminal set's rows); T-NMPC whole step ≥ 15× faster than
+RTI has neither the tube nor the terminal set's rows; the median of the ratios of runs side by
+side, ``paired_runs``, the step times pooled over them); T-NMPC whole step ≥ 15× faster than
 IPOPT (medians); the NMPC
 swing-up's whole step (re-phasing included) p99 ≤ 3 ms. The paced row (the T-NMPC asleep for
 the rest of each period, as in the graph) is a comparison, not a target.
@@ -35,6 +36,7 @@ from ros_ws.studies.closed_loop import TipPush, simulate_closed_loop
 DURATION_S = 3.0
 Z0 = [0.0, 0.3, 0.0, 0.0]
 PUSH = [TipPush(1.5, 0.1, 0.5)]
+PAIRS = 5                 # nominal RTI and T-NMPC runs side by side, for their ratio
 
 
 def stats_us(samples_s) -> dict:
@@ -118,6 +120,7 @@ def bench_tnmpc(plant, horizon: int, with_ipopt: bool, qp_solver: str = "daqp") 
 
     traj = simulate_closed_loop(controller, plant, Z0, DURATION_S, ctrl.ts, pushes=PUSH)
     result = {"feedback": stats_us(feedback[5:]), "whole": stats_us(whole[5:]),
+              "samples_s": {"feedback": feedback[5:], "whole": whole[5:]},
               "codegen": ctrl.codegen, "final_abs_theta1": float(abs(traj.z[-1, 1]))}
     if ipopt is not None:
         result["ipopt"] = stats_us([ipopt.solve(z) for z in nominal_states][5:])
@@ -146,7 +149,24 @@ def bench_nominal_rti(plant, horizon: int, qp_solver: str = "daqp") -> dict:
         return u
 
     simulate_closed_loop(controller, plant, Z0, DURATION_S, design.sample_time_s, pushes=PUSH)
-    return {"step": stats_us(times[5:]), "codegen": how}
+    return {"step": stats_us(times[5:]), "samples_s": times[5:], "codegen": how}
+
+
+def paired_runs(plant, horizon: int, pairs: int) -> tuple[dict, dict, list[float]]:
+    """The nominal RTI and the T-NMPC run in turn, ``pairs`` times (the first T-NMPC run with
+    IPOPT on its states): (nominal's stats, the T-NMPC's, and each pair's ratio of medians).
+    The machine's speed drifts over seconds (a run's median moves by 2x here), so the ratio
+    is taken between runs side by side, and its spread over the pairs is reported."""
+    nominal, tnmpc, ratios = [], [], []
+    for k in range(pairs):
+        nominal.append(bench_nominal_rti(plant, horizon))
+        tnmpc.append(bench_tnmpc(plant, horizon, with_ipopt=k == 0))
+        ratios.append(tnmpc[-1]["whole"]["median"] / nominal[-1]["step"]["median"])
+    pooled_tnmpc = {part: stats_us([x for run in tnmpc for x in run["samples_s"][part]])
+                    for part in ("feedback", "whole")}
+    pooled_tnmpc["ipopt"] = tnmpc[0]["ipopt"]
+    return ({"step": stats_us([x for run in nominal for x in run["samples_s"]])},
+            pooled_tnmpc, ratios)
 
 
 def bench_simple(plant) -> dict:
@@ -233,9 +253,8 @@ def bench(args) -> int:
     for horizon in args.horizons:
         print(f"| **N = {horizon}**" + " " * 31 + "|           |           |           |",
               flush=True)
-        nominal = bench_nominal_rti(plant, horizon)
+        nominal, tn, over_rti_runs = paired_runs(plant, horizon, PAIRS)
         nominal_qrqp = bench_nominal_rti(plant, horizon, "qrqp")
-        tn = bench_tnmpc(plant, horizon, with_ipopt=True)
         print(row("nominal RTI step (daqp)", nominal["step"]))
         print(row("nominal RTI step (qrqp)", nominal_qrqp["step"]))
         print(row("T-NMPC feedback phase", tn["feedback"]))
@@ -245,16 +264,16 @@ def bench(args) -> int:
         print(row("IPOPT full solve, warm-started", tn["ipopt"]))
         ratio = tn["ipopt"]["median"] / tn["whole"]["median"]
         print(f"| T-NMPC vs IPOPT (medians)              | {ratio:8.1f}x |           |           |")
-        over_rti = tn["whole"]["median"] / nominal["step"]["median"]
-        print(f"| T-NMPC whole vs nominal RTI (medians)  | {over_rti:8.2f}x |           |"
-              "           |")
+        over_rti = float(np.median(over_rti_runs))
+        print(f"| T-NMPC whole vs nominal RTI (medians)  | {over_rti:8.2f}x | "
+              f"{min(over_rti_runs):4.2f}–{max(over_rti_runs):4.2f}x over {PAIRS} paired runs |")
         if horizon == 20:
             checks = [("nominal RTI median <= 500 us", nominal["step"]["median"] <= 500),
                       ("nominal RTI p99 <= 1500 us", nominal["step"]["p99"] <= 1500),
                       ("T-NMPC whole median <= 1000 us", tn["whole"]["median"] <= 1000),
                       ("T-NMPC whole p99 <= 3000 us", tn["whole"]["p99"] <= 3000),
-                      ("T-NMPC whole median <= 1.5x the nominal RTI's",
-                       tn["whole"]["median"] <= 1.5 * nominal["step"]["median"]),
+                      ("T-NMPC whole median <= 1.5x the nominal RTI's (median over pairs)",
+                       over_rti <= 1.5),
                       ("T-NMPC >= 15x faster than IPOPT", ratio >= 15.0),
                       ("daqp no slower than qrqp", nominal["step"]["median"]
                        <= nominal_qrqp["step"]["median"])]

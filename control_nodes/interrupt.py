@@ -4,6 +4,9 @@ with a SIGINT it finds there depends on the call:
 * a numeric call (a QP, IPOPT) hands it back as a ``RuntimeError`` whose message ends in
   ``KeyboardInterrupt``, which code that reads a RuntimeError as "this solve failed" would
   swallow: such code passes the error through ``raise_if_interrupt`` first;
+* IPOPT takes it as "stop this solve" and returns, with a warning and a status that also
+  stands for other failures: a solve runs inside ``interruptible_solve``, which notes the
+  SIGINT and raises it once the solver has returned;
 * a symbolic call (``jacobian``, ``+`` on expressions) can lose it outright (measured: most
   SIGINTs that land in a loop of them; the wrapper's fall-back to another overload or to the
   reflected operator is the likely path). Code that builds expressions runs inside
@@ -46,3 +49,29 @@ def deferred_interrupt():
             previous(signal.SIGINT, caught[0])
         elif caught and previous == signal.SIG_DFL:
             os.kill(os.getpid(), signal.SIGINT)
+
+
+@contextmanager
+def interruptible_solve():
+    """A SIGINT during the block acts at once, as Python's KeyboardInterrupt (a solver that
+    checks for signals stops), and is also noted: if the block then ends without it (IPOPT
+    returns a stopped solve), it is handed to the handler that was in place. Outside the main
+    thread it does nothing. Also a decorator."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list = []
+
+    def note(signum, frame):
+        caught.append(frame)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, caught[0])
+    elif caught and previous == signal.SIG_DFL:
+        os.kill(os.getpid(), signal.SIGINT)

@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from control_nodes.codegen import compile_functions
+from control_nodes.interrupt import interruptible_solve
 from control_nodes.lmpc import LinearMpc, load_lmpc_design
 from control_nodes.rti import NominalRti, build_rti_functions
 from control_nodes.swing_up import load_swing_up
@@ -81,6 +82,7 @@ class Ipopt:
         self.lam = None
         self.n, self.horizon = n, horizon
 
+    @interruptible_solve()      # IPOPT takes a Ctrl-C as "stop this solve" and returns
     def solve(self, z: np.ndarray) -> float:
         args = dict(x0=self.w0, p=z, **self.bounds)
         if self.lam is not None:

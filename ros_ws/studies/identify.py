@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from control_nodes.interrupt import interruptible_solve
 from interfaces.config import ConfigError
 from interfaces.plant_model import casadi_rhs
 from interfaces.plant_params import PlantParams, load_plant_params
@@ -275,7 +276,8 @@ class _Problem:
         solver = ca.nlpsol("identify", "ipopt", {"x": self.x, "f": 0.5 * ca.sumsqr(self.r)},
                            {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                             "ipopt.max_iter": 300, "ipopt.tol": 1e-10})
-        out = solver(x0=self.guess, lbx=lo, ubx=hi)
+        with interruptible_solve():
+            out = solver(x0=self.guess, lbx=lo, ubx=hi)
         if not solver.stats()["success"]:
             raise ConfigError(f"the fit did not converge ({solver.stats()['return_status']}): "
                               "a longer run, or one with more excitation, may help")

@@ -158,6 +158,49 @@ def test_casadis_form_of_a_ctrl_c_is_recognised():
         raise_if_interrupt(caught)
 
 
+def test_a_ctrl_c_during_an_ipopt_solve_stops_it_and_is_raised():
+    """The oracle is CasADi: IPOPT, sent a SIGINT mid-solve, returns (a stopped solve, no
+    exception); inside ``interruptible_solve`` the same SIGINT ends the solve at once and comes
+    out as the KeyboardInterrupt it is."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import casadi as ca
+
+    from control_nodes.interrupt import interruptible_solve
+
+    x = ca.SX.sym("x", 3000)          # a chained Rosenbrock: thousands of iterations, 15 s here
+    f = ca.sumsqr(10 * (x[1:] - x[:-1] ** 2)) + ca.sumsqr(1 - x[:-1])
+    solver = ca.nlpsol("slow", "ipopt", {"x": x, "f": f},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                        "ipopt.max_iter": 100000, "ipopt.tol": 1e-30})
+    start_point = np.where(np.arange(3000) % 2, 1.0, -1.2)
+
+    def solve(inside: bool) -> tuple[str, float]:
+        timer = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        start = time.monotonic()
+        try:
+            if inside:
+                with interruptible_solve():
+                    solver(x0=start_point)
+            else:
+                solver(x0=start_point)
+            return "returned", time.monotonic() - start
+        except KeyboardInterrupt:
+            return "interrupted", time.monotonic() - start
+        finally:
+            timer.join()
+
+    plain, plain_s = solve(inside=False)
+    assert plain == "returned" and not solver.stats()["success"], solver.stats()["return_status"]
+    assert plain_s < 5.0, plain_s                 # it was stopped, not run to its end
+    inside, inside_s = solve(inside=True)
+    assert inside == "interrupted" and inside_s < 2.0, (inside, inside_s)
+
+
 def _build_expressions_until(x, u, sent: dict, wait_s: float) -> None:
     """CasADi expression building until a SIGINT has been out for ``wait_s``."""
     import time

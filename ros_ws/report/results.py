@@ -64,11 +64,25 @@ def sections(text: str) -> dict[str, str]:
     return out
 
 
+def _placed(keys: list[str], key: str, order: tuple[str, ...]) -> list[str]:
+    """``keys`` with the new ``key`` inserted after the last present key that ``order`` puts
+    before it, or before the first present one it puts after it, or at the end."""
+    if key in order:
+        rank = order.index(key)
+        before = [keys.index(k) for k in order[:rank] if k in keys]
+        after = [keys.index(k) for k in order[rank + 1:] if k in keys]
+        if before:
+            return keys[:max(before) + 1] + [key] + keys[max(before) + 1:]
+        if after:
+            return keys[:min(after)] + [key] + keys[min(after):]
+    return keys + [key]
+
+
 def write_section(path: Path, key: str, title: str, body: str, command: str | None = None,
                   order: tuple[str, ...] = ()) -> Path:
     """Replace (or add) section ``key`` of the results file at ``path``: its title, the date,
-    machine and command, then ``body`` (Markdown). Sections are kept in ``order`` (known keys
-    first), then in their order in the file."""
+    machine and command, then ``body`` (Markdown). A section is replaced where it stands; a new
+    one goes next to its neighbours in ``order`` (the writer's own keys), else at the end."""
     import fcntl
 
     path = Path(path)
@@ -82,8 +96,8 @@ def write_section(path: Path, key: str, title: str, body: str, command: str | No
     with open(path.with_name(path.name + ".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         kept = sections(path.read_text()) if path.is_file() else {}
+        keys = list(kept) if key in kept else _placed(list(kept), key, order)
         kept[key] = section
-        keys = [k for k in order if k in kept] + [k for k in kept if k not in order]
         text = [TITLE, "", PREAMBLE, ""] + [kept[k] + "\n" for k in keys]
         staged = path.with_name(path.name + ".new")
         staged.write_text("\n".join(text))

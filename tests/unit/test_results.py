@@ -34,6 +34,27 @@ def test_bench_all_writes_each_run_and_its_verdict(tmp_path, monkeypatch):
     assert text.index("bench-codec") < text.index("bench-graph")     # benchmarks in their order
 
 
+def test_a_rewritten_section_keeps_its_place_among_other_commands_sections(tmp_path,
+                                                                           monkeypatch):
+    """The campaign first, then the benchmarks, then a study: rewriting any of them moves
+    nothing (each writer knows only its own keys' order)."""
+    path = tmp_path / "results.md"
+    monkeypatch.setattr(measurements, "run_benchmark", lambda name, extra: (0, "t", 1.0))
+    write_section(path, "campaign-paper", "The campaign", "table", command="furuta campaign",
+                  order=("campaign-paper", "campaign-qube_servo2"))
+    measurements.write(path, ["controllers"], runs=1)
+    write_section(path, "margins-paper", "Margins", "table", command="furuta study margins")
+    before = list(sections(path.read_text()))
+    measurements.write(path, ["controllers"], runs=1)
+    write_section(path, "campaign-paper", "The campaign", "new", command="furuta campaign",
+                  order=("campaign-paper", "campaign-qube_servo2"))
+    assert list(sections(path.read_text())) == before == [
+        "campaign-paper", "bench-controllers", "margins-paper"]
+    write_section(path, "campaign-qube_servo2", "The campaign", "t", command="furuta campaign",
+                  order=("campaign-paper", "campaign-qube_servo2"))
+    assert list(sections(path.read_text()))[:2] == ["campaign-paper", "campaign-qube_servo2"]
+
+
 def _write_many(args):
     path, worker = args
     for j in range(20):

@@ -418,6 +418,63 @@ def applied_gain_rates(jac: Jacobians, points: np.ndarray,
     return np.abs(np.linalg.eigvals(closed)).max(axis=1)
 
 
+# ---- one gain for every point -------------------------------------------------------------------
+
+def single_gain(jac: Jacobians, rho: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(P, K) with ‖A_i + B_i K‖_P ≤ ρ at every point with one gain K, as a law that does not
+    know the point (the mass, the rates) must have; None if the LMI finds none. With W = P⁻¹,
+    Y = K W: [[ρ² W, (A_i W + B_i Y)ᵀ], [A_i W + B_i Y, W]] ⪰ 0 (a Schur complement of
+    (A_i + B_i K) W (A_i + B_i K)ᵀ ⪯ ρ² W), tr W = 1. In the certificate's coordinates. A solve
+    that ends short of optimal counts as none found, which can only raise the rate reported."""
+    import cvxpy as cp
+
+    n = jac.a.shape[1]
+    w, y = cp.Variable((n, n), symmetric=True), cp.Variable((1, n))
+    constraints = [w >> 1e-6 * np.eye(n), cp.trace(w) == 1.0]
+    for a, b in zip(jac.a, jac.b):
+        closed = a @ w + b[:, None] @ y
+        block = cp.bmat([[rho**2 * w, closed.T], [closed, w]])
+        constraints.append(0.5 * (block + block.T) >> 0)
+    problem = cp.Problem(cp.Minimize(0), constraints)
+    try:
+        problem.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return None
+    if problem.status != "optimal" or w.value is None:
+        return None
+    p = np.linalg.inv(0.5 * (w.value + w.value.T))
+    return 0.5 * (p + p.T), (y.value @ p).ravel()
+
+
+def gain_rates(jac: Jacobians, p: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    """‖A_i + B_i K‖_P per point, recomputed in float64 from P and K alone."""
+    values, vectors = np.linalg.eigh(0.5 * (p + p.T))
+    if values.min() <= 0.0:
+        raise ValueError(f"P is not positive definite (smallest eigenvalue {values.min():.3e})")
+    root = (vectors * np.sqrt(values)) @ vectors.T
+    closed = jac.a + jac.b[:, :, None] * np.asarray(gain, dtype=float)[None, None, :]
+    return np.linalg.norm(root[None] @ closed @ np.linalg.inv(root)[None], ord=2, axis=(1, 2))
+
+
+def single_gain_rate(jac: Jacobians, lo: float = 0.5, hi: float = 1.6, iterations: int = 8
+                     ) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """The least ρ (bisection on [lo, hi]) for which single_gain finds (P, K), with them; the
+    rate is that of gain_rates, not the solver's."""
+    found = None
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        solution = single_gain(jac, mid)
+        if solution is None:
+            lo = mid
+            continue
+        hi = mid
+        found = solution
+    if found is None:
+        return None
+    p, gain = found
+    return float(gain_rates(jac, p, gain).max()), p, gain
+
+
 # ---- the largest excluded rate -------------------------------------------------------------------
 
 @dataclass(frozen=True)

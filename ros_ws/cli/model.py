@@ -1,4 +1,4 @@
-"""``furuta model {build, certify, obstruction, lmpc-design, swing-up-limit}``: what the
+"""``furuta model {build, certify, obstruction, push-box, lmpc-design, swing-up-limit}``: what the
 controllers are built from, checked on the model (no graph)."""
 from __future__ import annotations
 
@@ -36,6 +36,17 @@ def obstruction(args: argparse.Namespace) -> int:
     write_results(args, "obstruction", "No fixed metric contracts the whole in-charge region",
                   text)
     return code
+
+
+def push_box(args: argparse.Namespace) -> int:
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.graph import progress
+    from ros_ws.studies.push_box import push_box_report
+
+    text = push_box_report(load_plant_params(rig(args)), progress.show)
+    print(text)
+    write_results(args, "push-box", "What a fixed metric gives over the 6.2 push's box", text)
+    return 0
 
 
 def lmpc_design(args: argparse.Namespace) -> int:
@@ -101,6 +112,13 @@ def register(parser: argparse.ArgumentParser) -> None:
                    "metric reaches above it (a few minutes)")
     add_results(p)
     p.set_defaults(func=obstruction)
+
+    p = action(verbs, "push-box", "the box the T-NMPC fills in the 6.2 push on the model, and "
+                         "the rates a fixed metric gives over it: excluded for any gains, "
+                         "reached with per-point gains, reached with one gain (a few minutes)")
+    add_plant(p)
+    add_results(p)
+    p.set_defaults(func=push_box)
 
     p = action(verbs, "lmpc-design", "the cascade LMPC's closed-loop eigenvalues at its "
                          "sample time, and why its arm loop has a derivative term")

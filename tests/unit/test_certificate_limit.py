@@ -16,16 +16,22 @@ from control_nodes.certificate_limit import (
     Jacobians,
     best_rates,
     certificate_of_record,
+    coordinates_scale,
     find_certificate,
     find_metric,
+    gain_rates,
     jacobians,
     jacobians_at,
     metric_margin,
     null_bases,
     rate_bracket,
+    scaled_pendulum,
+    single_gain,
+    single_gain_rate,
     verify,
 )
 from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
+from interfaces.plant_model import casadi_rk4
 from ros_ws.cli import main
 from support import ROOT
 
@@ -199,3 +205,58 @@ def test_the_command_writes_a_certificate_that_holds(tmp_path, plant_params, cap
                  str(tmp_path / "none.json")]) == 1
     assert "NO CERTIFICATE at rho = 1.19" in capsys.readouterr().out
     assert not (tmp_path / "none.json").exists()
+
+
+SMALL_BOX = JacobianGrid(0.05, 2.0, 0.5, 1.0, 0.1, (2, 2, 2, 2))   # 64 Jacobians
+
+
+def test_one_gain_reaches_no_rate_the_proof_excludes_and_none_per_point_gains_do_not(
+        plant_params):
+    """One gain for every point is a special case of per-point gains: its least rate lies at
+    or above the rate a metric with per-point gains reaches, and no (P, K) exists at a rate
+    the dual certificate excludes."""
+    jac = jacobians(plant_params, SMALL_BOX, TS)
+    bracket = rate_bracket(jac, SMALL_BOX, TS)
+    rate, p, gain = single_gain_rate(jac)
+    assert bracket.excluded_rho < bracket.metric_rho <= rate < 1.0
+    assert single_gain(jac, bracket.excluded_rho) is None
+    assert gain_rates(jac, p, gain).max() == pytest.approx(rate)
+
+
+def nonlinear_rates(plant, grid: JacobianGrid, p: np.ndarray, gain: np.ndarray,
+                    h: float = 1e-5) -> np.ndarray:
+    """||dphi/de||_P per point of the grid, with u = v + K e: central differences of the
+    model's one-sample map (40 RK4 steps with u held; the design's Jacobians are automatic
+    derivatives through 10), reduced state, certificate coordinates."""
+    d = coordinates_scale(False)
+    values, vectors = np.linalg.eigh(p)
+    root = (vectors * np.sqrt(values)) @ vectors.T
+    rates = []
+    for point in grid.points():
+        step = casadi_rk4(scaled_pendulum(plant, point[4], point[5]), TS, 40)
+        z = np.array([0.0, *point[:3]])
+        columns = []
+        for e in h * np.eye(3):
+            e_si = np.concatenate([[0.0], e / d])
+            plus = np.array(step(z + e_si, point[3] + gain @ e)).ravel()[1:]
+            minus = np.array(step(z - e_si, point[3] - gain @ e)).ravel()[1:]
+            columns.append(d * (plus - minus) / (2.0 * h))
+        rates.append(np.linalg.norm(root @ np.array(columns).T @ np.linalg.inv(root), 2))
+    return np.array(rates)
+
+
+def test_one_gains_rate_holds_for_the_nonlinear_map_at_each_point(plant_params):
+    """The oracle is the model's one-sample map differenced, not the design's Jacobians: at
+    every point of the box the linearised error map under the one gain contracts by the rate
+    found, and the same gain 2 % larger does not (the check sees a change that small)."""
+    jac = jacobians(plant_params, SMALL_BOX, TS)
+    rate, p, gain = single_gain_rate(jac)
+    assert nonlinear_rates(plant_params, SMALL_BOX, p, gain).max() <= rate + 1e-6
+    assert nonlinear_rates(plant_params, SMALL_BOX, p, 1.02 * gain).max() > rate + 1e-5
+
+
+def test_a_metric_that_is_not_positive_definite_is_refused(plant_params):
+    jac = jacobians(plant_params, UPRIGHT, TS)
+    _, p, gain = single_gain_rate(jac)
+    with pytest.raises(ValueError, match="not positive definite"):
+        gain_rates(jac, -p, gain)

@@ -192,6 +192,14 @@ def node_topics(sensors: tuple[str, ...] = EVERY_SENSOR) -> dict[str, NodeTopics
     }
 
 
+def observer_topics(sensors: tuple[str, ...] = EVERY_SENSOR) -> dict[str, NodeTopics]:
+    """Tools that join a run without being one of its nodes and read its topics as the
+    recorder does: the live view (``furuta run --foxglove``). A run that declares one counts
+    its readers among those every writer must have matched before the plant starts."""
+    return {"foxglove": NodeTopics((), rig_topics(sensors))}
+
+
+OBSERVER_NAMES = tuple(observer_topics())
 NODE_TOPICS: dict[str, NodeTopics] = node_topics()      # a rig with every sensor
 NODE_NAMES = tuple(NODE_TOPICS)
 LOOP_NODES = tuple(n for n in NODE_NAMES if n != "recorder")   # on the sensor-to-command path
@@ -200,8 +208,8 @@ LOOP_NODES = tuple(n for n in NODE_NAMES if n != "recorder")   # on the sensor-t
 def node_endpoints(name: str, nodes: tuple[str, ...] | list[str],
                    sensors: tuple[str, ...] = EVERY_SENSOR) -> dict[str, tuple]:
     """{"pub": topics, "sub": topics} of the node ``name`` in a graph of ``nodes`` on a rig
-    with these sensors."""
-    entry = node_topics(sensors)[name]
+    with these sensors (a node of the table, or an observer)."""
+    entry = {**node_topics(sensors), **observer_topics(sensors)}[name]
     controllers = [n for n in nodes if n in CONTROLLERS]
     return {"pub": entry.publishes,
             "sub": entry.subscribes + (tuple(PROPOSALS[k] for k in controllers)

@@ -93,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
         priority = REALTIME_PRIORITY if args.rt_priority is None else args.rt_priority
         with foxglove_beside(args, env, scenario.plant_file):
             result = launch(scenario, args.out, realtime=args.realtime, network=network,
-                            realtime_priority=priority, env=env)
+                            realtime_priority=priority, env=env,
+                            observers=() if args.foxglove is None else ("foxglove",))
     except LaunchError as exc:
         print(f"furuta run: {exc}", file=sys.stderr)
         return 1

@@ -24,7 +24,8 @@ class Probe:
     from /clock."""
 
     def __init__(self, env: dict, follow_clock: bool,
-                 sensors: tuple[str, ...] = c.EVERY_SENSOR) -> None:
+                 sensors: tuple[str, ...] = c.EVERY_SENSOR,
+                 observers: tuple[str, ...] = ()) -> None:
         import rclpy
         from rclpy.node import Node
 
@@ -35,6 +36,7 @@ class Probe:
             self.node = Node("launcher", context=self.context)
         self.sim_ns = 0
         self.sensors = sensors           # the rig's: its graph has their topics only
+        self.observers = observers       # tools beside the graph whose readers count too
         self.own_subscriptions = [c.DIAGNOSTICS]
         self.node.create_subscription(c.DIAGNOSTICS.type, c.DIAGNOSTICS.name,
                                       self._on_diagnostics, c.DIAGNOSTICS.qos)
@@ -70,7 +72,7 @@ class Probe:
                 break
 
     def _expected(self, nodes: list[str]) -> dict[tuple[str, str], int]:
-        expected = c.expected_connections(nodes, self.sensors)
+        expected = c.expected_connections([*nodes, *self.observers], self.sensors)
         for topic in self.own_subscriptions:
             expected[("sub", topic.name)] = expected.get(("sub", topic.name), 0) + 1
         return expected
@@ -115,7 +117,13 @@ class Probe:
         seconds on a busy machine (the recorder is niced). What a writer publishes before it
         knows a reader never reaches that reader (volatile durability); a reader that knows a
         writer late gets its first samples only when a later heartbeat has them resent. The
-        recorder serves no matches: off the loop, it only gets its first samples late."""
+        recorder serves no matches: off the loop, it only gets its first samples late.
+
+        The counts are numbers, not names: another reader can stand in for the recorder's. A
+        tool that reads the graph's topics (the live view) is therefore declared as one of
+        the run's ``observers`` and its readers are counted in; one that is not declared can
+        let the plant start before the recorder is matched, and the recorder then reports
+        what it lost."""
         expected = self._expected(nodes)
         unmatched = []
         for name in nodes:

@@ -189,13 +189,20 @@ def _self_kills(scenario: Scenario, realtime: bool) -> dict[str, list[float]]:
 
 def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
         progress: bool = True, env: dict | None = None,
-        network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY) -> RunResult:
+        network: Network = Network(), realtime_priority: int = REALTIME_PRIORITY,
+        observers: tuple[str, ...] = ()) -> RunResult:
     """Run one scenario end to end; raises LaunchError naming a node that failed.
 
     progress: a progress bar on stderr, drawn only where stderr is a terminal.
     realtime_priority: in real time, the loop nodes' SCHED_FIFO priority (0: normal; a lockstep
     run is a simulation and stays at normal priority, a good neighbour to whatever else runs);
-    the scheduling each node got is written to scheduling.json and a shortfall is said."""
+    the scheduling each node got is written to scheduling.json and a shortfall is said.
+    observers: tools started beside the graph that read its topics (contract.OBSERVER_NAMES:
+    the live view); the plant starts once every writer has matched their readers too."""
+    unknown = sorted(set(observers) - set(c.OBSERVER_NAMES))
+    if unknown:
+        raise ConfigError(f"unknown observer {unknown[0]!r} (known: "
+                          f"{', '.join(c.OBSERVER_NAMES)})")
     out_dir = Path(out_dir) if out_dir else new_run_dir(scenario.name)
     if (out_dir / "bag").exists():
         raise ConfigError(f"{out_dir}: already holds a run (choose another --out)")
@@ -206,7 +213,8 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     ensure_built(params, scenario.nodes)   # no node compiles or plans while it is awaited
     faults = _timed_faults(scenario, realtime)
     sensors = load_plant_params(scenario.plant_file).sensors
-    session = _Session(graph, Probe(graph.env, follow_clock=bool(faults), sensors=sensors),
+    session = _Session(graph, Probe(graph.env, follow_clock=bool(faults), sensors=sensors,
+                                    observers=tuple(observers)),
                        faults, progress and sys.stderr.isatty())
     previous = {s: signal.signal(s, session.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     codes: dict[str, int] = {}

@@ -128,3 +128,14 @@ def test_run_prints_its_domain_and_refuses_a_bad_one(tmp_path, ros_domain):
             capture_output=True, text=True, timeout=60))
         assert "outside 0-101 and 215-232" in line, line
     assert not (tmp_path / "bad").exists()
+
+
+def test_an_unknown_observer_is_refused_before_anything_starts(tmp_path):
+    from interfaces.config import ConfigError
+    from ros_ws.graph import run
+    from ros_ws.graph.scenario import load_scenario
+
+    scenario = load_scenario(scenario_file(tmp_path, "s", initial_state=UPRIGHT, duration_s=1.0))
+    with pytest.raises(ConfigError, match="unknown observer 'viewer' .*foxglove"):
+        run(scenario, tmp_path / "out", progress=False, observers=("viewer",))
+    assert not (tmp_path / "out").exists()

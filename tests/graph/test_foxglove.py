@@ -114,6 +114,44 @@ def test_a_websocket_client_sees_the_graph_live(tmp_path, ros_domain):
     assert stamps == sorted(stamps) and stamps[-1] > stamps[0]       # simulated time moves
 
 
+def test_with_the_live_view_beside_a_recorder_that_discovers_late_still_gets_every_sample(
+        tmp_path, ros_domain, monkeypatch):
+    """The live view reads every topic, as the recorder does. The launcher starts the plant
+    once every writer has matched as many readers as the graph should have, and those counts
+    are numbers: the bridge's reader stood in for a recorder's not yet matched, and a
+    --foxglove run lost two /diagnostics messages on their way to the bag. The run now counts
+    the bridge's readers in (the observer "foxglove"). Here the bridge is up before the graph,
+    the recorder is held still while the later nodes come up, and the bag must hold every
+    period of every loop topic, every writer's from its first."""
+    from collections import Counter
+
+    from interfaces.plant_params import load_plant_params
+    from interfaces.ros_env import configure_environment
+    from ros_ws.bag.reader import BagReader
+    from ros_ws.graph.scenario import load_scenario
+    from support.recorder_hold import run_with_recorder_held
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    scenario = load_scenario(scenario_file(tmp_path, "held", duration_s=3.0))
+    bridge = subprocess.Popen([sys.executable, "-m", "ros_ws.cli", "foxglove", "--port",
+                               str(_free_port()), "--plant", str(scenario.plant_file)],
+                              env=configure_environment(dict(env)), stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert bridge.stdout.readline().startswith("foxglove: serving")
+        result, held = run_with_recorder_held(
+            scenario, tmp_path / "run", ("estimator", "swing_up", "tnmpc", "supervisor"),
+            monkeypatch, env=env, observers=("foxglove",))
+    finally:
+        bridge.terminate()
+        bridge.wait(timeout=10)
+    assert held, "the recorder was never held"
+    counts = Counter(m.topic for m in BagReader(result.bag_dir).messages())
+    periods = round(scenario.duration_s * load_plant_params(scenario.plant_file).control_rate_hz)
+    for topic in (c.CLOCK, c.JOINT_STATES, c.TRUE_STATE, c.ESTIMATE, c.COMMAND):
+        assert counts[c.absolute_name(topic)] == periods + 1, topic.name
+
+
 def test_the_shipped_layout_plots_fields_that_exist():
     """Every message path of docs/foxglove-layout.json names a topic the graph (or the bag's
     frame tree) has and a field of its type, with an index inside what the contract puts

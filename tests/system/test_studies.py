@@ -2,10 +2,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import threading
-import time
 from collections import Counter
 from pathlib import Path
 
@@ -15,8 +11,7 @@ from ros_ws.bench import soak
 from ros_ws.studies.delays import delay_study
 from ros_ws.studies.montecarlo import monte_carlo
 from ros_ws.studies.runs import _run_one
-
-HOLD_S = 10.0     # wall: the held recorder's stop, longer than the later nodes take to come up
+from support.recorder_hold import run_with_recorder_held
 
 
 def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
@@ -48,48 +43,6 @@ def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
         assert alone["mode_switches"] == 1
 
 
-def _recorder_pid(out_dir: Path) -> int:
-    """The pid of the run's recorder process (its command line names the run's params file)."""
-    for entry in Path("/proc").iterdir():
-        try:
-            cmdline = (entry / "cmdline").read_bytes()
-        except OSError:
-            continue
-        if b"node\0recorder\0" in cmdline and str(out_dir).encode() in cmdline:
-            return int(entry.name)
-    raise LookupError(f"no recorder process for {out_dir}")
-
-
-def _gated(flag: Path) -> list[str]:
-    """A node prefix (Network.node_prefix): the node starts once ``flag`` exists."""
-    return ["sh", "-c", 'while [ ! -e "$0" ]; do sleep 0.05; done; exec "$@"', str(flag)]
-
-
-def _hold_recorder(out_dir: Path, probes: list, flag: Path, held: list) -> None:
-    """Once the launcher's graph view holds the recorder's readers (held before that, the
-    recorder would keep the graph from looking complete), SIGSTOP the recorder, let the later
-    nodes start (``flag``) and SIGCONT it HOLD_S later: they come up while the recorder does no
-    discovery (a niced recorder on a busy machine, taken to the extreme)."""
-    # topics only the recorder reads in an LMPC run (supervisor/events: its last reader made)
-    only_recorded = (c.TNMPC_TORQUE, c.TNMPC_DECOMPOSITION, c.TNMPC_REFERENCE,
-                     c.SUPERVISOR_EVENTS)
-    try:
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and not (probes and all(
-                probes[0].node.count_subscribers(t.name) for t in only_recorded)):
-            time.sleep(0.01)
-        pid = _recorder_pid(out_dir)
-        os.kill(pid, signal.SIGSTOP)
-        held.append(pid)
-        try:
-            flag.touch()
-            time.sleep(HOLD_S)
-        finally:
-            os.kill(pid, signal.SIGCONT)
-    finally:
-        flag.touch()
-
-
 def _topic_counts(bag: Path) -> Counter:
     return Counter(m.topic for m in BagReader(bag).messages())
 
@@ -103,27 +56,12 @@ def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(tm
     supervisor) come up while the recorder is held still (SIGSTOP); the launcher starts the
     plant only once every writer counts the recorder's readers, so the bag holds the same
     messages as the burst's run of the scenario, every writer's from its first."""
-    from ros_ws.graph import run, session
-    from ros_ws.graph.network import Network
     from ros_ws.graph.scenario import load_scenario
 
     monte_carlo(tmp_path / "mc", samples=4, parallel=8, seed=0, duration_s=5.0)
     scenario, reference = tmp_path / "mc" / "003_lmpc.yaml", tmp_path / "mc" / "003_lmpc"
-    probes: list = []
-
-    class WatchedProbe(session.Probe):
-        def __init__(self, *args, **kwargs) -> None:
-            super().__init__(*args, **kwargs)
-            probes.append(self)
-
-    monkeypatch.setattr(session, "Probe", WatchedProbe)
-    out, flag, held = tmp_path / "alone_3", tmp_path / "later_nodes_start", []
-    network = Network(node_prefix={n: _gated(flag) for n in ("swing_up", "lmpc", "supervisor")})
-    holder = threading.Thread(target=_hold_recorder, args=(out, probes, flag, held),
-                              daemon=True)
-    holder.start()
-    result = run(load_scenario(str(scenario)), out, progress=False, network=network)
-    holder.join()
+    result, held = run_with_recorder_held(load_scenario(str(scenario)), tmp_path / "alone_3",
+                                          ("swing_up", "lmpc", "supervisor"), monkeypatch)
     assert held, "the recorder was never held"
     expected, counts = _topic_counts(reference / "bag"), _topic_counts(result.bag_dir)
     assert counts == expected

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
-from support.graph_tools import Collector, drain, run_plant, spin_until
+from support.graph_tools import Collector, drain, peers_matched, run_plant, spin_until
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -323,6 +323,9 @@ def test_real_time_clock_and_truth_wait_for_the_command(ros_context, monkeypatch
 
     def setup(executor):
         executor.add_node(commander)
+        # the listener's readers too are matched before the plant starts (it is not among
+        # the nodes run_plant waits for: its executor is the side one)
+        assert spin_until(executor, lambda: peers_matched([listener]), 10.0)
         return [commander]
 
     try:
@@ -331,6 +334,8 @@ def test_real_time_clock_and_truth_wait_for_the_command(ros_context, monkeypatch
     finally:
         spinning["on"] = False
         thread.join()
+    # what reached the listener's queues while its thread was starved is taken now
+    drain(side, lambda: len(listener.command_s) + len(listener.clock_s))
     half_ns = plant.sim.period_ns // 2
     assert len(published) >= 100
     assert all(0 <= at - stamp <= half_ns for stamp, at in published)

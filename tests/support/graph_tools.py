@@ -48,16 +48,19 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_s: float) -> boo
     return predicate()
 
 
-def drain(executor, collector: Collector, quiet_spins: int = 3) -> None:
-    """Take what is still queued for ``collector``: spin until ``quiet_spins`` waits in a row
-    (50 ms each) bring no message, however slowly a loaded machine runs them (a fixed wall-
-    clock wait can end before the executor has taken what had arrived). Call it once the
-    writers are done: their samples are in the reader's queue (acknowledged) by then."""
+def drain(executor, collector: Collector | Callable[[], int], quiet_spins: int = 3) -> None:
+    """Take what is still queued for ``collector`` (or for whatever readers ``count`` counts
+    the messages of): spin until ``quiet_spins`` waits in a row (50 ms each) bring no message,
+    however slowly a loaded machine runs them (a fixed wall-clock wait can end before the
+    executor has taken what had arrived). Call it once the writers are done: their samples are
+    in the reader's queue (acknowledged) by then."""
+    count = collector if callable(collector) else \
+        (lambda: sum(len(v) for v in collector.messages.values()))
     quiet, seen = 0, -1
     while quiet < quiet_spins:
         executor.spin_once(timeout_sec=0.05)
-        count = sum(len(v) for v in collector.messages.values())
-        quiet, seen = (quiet + 1, seen) if count == seen else (0, count)
+        now = count()
+        quiet, seen = (quiet + 1, seen) if now == seen else (0, now)
 
 
 def peers_matched(nodes: Iterable[Node]) -> bool:

@@ -46,6 +46,9 @@ class Upright(Reference):
         t = np.atleast_1d(t)
         return np.zeros((len(t), 4)), np.zeros(len(t))
 
+    def horizon(self, t0: float, ts: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((steps + 1, 4)), np.zeros(steps)        # no times to build
+
 
 @dataclass
 class _Series:

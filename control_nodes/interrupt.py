@@ -45,10 +45,7 @@ def deferred_interrupt():
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        if caught and callable(previous):
-            previous(signal.SIGINT, caught[0])
-        elif caught and previous == signal.SIG_DFL:
-            os.kill(os.getpid(), signal.SIGINT)
+        _hand_on(caught, previous)
 
 
 @contextmanager
@@ -71,6 +68,12 @@ def interruptible_solve():
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+    _hand_on(caught, previous)
+
+
+def _hand_on(caught: list, previous) -> None:
+    """A SIGINT noted while ``previous`` was set aside goes to it now: a Python handler is
+    called, the default action is taken by signalling this process again."""
     if caught and callable(previous):
         previous(signal.SIGINT, caught[0])
     elif caught and previous == signal.SIG_DFL:

@@ -64,7 +64,9 @@ class TopicCounts:
 
     The message info names no writer, so each writer's run of sequence numbers is followed as
     a stream: a number continues the stream whose last number is the largest below it (a new
-    writer starts a stream of its own). With one writer this is exact.
+    writer starts a stream of its own). A writer numbers its samples from 1, so a stream that
+    starts at k lost its first k − 1: what the writer published before it had matched the
+    recorder. With one writer this is exact. A writer none of whose samples came is not seen.
     """
     received: int = 0
     lost: int = 0
@@ -74,6 +76,7 @@ class TopicCounts:
         below = [i for i, last in enumerate(self.streams) if last < seq]
         if not below:
             self.streams.append(seq)
+            self.lost += max(seq - 1, 0)
             return
         i = max(below, key=lambda j: self.streams[j])
         self.lost += seq - self.streams[i] - 1

@@ -328,6 +328,21 @@ def test_loss_is_counted_per_writer_when_a_topic_has_two():
     assert counts.lost == 2                           # A lost 5 and 8
 
 
+def test_a_stream_whose_start_never_came_is_loss():
+    """A writer numbers its samples from 1: the first 3 of a stream that starts at 4 were
+    published before the recorder had matched the writer, and are lost to the bag."""
+    from ros_ws.bag.recorder import TopicCounts
+
+    late = TopicCounts()
+    for seq in (4, 5, 6):
+        late.sequence(seq)
+    assert late.lost == 3
+    whole = TopicCounts()
+    for seq in (1, 2, 3):
+        whole.sequence(seq)
+    assert whole.lost == 0
+
+
 def test_type_hashes_are_the_installed_type_descriptions():
     """RIHS01 as each message package's own type description states it; for tf2_msgs (not in
     the wheels) rosbags' computation, which agrees with every installed description."""

@@ -151,6 +151,31 @@ def _teardown_hangs(graph: Graph, codes: dict) -> list[str]:
             and graph.last_log_line(name, HANG_MARK) != "(no output)"]
 
 
+# what a node of the run writes every period, from its first to the run's end
+EVERY_PERIOD = {"plant": (c.CLOCK, c.TRUE_STATE), "estimator": (c.ESTIMATE,),
+                "supervisor": (c.COMMAND,)}
+
+
+def streams_never_recorded(graph: Graph) -> list[str]:
+    """The topics of EVERY_PERIOD whose writer ran the whole run (no kill fault) and of which
+    the recorder received nothing. The recorder counts the gaps and the missing start of a
+    stream it has heard from, but it cannot tell a writer it never heard from from one that
+    wrote nothing; for these topics the run can. [] when the recorder wrote no summary (its
+    own exit code speaks for it)."""
+    path = graph.out_dir / "logs" / "recorder.log"
+    if "recorder" not in graph.node_names or not path.is_file():
+        return []
+    received = {}
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[0].startswith("/") and parts[1] == "received":
+            received[parts[0]] = int(parts[2])
+    killed = {k.node for k in graph.scenario.faults.kills}
+    return [c.absolute_name(t) for node, topics in EVERY_PERIOD.items()
+            if node in graph.node_names and node not in killed
+            for t in topics if received.get(c.absolute_name(t)) == 0]
+
+
 def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
     """A recorder that lost messages only on topics a node killed by the scenario writes: the
     samples a SIGKILLed writer had in flight die with it (a fault's effect, said in faults.log),
@@ -263,4 +288,10 @@ def run(scenario: Scenario, out_dir: Path | None = None, realtime: bool = False,
     if failed:
         raise LaunchError(f"node '{failed[0]}' exited with {codes[failed[0]]}: "
                           f"{graph.last_log_line(failed[0])}")
+    never = streams_never_recorded(graph) if plant_done(graph) else []
+    if never:
+        raise LaunchError(f"recorder: no message of {', '.join(never)} reached the bag, though "
+                          "its writer ran the whole run (it had not matched the recorder when "
+                          "the plant started; a tool beside the graph that reads its topics "
+                          "and is not declared as an observer can cause this)")
     return RunResult(out_dir, graph.bag_dir, wall, codes, failed, hung)

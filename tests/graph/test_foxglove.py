@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from interfaces.ros import contract as c
@@ -114,20 +115,23 @@ def test_a_websocket_client_sees_the_graph_live(tmp_path, ros_domain):
     assert stamps == sorted(stamps) and stamps[-1] > stamps[0]       # simulated time moves
 
 
+@pytest.mark.parametrize("declared", [True, False], ids=["declared", "not declared"])
 def test_with_the_live_view_beside_a_recorder_that_discovers_late_still_gets_every_sample(
-        tmp_path, ros_domain, monkeypatch):
+        tmp_path, ros_domain, monkeypatch, declared):
     """The live view reads every topic, as the recorder does. The launcher starts the plant
     once every writer has matched as many readers as the graph should have, and those counts
     are numbers: the bridge's reader stood in for a recorder's not yet matched, and a
-    --foxglove run lost two /diagnostics messages on their way to the bag. The run now counts
-    the bridge's readers in (the observer "foxglove"). Here the bridge is up before the graph,
-    the recorder is held still while the later nodes come up, and the bag must hold every
-    period of every loop topic, every writer's from its first."""
+    --foxglove run lost two /diagnostics messages on their way to the bag. A run counts the
+    readers of the observers it declares ("foxglove"). Here the bridge is up before the graph
+    and the recorder is held still while the later nodes come up. Declared: the bag holds
+    every period of every loop topic, every writer's from its first. Not declared: the run
+    fails and says what the bag is missing."""
     from collections import Counter
 
     from interfaces.plant_params import load_plant_params
     from interfaces.ros_env import configure_environment
     from ros_ws.bag.reader import BagReader
+    from ros_ws.graph import LaunchError
     from ros_ws.graph.scenario import load_scenario
     from support.recorder_hold import run_with_recorder_held
 
@@ -137,11 +141,19 @@ def test_with_the_live_view_beside_a_recorder_that_discovers_late_still_gets_eve
                                str(_free_port()), "--plant", str(scenario.plant_file)],
                               env=configure_environment(dict(env)), stdout=subprocess.PIPE,
                               text=True)
+
+    def run_held():
+        return run_with_recorder_held(
+            scenario, tmp_path / "run", ("estimator", "swing_up", "tnmpc", "supervisor"),
+            monkeypatch, env=env, observers=("foxglove",) if declared else ())
+
     try:
         assert bridge.stdout.readline().startswith("foxglove: serving")
-        result, held = run_with_recorder_held(
-            scenario, tmp_path / "run", ("estimator", "swing_up", "tnmpc", "supervisor"),
-            monkeypatch, env=env, observers=("foxglove",))
+        if not declared:
+            with pytest.raises(LaunchError, match="no message of .*estimator/state|were lost"):
+                run_held()
+            return
+        result, held = run_held()
     finally:
         bridge.terminate()
         bridge.wait(timeout=10)

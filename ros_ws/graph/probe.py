@@ -122,8 +122,9 @@ class Probe:
         The counts are numbers, not names: another reader can stand in for the recorder's. A
         tool that reads the graph's topics (the live view) is therefore declared as one of
         the run's ``observers`` and its readers are counted in; one that is not declared can
-        let the plant start before the recorder is matched, and the recorder then reports
-        what it lost."""
+        let the plant start before the recorder is matched: the recorder then reports what
+        it lost from the streams it heard from, and the run the streams written every period
+        that it never heard from (session.streams_never_recorded)."""
         expected = self._expected(nodes)
         unmatched = []
         for name in nodes:

@@ -156,24 +156,32 @@ EVERY_PERIOD = {"plant": (c.CLOCK, c.TRUE_STATE), "estimator": (c.ESTIMATE,),
                 "supervisor": (c.COMMAND,)}
 
 
+def recorder_summary(graph: Graph) -> dict[str, tuple[int, int]]:
+    """{topic: (received, lost)} from the summary the recorder writes to its log at close
+    (RecorderNode.summary); {} when it wrote none."""
+    path = graph.out_dir / "logs" / "recorder.log"
+    summary = {}
+    for line in (path.read_text() if path.is_file() else "").splitlines():
+        parts = line.split()
+        if len(parts) >= 5 and parts[0].startswith("/") and parts[1] == "received":
+            lost = int(parts[parts.index("LOST") + 1]) if "LOST" in parts else 0
+            summary[parts[0]] = (int(parts[2]), lost)
+    return summary
+
+
 def streams_never_recorded(graph: Graph) -> list[str]:
     """The topics of EVERY_PERIOD whose writer ran the whole run (no kill fault) and of which
     the recorder received nothing. The recorder counts the gaps and the missing start of a
     stream it has heard from, but it cannot tell a writer it never heard from from one that
     wrote nothing; for these topics the run can. [] when the recorder wrote no summary (its
     own exit code speaks for it)."""
-    path = graph.out_dir / "logs" / "recorder.log"
-    if "recorder" not in graph.node_names or not path.is_file():
+    if "recorder" not in graph.node_names:
         return []
-    received = {}
-    for line in path.read_text().splitlines():
-        parts = line.split()
-        if len(parts) >= 3 and parts[0].startswith("/") and parts[1] == "received":
-            received[parts[0]] = int(parts[2])
+    summary = recorder_summary(graph)
     killed = {k.node for k in graph.scenario.faults.kills}
     return [c.absolute_name(t) for node, topics in EVERY_PERIOD.items()
             if node in graph.node_names and node not in killed
-            for t in topics if received.get(c.absolute_name(t)) == 0]
+            for t in topics if summary.get(c.absolute_name(t), (None, 0))[0] == 0]
 
 
 def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
@@ -184,10 +192,7 @@ def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
     killed = {k.node for k in graph.scenario.faults.kills}
     if codes.get("recorder") != 1 or not killed:
         return ""
-    path = graph.out_dir / "logs" / "recorder.log"
-    text = path.read_text() if path.is_file() else ""
-    lost = {line.split()[0]: int(line.split("LOST")[1]) for line in text.splitlines()
-            if "LOST" in line and line.strip().startswith("/")}
+    lost = {topic: n for topic, (_, n) in recorder_summary(graph).items() if n}
     written = {c.absolute_name(t) for name in killed if name in c.NODE_TOPICS
                for t in c.NODE_TOPICS[name].publishes}
     if not lost or not set(lost) <= written:

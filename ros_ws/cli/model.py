@@ -1,4 +1,5 @@
-"""``furuta model {build, certify, obstruction, push-box, lmpc-design, swing-up-limit}``: what the
+"""``furuta model {build, certify, obstruction, push-box, tube-certificate, lmpc-design,
+swing-up-limit}``: what the
 controllers are built from, checked on the model (no graph)."""
 from __future__ import annotations
 
@@ -47,6 +48,18 @@ def push_box(args: argparse.Namespace) -> int:
     print(text)
     write_results(args, "push-box", "What a fixed metric gives over the 6.2 push's box", text)
     return 0
+
+
+def tube_certificate(args: argparse.Namespace) -> int:
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.graph import progress
+    from ros_ws.studies.tube_certificate import tube_certificate_report
+
+    code, text = tube_certificate_report(load_plant_params(rig(args)),
+                                         Path(args.json) if args.json else None, progress.show)
+    print(text)
+    write_results(args, "tube-certificate", "The error's contraction, proven over a box", text)
+    return code
 
 
 def lmpc_design(args: argparse.Namespace) -> int:
@@ -119,6 +132,15 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_plant(p)
     add_results(p)
     p.set_defaults(func=push_box)
+
+    p = action(verbs, "tube-certificate", "the error's contraction for the nonlinear model over "
+                         "a box near upright at mass and inertia x [0.9, 1.1], the delay in the "
+                         "error's state, proven by interval enclosures; and the invariant set it "
+                         "gives (a few minutes; exit 1 if rho <= 0.99 is not proven)")
+    add_plant(p)
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the proof's data")
+    add_results(p)
+    p.set_defaults(func=tube_certificate)
 
     p = action(verbs, "lmpc-design", "the cascade LMPC's closed-loop eigenvalues at its "
                          "sample time, and why its arm loop has a derivative term")

@@ -1,0 +1,161 @@
+"""``furuta model tube-certificate``: the contraction of the error of the nonlinear plant, proven
+over a box near upright at pendulum mass and inertia × [0.9, 1.1] with the command delay in the
+error's state (control_nodes.tube_certificate), and the robust invariant set it gives with the
+disturbances of what runs: the nominal's mass and the estimate's error.
+
+The box is one the proof closes on at ρ ≤ 0.99 with ``GRID_COUNTS``; the gain is the discrete
+LQR of the delay-augmented error at ``GAIN_WEIGHTS``; the metric the least-conditioned one the
+LMI finds at the grid's points for the first of ``TARGET_RATES`` that proves ρ ≤ 0.99. The
+invariant set is then computed for the rig's estimate error box and without it, at the mass
+spreads of ``SPREADS`` (each spread its own proof), so that what keeps the tube empty is named.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from control_nodes.tnmpc import load_tnmpc_config
+from control_nodes.tube_certificate import (
+    CertifiedBox,
+    contraction_metric,
+    delay_lqr_gain,
+    enclosures,
+    invariant_set,
+    proven_rate,
+)
+from interfaces.plant_params import PlantParams
+
+BOX = CertifiedBox(theta1_rad=0.05, dtheta0_rad_s=2.0, dtheta1_rad_s=0.5, input_nm=1.0,
+                   mass_spread=0.1)
+GRID_COUNTS = (5, 9, 3, 2, 2, 3, 3)          # points on θ1, θ̇0, θ̇1, a, b, σm, σJ
+GAIN_WEIGHTS = ((10.0, 3.0, 1.0), 1.0)       # LQR Q on (e_θ1, e_θ̇0, e_θ̇1), R on u_co
+TARGET_RATES = (0.965, 0.97, 0.975)
+PROVEN_LIMIT = 0.99
+SPREADS = (0.1, 0.05, 0.02, 0.01)
+
+
+def certify_box(plant: PlantParams, box: CertifiedBox, counts=GRID_COUNTS,
+                show=lambda _: None) -> dict | None:
+    """The proof on ``box``: {"gain", "P", "rate", "target", "enclosures"} for the first target
+    whose proven rate is ≤ PROVEN_LIMIT (else the best found); None if no metric was found."""
+    ts = load_tnmpc_config(plant).nmpc.sample_time_s
+    delay = plant.lockstep_command_delay_s
+    enc = enclosures(plant, box, counts, ts, delay)
+    gain = delay_lqr_gain(plant, ts, delay, *GAIN_WEIGHTS)
+    best = None
+    for target in TARGET_RATES:
+        show(f"metric at rho {target} ...")
+        p = contraction_metric(enc, gain, target)
+        if p is None:
+            continue
+        rate = proven_rate(enc, p, gain)
+        if best is None or rate < best["rate"]:
+            best = {"gain": gain, "P": p, "rate": rate, "target": target, "enclosures": enc}
+        if rate <= PROVEN_LIMIT:
+            break
+    return best
+
+
+def _tube_rpi(plant: PlantParams, row: dict) -> dict:
+    """The issue's export form for one row's exact-state set (the module docstring's claim)."""
+    e = row["invariant_sets"]["exact"]
+    return {"sample_time_s": load_tnmpc_config(plant).nmpc.sample_time_s,
+            "command_delay_s": plant.lockstep_command_delay_s,
+            "state_order": ["e_theta1", "e_dtheta0", "e_dtheta1", "previous_ancillary_nm"],
+            "mass_scale": row["mass_scale"],
+            "nominal_box_half": [None, *e["nominal_box_half"]],
+            "nominal_input_abs_nm": e["nominal_input_nm"],
+            "estimate_error_half": [0.0, 0.0, 0.0, 0.0],
+            "set": {"P": row["P"], "level": e["level"]},
+            "gains": [{"theta1_abs_rad": 0.0, "gain": row["gain"]}],
+            "scheduled_on": "none",
+            "ancillary_limit_nm": e["ancillary_limit_nm"],
+            "input_limit_nm": BOX.input_nm,
+            "contraction": row["proven_rate"]}
+
+
+def export_record(plant: PlantParams, rows: list[dict], eta: np.ndarray) -> dict:
+    """Every row's proof, and ``tube_rpi``: the widest mass box whose exact-state set is not
+    empty (None if none is)."""
+    kept = [r for r in rows if r["invariant_sets"]["exact"] is not None
+            and r["invariant_sets"]["exact"]["non_empty"]]
+    widest = max(kept, key=lambda r: r["mass_scale"][1], default=None)
+    return {"claim": "for every z in the nominal box, |v|, |v_prev| within the nominal input "
+                     "bound, x = (e, alpha) in E, the pendulum's mass and inertia scales in "
+                     "mass_scale: x+ = (G_s(z + e, v_prev + alpha, v + K x) - G_1(z, v_prev, "
+                     "v), K x) is in E, G the plant over one sample with the previous command "
+                     "for command_delay_s (theta0 enters nothing and is left out)",
+            "box": {"theta1_abs_rad": BOX.theta1_rad, "dtheta0_abs_rad_s": BOX.dtheta0_rad_s,
+                    "dtheta1_abs_rad_s": BOX.dtheta1_rad_s, "input_abs_nm": BOX.input_nm},
+            "grid_counts": list(GRID_COUNTS),
+            "rigs_estimate_error_half": eta.tolist(),
+            "rows": rows,
+            "tube_rpi": None if widest is None else _tube_rpi(plant, widest)}
+
+
+def tube_certificate_report(plant: PlantParams, out: Path | None = None,
+                            show=lambda _: None) -> tuple[int, str]:
+    """(exit code, text): 1 if the contraction is not proven at ρ ≤ PROVEN_LIMIT on the box at
+    ±10 %."""
+    eta = np.asarray(load_tnmpc_config(plant).estimate_half, dtype=float)[1:]
+    lines = [f"Box: |theta1| <= {BOX.theta1_rad} rad, |dtheta0| <= {BOX.dtheta0_rad_s} rad/s, "
+             f"|dtheta1| <= {BOX.dtheta1_rad_s} rad/s, every command |u| <= {BOX.input_nm} N*m "
+             f"(plant and nominal, before and after the {1000 * plant.lockstep_command_delay_s:g}"
+             f" ms delay); grid " + " x ".join(map(str, GRID_COUNTS)) + " on theta1, dtheta0, "
+             "dtheta1, the two commands, mass, inertia. Error x = (e_theta1, e_dtheta0, "
+             "e_dtheta1, alpha), alpha the previous ancillary command; u_co = K x.", "",
+             "| pendulum mass and inertia | proven rho | K (N*m per rad, rad/s, rad/s, N*m) | "
+             "E half-widths, no estimate error | nominal box left | E half-widths, the "
+             "rig's estimate error | nominal box left |", "|---|---|---|---|---|---|---|"]
+    record, code = [], 0
+    for spread in SPREADS:
+        show(f"mass and inertia x [{1 - spread:g}, {1 + spread:g}] ...")
+        box = replace(BOX, mass_spread=spread)
+        found = certify_box(plant, box, show=show)
+        if found is None:
+            lines.append(f"| x [{1 - spread:g}, {1 + spread:g}] | no metric found | | | | | |")
+            code = code or int(spread == BOX.mass_spread)
+            continue
+        if spread == BOX.mass_spread and found["rate"] > PROVEN_LIMIT:
+            code = 1
+        cells = []
+        sets = {}
+        for name, error in (("exact", np.zeros(3)), ("estimate", eta)):
+            e = invariant_set(found["enclosures"], found["P"], found["gain"], error)
+            sets[name] = e
+            if e is None:
+                cells += ["rho >= 1", "-"]
+                continue
+            left = np.r_[e.nominal_box_half, e.nominal_input_nm]
+            cells += [", ".join(f"{v:.3g}" for v in e.half_widths),
+                      ("empty: " if not e.non_empty else "") + ", ".join(f"{v:.3g}" for v in left)]
+        lines.append(f"| x [{1 - spread:g}, {1 + spread:g}] | {found['rate']:.4f} | "
+                     + ", ".join(f"{v:.3g}" for v in found["gain"]) + " | " + " | ".join(cells)
+                     + " |")
+        record.append({"mass_scale": [1 - spread, 1 + spread], "proven_rate": found["rate"],
+                       "metric_target": found["target"], "gain": found["gain"].tolist(),
+                       "P": found["P"].tolist(),
+                       "remainder": found["enclosures"].remainder.tolist(),
+                       "invariant_sets": {name: None if e is None else {
+                           "level": e.level, "disturbance": e.disturbance,
+                           "half_widths": e.half_widths.tolist(),
+                           "ancillary_limit_nm": e.ancillary_limit_nm,
+                           "nominal_box_half": e.nominal_box_half.tolist(),
+                           "nominal_input_nm": e.nominal_input_nm, "non_empty": e.non_empty}
+                           for name, e in sets.items()}})
+    lines += ["", "E's half-widths on (e_theta1 rad, e_dtheta0 rad/s, e_dtheta1 rad/s, alpha "
+              "N*m); nominal box left: the box minus E (theta1, dtheta0, dtheta1) and the "
+              "command minus the ancillary's reach; empty where any is <= 0. The rig's estimate "
+              "error: " + ", ".join(f"{v:g}" for v in eta) + " (theta1 rad, dtheta0, dtheta1 "
+              "rad/s).",
+              "Proven: the contraction rho of every row, for the nonlinear model over the box "
+              "(interval enclosures, nothing sampled). Measured: nothing. The gain is not the one "
+              "the T-NMPC applies."]
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(export_record(plant, record, eta), indent=1))
+        lines.append(f"wrote {out}")
+    return code, "\n".join(lines)

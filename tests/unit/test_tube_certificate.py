@@ -1,0 +1,184 @@
+"""The interval enclosures and the error's contraction proof (control_nodes.tube_certificate),
+re-checked on the nonlinear model integrated by CVODES: an engine the proof does not use."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from control_nodes.certificate_limit import scaled_pendulum
+from control_nodes.interval import enclose
+from control_nodes.tube_certificate import (
+    CertifiedBox,
+    contraction_metric,
+    delay_lqr_gain,
+    enclosures,
+    proven_rate,
+)
+from interfaces.paths import PLANT_FILE
+from interfaces.plant_model import casadi_rhs
+from interfaces.plant_params import load_plant_params
+
+TS, DELAY = 0.01, 0.002
+# small enough to prove in seconds; the study's own box is larger (ros_ws.studies)
+BOX = CertifiedBox(theta1_rad=0.02, dtheta0_rad_s=0.5, dtheta1_rad_s=0.2, input_nm=0.4,
+                   mass_spread=0.1)
+COUNTS = (3, 5, 2, 2, 2, 3, 3)
+GAIN_WEIGHTS = ((10.0, 3.0, 1.0), 1.0)
+
+
+def test_an_interval_enclosure_holds_every_sampled_value():
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("f", [x], [ca.vertcat(ca.sin(x[0]) * x[1] - ca.cos(x[2]) / x[1],
+                                          x[0] ** 2 - 2 * x[2], 1 / (2 + x[0] * x[0]))])
+    rng = np.random.default_rng(0)
+    centre = rng.uniform(-3, 3, (3, 200)) + np.array([[0.0], [6.0], [0.0]])
+    half = rng.uniform(0, 1, (3, 200))
+    lo, hi = enclose(f, [centre - half], [centre + half])
+    for _ in range(200):
+        values = np.array(f(centre + half * rng.uniform(-1, 1, (3, 200))))
+        assert (values >= lo[0]).all() and (values <= hi[0]).all()
+
+
+def test_a_divisor_that_holds_zero_gives_an_unbounded_enclosure():
+    x = ca.SX.sym("x")
+    lo, hi = enclose(ca.Function("f", [x], [1 / x]), [[[-1.0]]], [[[1.0]]])
+    assert lo[0][0, 0] == -np.inf and hi[0][0, 0] == np.inf
+
+
+@pytest.fixture(scope="module")
+def proof():
+    plant = load_plant_params(PLANT_FILE)
+    enc = enclosures(plant, BOX, COUNTS, TS, DELAY)
+    gain = delay_lqr_gain(plant, TS, DELAY, *GAIN_WEIGHTS)
+    p = contraction_metric(enc, gain, 0.97)
+    assert p is not None
+    rate = proven_rate(enc, p, gain)
+    assert rate < 1.0, f"the test's box is not proven (rho {rate:.4f})"
+    return plant, gain, p, rate, enc
+
+
+def _flow(plant, mass_scale, inertia_scale):
+    """(x0, a, b) -> reduced state after TS: the previous command a for DELAY, then b; CVODES."""
+    f = casadi_rhs(scaled_pendulum(plant, mass_scale, inertia_scale))
+    z, u = ca.MX.sym("z", 4), ca.MX.sym("u")
+    opts = {"abstol": 1e-13, "reltol": 1e-13}
+    first = ca.integrator("first", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, DELAY, opts)
+    rest = ca.integrator("rest", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, TS - DELAY,
+                         opts)
+
+    def step(r, a, b):
+        x = first(x0=np.r_[0.0, r], p=a)["xf"]
+        return np.array(rest(x0=x, p=b)["xf"]).ravel()[1:]
+    return step
+
+
+def _samples(rng, gain, count, scale):
+    """(z, e, α, v_prev, v) with z, z + e in the box and every command within it."""
+    half = BOX.state_half()
+    out = []
+    while len(out) < count:
+        z = rng.uniform(-1, 1, 3) * half
+        e = rng.uniform(-1, 1, 3) * half * scale
+        alpha = rng.uniform(-1, 1) * BOX.input_nm * scale
+        # on the box's faces too: push z + e to a corner now and then
+        if rng.uniform() < 0.3:
+            e = np.sign(rng.uniform(-1, 1, 3)) * half - z
+            e *= min(1.0, scale * 4)
+        x = np.r_[e, alpha]
+        v_prev, v = rng.uniform(-0.5, 0.5, 2) * BOX.input_nm
+        if (np.abs(z + e) > half).any() or abs(v_prev + alpha) > BOX.input_nm \
+                or abs(v + gain @ x) > BOX.input_nm:
+            continue
+        out.append((z, x, v_prev, v))
+    return out
+
+
+def test_the_proven_rate_holds_for_the_nonlinear_model_integrated_by_cvodes(proof):
+    """x⁺ = (G_σ(z + e, v_prev + α, v + Kx) − G_σ(z, v_prev, v), Kx): ‖x⁺‖_P ≤ ρ ‖x‖_P at every
+    sample, small errors and errors reaching the box's corners, at the mass box's corners and
+    inside it."""
+    plant, gain, p, rate, _ = proof
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for sigma in [(0.9, 0.9), (0.9, 1.1), (1.1, 0.9), (1.1, 1.1), (1.0, 1.0), (0.97, 1.06)]:
+        step = _flow(plant, *sigma)
+        for scale in (1e-3, 0.3, 1.0):
+            for z, x, v_prev, v in _samples(rng, gain, 12, scale):
+                e_next = step(z + x[:3], v_prev + x[3], v + gain @ x) - step(z, v_prev, v)
+                x_next = np.r_[e_next, gain @ x]
+                ratio = np.sqrt(x_next @ p @ x_next / (x @ p @ x))
+                worst = max(worst, ratio)
+                assert ratio <= rate * (1 + 1e-9), (sigma, z, x, ratio, rate)
+    # the samples reach rates near the bound: the check measures the bound, not a slack region
+    assert worst > 0.9 * rate, worst
+    print(f"worst sampled rate {worst:.4f}, proven {rate:.4f}")
+
+
+def test_a_gain_the_proof_was_not_made_for_breaks_the_sampled_rate(proof):
+    """The same oracle fails a claim that is false: three times the gain is not contracting in
+    the metric at the proven rate somewhere in the box."""
+    plant, gain, p, rate, _ = proof
+    rng = np.random.default_rng(2)
+    step = _flow(plant, 1.0, 1.0)
+    worst = 0.0
+    for z, x, v_prev, v in _samples(rng, 3 * gain, 40, 1e-3):
+        e_next = step(z + x[:3], v_prev + x[3], v + 3 * gain @ x) - step(z, v_prev, v)
+        x_next = np.r_[e_next, 3 * gain @ x]
+        worst = max(worst, np.sqrt(x_next @ p @ x_next / (x @ p @ x)))
+    assert worst > rate
+
+
+def test_a_metric_that_is_not_positive_definite_is_refused(proof):
+    _, gain, p, _, enc = proof
+    with pytest.raises(ValueError, match="not positive definite"):
+        proven_rate(enc, -p, gain)
+
+
+EXPORT = Path(__file__).resolve().parents[2] / "docs" / "certificate" / "tube-certificate.json"
+
+
+def _boundary_or_inside(rng, p, level, count):
+    """Points x with xᵀPx = level (half of them) or below it."""
+    root = np.linalg.cholesky(np.linalg.inv(p))
+    out = []
+    for k in range(count):
+        direction = rng.normal(size=4)
+        direction /= np.linalg.norm(direction)
+        radius = 1.0 if k % 2 == 0 else rng.uniform(0.0, 1.0)
+        out.append(np.sqrt(level) * radius * (root @ direction))
+    return out
+
+
+def test_the_exported_invariant_set_holds_for_the_nonlinear_plant_integrated_by_cvodes():
+    """`furuta model tube-certificate --json`'s tube_rpi, re-checked from the file alone: for z
+    in its nominal box, |v|, |v_prev| within its input bound, x on E's boundary or inside, the
+    pendulum's mass and inertia anywhere in its mass box and the nominal at 1, x⁺ is in E."""
+    record = json.loads(EXPORT.read_text())
+    tube = record["tube_rpi"]
+    assert tube is not None
+    p, level = np.array(tube["set"]["P"]), tube["set"]["level"]
+    gain = np.array(tube["gains"][0]["gain"])
+    box = np.array(tube["nominal_box_half"][1:])
+    v_max = tube["nominal_input_abs_nm"]
+    lo, hi = tube["mass_scale"]
+    assert tube["contraction"] <= 0.99
+    assert (box > 0).all() and v_max > 0
+    plant = load_plant_params(PLANT_FILE)
+    nominal = _flow(plant, 1.0, 1.0)
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for sigma in [(lo, lo), (lo, hi), (hi, lo), (hi, hi), tuple(rng.uniform(lo, hi, 2))]:
+        true = _flow(plant, *sigma)
+        for x in _boundary_or_inside(rng, p, level, 30):
+            z = rng.choice([-1.0, 1.0], 3) * box if rng.uniform() < 0.5 else \
+                rng.uniform(-1, 1, 3) * box
+            v_prev, v = rng.uniform(-1, 1, 2) * v_max
+            e_next = true(z + x[:3], v_prev + x[3], v + gain @ x) - nominal(z, v_prev, v)
+            x_next = np.r_[e_next, gain @ x]
+            worst = max(worst, float(x_next @ p @ x_next) / level)
+            assert x_next @ p @ x_next <= level, (sigma, z, x, v_prev, v)
+    print(f"largest x+'Px+ / level {worst:.4f}")

@@ -300,3 +300,16 @@ def invariant_set(enc: Enclosures, p: np.ndarray, gain: np.ndarray,
     nominal_input = enc.box.input_nm - max(ancillary, half[3])
     return InvariantSet(p, gain, rate, radius**2, delta, half, ancillary, nominal_box,
                         nominal_input)
+
+
+def terminal_level(enc: Enclosures, p: np.ndarray, gain: np.ndarray) -> float:
+    """The largest c with X_f = {x : xᵀPx ≤ c} inside the box: |z_i| and |α|, |Kx| within it.
+
+    X_f is invariant for the nonlinear nominal under the terminal law v = K x, x = (z, v_prev):
+    the error system (X) at the nominal point z = 0, v_prev = v = 0 (in the box, G_1(0, 0, 0) =
+    0) is the nominal itself, so ‖x⁺‖_P ≤ ρ‖x‖_P with the proven ρ < 1 on every x whose states
+    and commands stay in the box, which every x of X_f does."""
+    p_inv = np.linalg.inv(p)
+    limits = np.r_[enc.box.state_half(), enc.box.input_nm, enc.box.input_nm] ** 2
+    spans = np.r_[np.diag(p_inv), float(gain @ p_inv @ gain)]
+    return float((limits / spans).min())

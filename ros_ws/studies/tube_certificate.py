@@ -25,6 +25,7 @@ from control_nodes.tube_certificate import (
     enclosures,
     invariant_set,
     proven_rate,
+    terminal_level,
 )
 from interfaces.plant_params import PlantParams
 
@@ -77,6 +78,21 @@ def _tube_rpi(plant: PlantParams, row: dict) -> dict:
             "contraction": row["proven_rate"]}
 
 
+def _terminal_set(rows: list[dict]) -> dict | None:
+    """X_f of the widest proven mass box (it holds the nominal's σ = 1): invariant for the
+    nonlinear nominal under its terminal law (control_nodes.tube_certificate.terminal_level)."""
+    proven = [r for r in rows if r["proven_rate"] < 1.0]
+    if not proven:
+        return None
+    row = max(proven, key=lambda r: r["mass_scale"][1])
+    return {"state_order": ["theta1", "dtheta0", "dtheta1", "previous_command_nm"],
+            "set": {"P": row["P"], "level": row["terminal_level"]},
+            "gain": row["gain"], "input_limit_nm": BOX.input_nm,
+            "contraction": row["proven_rate"],
+            "claim": "x = (z, v_prev) with x'Px <= level: x+ = (G_1(z, v_prev, K x), K x) has "
+                     "x+'Px+ <= contraction^2 x'Px, and |K x| <= input_limit_nm"}
+
+
 def export_record(plant: PlantParams, rows: list[dict], eta: np.ndarray) -> dict:
     """Every row's proof, and ``tube_rpi``: the widest mass box whose exact-state set is not
     empty (None if none is)."""
@@ -93,7 +109,8 @@ def export_record(plant: PlantParams, rows: list[dict], eta: np.ndarray) -> dict
             "grid_counts": list(GRID_COUNTS),
             "rigs_estimate_error_half": eta.tolist(),
             "rows": rows,
-            "tube_rpi": None if widest is None else _tube_rpi(plant, widest)}
+            "tube_rpi": None if widest is None else _tube_rpi(plant, widest),
+            "terminal_set": _terminal_set(rows)}
 
 
 def tube_certificate_report(plant: PlantParams, out: Path | None = None,
@@ -139,6 +156,8 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
                        "metric_target": found["target"], "gain": found["gain"].tolist(),
                        "P": found["P"].tolist(),
                        "remainder": found["enclosures"].remainder.tolist(),
+                       "terminal_level": terminal_level(found["enclosures"], found["P"],
+                                                        found["gain"]),
                        "invariant_sets": {name: None if e is None else {
                            "level": e.level, "disturbance": e.disturbance,
                            "half_widths": e.half_widths.tolist(),
@@ -154,6 +173,14 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
               "Proven: the contraction rho of every row, for the nonlinear model over the box "
               "(interval enclosures, nothing sampled). Measured: nothing. The gain is not the one "
               "the T-NMPC applies."]
+    terminal = _terminal_set(record)
+    if terminal is not None:
+        p_inv = np.linalg.inv(np.array(terminal["set"]["P"]))
+        half = np.sqrt(terminal["set"]["level"] * np.diag(p_inv))
+        lines.append("Terminal set X_f = {x'Px <= level} under v = K x, x = (theta1, dtheta0, "
+                     "dtheta1, previous command), invariant for the nonlinear nominal (proven "
+                     "by the same rho): half-widths " + ", ".join(f"{v:.3g}" for v in half)
+                     + ".")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(export_record(plant, record, eta), indent=1))

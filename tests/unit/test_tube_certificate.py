@@ -182,3 +182,19 @@ def test_the_exported_invariant_set_holds_for_the_nonlinear_plant_integrated_by_
             worst = max(worst, float(x_next @ p @ x_next) / level)
             assert x_next @ p @ x_next <= level, (sigma, z, x, v_prev, v)
     print(f"largest x+'Px+ / level {worst:.4f}")
+
+
+def test_the_exported_terminal_set_is_invariant_for_the_nonlinear_nominal():
+    """terminal_set, re-checked from the file: from x = (z, v_prev) on X_f's boundary or inside,
+    the nominal (mass and inertia × 1) under v = K x stays in X_f, its command within bounds."""
+    record = json.loads(EXPORT.read_text())
+    terminal = record["terminal_set"]
+    p, level = np.array(terminal["set"]["P"]), terminal["set"]["level"]
+    gain = np.array(terminal["gain"])
+    nominal = _flow(load_plant_params(PLANT_FILE), 1.0, 1.0)
+    rng = np.random.default_rng(4)
+    for x in _boundary_or_inside(rng, p, level, 60):
+        command = gain @ x
+        assert abs(command) <= terminal["input_limit_nm"]
+        x_next = np.r_[nominal(x[:3], x[3], command), command]
+        assert x_next @ p @ x_next <= terminal["contraction"] ** 2 * (x @ p @ x) * (1 + 1e-9)

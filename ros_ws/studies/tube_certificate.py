@@ -32,7 +32,7 @@ from interfaces.plant_params import PlantParams
 BOX = CertifiedBox(theta1_rad=0.05, dtheta0_rad_s=2.0, dtheta1_rad_s=0.5, input_nm=1.0,
                    mass_spread=0.1)
 GRID_COUNTS = (5, 9, 3, 2, 2, 3, 3)          # points on θ1, θ̇0, θ̇1, a, b, σm, σJ
-GAIN_WEIGHTS = ((10.0, 3.0, 1.0), 1.0)       # LQR Q on (e_θ1, e_θ̇0, e_θ̇1), R on u_co
+GAIN_WEIGHTS = ((10.0, 3.0, 1.0), 10.0)      # LQR Q on (e_θ1, e_θ̇0, e_θ̇1), R on u_co
 TARGET_RATES = (0.965, 0.97, 0.975)
 PROVEN_LIMIT = 0.99
 SPREADS = (0.1, 0.05, 0.02, 0.01)
@@ -113,6 +113,20 @@ def export_record(plant: PlantParams, rows: list[dict], eta: np.ndarray) -> dict
             "terminal_set": _terminal_set(rows)}
 
 
+def estimate_error_fraction(found: dict, eta: np.ndarray, steps: int = 20) -> float:
+    """The largest fraction of the estimate's error box ``eta`` with a non-empty tube
+    (bisection; 0 if even the exact state gives none)."""
+    lo, hi = 0.0, 1.0
+    exact = invariant_set(found["enclosures"], found["P"], found["gain"], np.zeros(3))
+    if exact is None or not exact.non_empty:
+        return 0.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        e = invariant_set(found["enclosures"], found["P"], found["gain"], mid * eta)
+        lo, hi = (mid, hi) if e.non_empty else (lo, mid)
+    return lo
+
+
 def tube_certificate_report(plant: PlantParams, out: Path | None = None,
                             show=lambda _: None) -> tuple[int, str]:
     """(exit code, text): 1 if the contraction is not proven at ρ ≤ PROVEN_LIMIT on the box at
@@ -126,14 +140,15 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
              "e_dtheta1, alpha), alpha the previous ancillary command; u_co = K x.", "",
              "| pendulum mass and inertia | proven rho | K (N*m per rad, rad/s, rad/s, N*m) | "
              "E half-widths, no estimate error | nominal box left | E half-widths, the "
-             "rig's estimate error | nominal box left |", "|---|---|---|---|---|---|---|"]
+             "rig's estimate error | nominal box left | largest fraction of the estimate error "
+             "with a tube |", "|---|---|---|---|---|---|---|---|"]
     record, code = [], 0
     for spread in SPREADS:
         show(f"mass and inertia x [{1 - spread:g}, {1 + spread:g}] ...")
         box = replace(BOX, mass_spread=spread)
         found = certify_box(plant, box, show=show)
         if found is None:
-            lines.append(f"| x [{1 - spread:g}, {1 + spread:g}] | no metric found | | | | | |")
+            lines.append(f"| x [{1 - spread:g}, {1 + spread:g}] | no metric found | | | | | | |")
             code = code or int(spread == BOX.mass_spread)
             continue
         if spread == BOX.mass_spread and found["rate"] > PROVEN_LIMIT:
@@ -149,11 +164,13 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
             left = np.r_[e.nominal_box_half, e.nominal_input_nm]
             cells += [", ".join(f"{v:.3g}" for v in e.half_widths),
                       ("empty: " if not e.non_empty else "") + ", ".join(f"{v:.3g}" for v in left)]
+        fraction = estimate_error_fraction(found, eta)
         lines.append(f"| x [{1 - spread:g}, {1 + spread:g}] | {found['rate']:.4f} | "
                      + ", ".join(f"{v:.3g}" for v in found["gain"]) + " | " + " | ".join(cells)
-                     + " |")
+                     + f" | {fraction:.3g} |")
         record.append({"mass_scale": [1 - spread, 1 + spread], "proven_rate": found["rate"],
                        "metric_target": found["target"], "gain": found["gain"].tolist(),
+                       "estimate_error_fraction_with_a_tube": fraction,
                        "P": found["P"].tolist(),
                        "remainder": found["enclosures"].remainder.tolist(),
                        "terminal_level": terminal_level(found["enclosures"], found["P"],

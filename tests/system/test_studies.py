@@ -5,6 +5,8 @@ import json
 from collections import Counter
 from pathlib import Path
 
+import pytest
+
 from interfaces.ros import contract as c
 from ros_ws.bag.reader import BagReader
 from ros_ws.bench import soak
@@ -27,17 +29,26 @@ def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
     assert (tmp_path / "delays" / "delays.md").is_file()
 
 
-def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(tmp_path):
-    text, summary = monte_carlo(tmp_path / "mc", samples=5, parallel=10, seed=0, duration_s=5.0)
+@pytest.fixture(scope="module")
+def burst(tmp_path_factory):
+    """Ten graphs at once (Monte Carlo, 5 samples of each stabiliser): its folder, its text and
+    summary. Both tests below need such a burst; one serves them."""
+    folder = tmp_path_factory.mktemp("burst") / "mc"
+    text, summary = monte_carlo(folder, samples=5, parallel=10, seed=0, duration_s=5.0)
+    return folder, text, summary
+
+
+def test_ten_graphs_at_once_on_separate_domains_do_not_interfere(burst, tmp_path):
+    folder, text, summary = burst
     print("\n" + text)
     assert len(summary["tnmpc"]["max_abs_e_theta1_rad"]) == 5
-    for run in sorted((tmp_path / "mc").glob("*/metrics.json")):
+    for run in sorted(folder.glob("*/metrics.json")):
         assert json.loads(run.read_text())["bag_complete"], run
     assert summary["tnmpc"]["held"] == 5 and summary["tnmpc"]["constraint_violations"] == 0
     # lockstep runs repeat exactly: the same run alone gives the same numbers, so nothing
     # leaked between the ten graphs
     for i, name in ((1, "tnmpc"), (3, "lmpc")):
-        alone = _run_one(str(tmp_path / "mc" / f"{i:03d}_{name}.yaml"),
+        alone = _run_one(str(folder / f"{i:03d}_{name}.yaml"),
                          str(tmp_path / f"alone_{i}"), None)
         assert alone["max_abs_e_theta1_rad"] == summary[name]["max_abs_e_theta1_rad"][i]
         assert alone["mode_switches"] == 1
@@ -47,7 +58,7 @@ def _topic_counts(bag: Path) -> Counter:
     return Counter(m.topic for m in BagReader(bag).messages())
 
 
-def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(tmp_path,
+def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(burst, tmp_path,
                                                                             monkeypatch):
     """The ten-graph study's failure: its LMPC run alone after the burst exited with "messages
     were lost before reaching the recorder". The later nodes and the recorder had not
@@ -58,8 +69,8 @@ def test_after_a_burst_a_recorder_that_discovers_late_still_gets_every_sample(tm
     messages as the burst's run of the scenario, every writer's from its first."""
     from ros_ws.graph.scenario import load_scenario
 
-    monte_carlo(tmp_path / "mc", samples=4, parallel=8, seed=0, duration_s=5.0)
-    scenario, reference = tmp_path / "mc" / "003_lmpc.yaml", tmp_path / "mc" / "003_lmpc"
+    folder = burst[0]
+    scenario, reference = folder / "003_lmpc.yaml", folder / "003_lmpc"
     result, held = run_with_recorder_held(load_scenario(str(scenario)), tmp_path / "alone_3",
                                           ("swing_up", "lmpc", "supervisor"), monkeypatch)
     assert held, "the recorder was never held"

@@ -51,8 +51,8 @@ the plant's σ) and the estimate's error η (the law sees e + η),
 
 and w_σ = ∂G/∂σ(σ̄)(σ − 1) by the mean value in σ, enclosed the same way. With δ the largest
 ‖L d‖ over the disturbances' box, E = {x : ‖x‖_P ≤ δ / (1 − ρ)} is robustly invariant, provided
-the box holds what it needs: z ∈ Z ⊖ E_e (the nominal box), |v| ≤ U − max_E |Kx| − |K_e| η (the
-nominal input bound). ``invariant_set`` reports E and those bounds, or that they are empty.
+the box holds what it needs: z ∈ Z ⊖ E_e (the nominal box), and |v|, |v_prev| ≤ U − max(max_E
+|Kx| + |K_e| η, max_E |α|) (the nominal input bound). ``invariant_set`` reports E and those bounds, or that they are empty.
 """
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ import numpy as np
 from control_nodes.certificate_limit import scaled_pendulum
 from control_nodes.interval import enclose
 from control_nodes.linear import dlqr
-from interfaces.plant_model import _accelerations
+from interfaces.plant_model import casadi_rhs
 from interfaces.plant_params import PlantParams
 
 STEP_S = 0.001                  # RK4 step of the map: the physics' step
@@ -110,11 +110,11 @@ def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
         raise ValueError(f"the sample time {sample_time_s} s and the delay {delay_s} s must be "
                          f"multiples of {STEP_S} s")
     xi = ca.SX.sym("xi", 7)
-    p = scaled_pendulum(plant, xi[5], xi[6])
+    scales = ca.SX.sym("scales", 2)
+    rhs = casadi_rhs(scaled_pendulum(plant, scales[0], scales[1]), scales)
 
     def f(r, u):
-        dd0, dd1 = _accelerations([0.0, r[0], r[1], r[2]], u, p, ca.sin, ca.cos)
-        return ca.vertcat(r[2], dd0, dd1)
+        return rhs(ca.vertcat(0.0, r), u, xi[5:7])[1:]
 
     r = xi[:3]
     for k in range(steps):

@@ -52,7 +52,8 @@ the plant's σ) and the estimate's error η (the law sees e + η),
 and w_σ = ∂G/∂σ(σ̄)(σ − 1) by the mean value in σ, enclosed the same way. With δ the largest
 ‖L d‖ over the disturbances' box, E = {x : ‖x‖_P ≤ δ / (1 − ρ)} is robustly invariant, provided
 the box holds what it needs: z ∈ Z ⊖ E_e (the nominal box), and |v|, |v_prev| ≤ U − max(max_E
-|Kx| + |K_e| η, max_E |α|) (the nominal input bound). ``invariant_set`` reports E and those bounds, or that they are empty.
+|Kx| + |K_e| η, max_E |α|) (the nominal input bound). ``invariant_set`` reports E and those
+bounds, or that they are empty.
 """
 from __future__ import annotations
 

@@ -102,7 +102,8 @@ def coordinates() -> np.ndarray:
 
 
 def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
-    """CasADi SX functions of ξ (7): G (3), J = ∂G/∂ξ (3 × 7, as vec) and ∂vec(J)/∂ξ (21 × 7)."""
+    """(ξ, vec J): the SX symbol ξ (7) and the Jacobian J = ∂G/∂ξ (3 × 7) as a column-major
+    vector of 21, an expression of ξ."""
     import casadi as ca
 
     steps = int(round(sample_time_s / STEP_S))
@@ -125,11 +126,7 @@ def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
         k3 = f(r + 0.5 * STEP_S * k2, u)
         k4 = f(r + STEP_S * k3, u)
         r = r + STEP_S / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    jac = ca.jacobian(r, xi)
-    vec = ca.reshape(jac, 21, 1)
-    return (ca.Function("error_map", [xi], [r]),
-            ca.Function("error_map_jacobian", [xi], [vec]),
-            ca.Function("error_map_second", [xi], [ca.jacobian(vec, xi)]))
+    return xi, ca.reshape(ca.jacobian(r, xi), 21, 1)
 
 
 @dataclass(frozen=True)
@@ -171,9 +168,9 @@ def enclosures(plant: PlantParams, box: CertifiedBox, counts: tuple[int, ...],
 
     if len(counts) != 7 or min(counts) < 2:
         raise ValueError(f"counts: at least two points along each of {XI_NAMES}, got {counts}")
-    _, jac_fn, second_fn = error_map(plant, sample_time_s, delay_s)
-    xi = ca.SX.sym("xi", 7)
-    second = second_fn(xi)
+    xi, vec = error_map(plant, sample_time_s, delay_s)
+    jac_fn = ca.Function("error_map_jacobian", [xi], [vec])
+    second = ca.jacobian(vec, xi)                                       # (21, 7)
     curvature_fn = ca.Function("error_map_curvature", [xi], [ca.horzcat(
         *[ca.jacobian(second[:, k], xi[k]) for k in range(7)])])
     axes = grid_axes(box, counts)
@@ -194,8 +191,11 @@ def enclosures(plant: PlantParams, box: CertifiedBox, counts: tuple[int, ...],
 def delay_lqr_gain(plant: PlantParams, sample_time_s: float, delay_s: float,
                    state_weights, input_weight: float) -> np.ndarray:
     """K of the discrete LQR for x = (e, α) on (X) linearised upright at σ = 1: u_co = K x."""
-    _, jac_fn, _ = error_map(plant, sample_time_s, delay_s)
-    j = np.array(jac_fn(np.array([0, 0, 0, 0, 0, 1.0, 1.0]))).reshape(7, 3).T
+    import casadi as ca
+
+    xi, vec = error_map(plant, sample_time_s, delay_s)
+    j = np.array(ca.Function("error_map_jacobian", [xi], [vec])(
+        np.array([0, 0, 0, 0, 0, 1.0, 1.0]))).reshape(7, 3).T
     a = np.zeros((4, 4))
     a[:3, :3], a[:3, 3] = j[:, :3], j[:, 3]
     b = np.r_[j[:, 4], 1.0][:, None]

@@ -198,3 +198,9 @@ def test_the_exported_terminal_set_is_invariant_for_the_nonlinear_nominal():
         assert abs(command) <= terminal["input_limit_nm"]
         x_next = np.r_[nominal(x[:3], x[3], command), command]
         assert x_next @ p @ x_next <= terminal["contraction"] ** 2 * (x @ p @ x) * (1 + 1e-9)
+
+
+def test_an_operation_without_an_interval_rule_is_refused_by_name():
+    x = ca.SX.sym("x")
+    with pytest.raises(NotImplementedError, match="no interval rule"):
+        enclose(ca.Function("f", [x], [ca.exp(x)]), [[[0.0]]], [[[1.0]]])

@@ -49,11 +49,13 @@ the plant's σ) and the estimate's error η (the law sees e + η),
 
     x⁺ = (Ā + B̄K) x + B̄ K_e η + (w_σ, 0),   w_σ = G_σ(z, v_prev, v) − G_1(z, v_prev, v),
 
-and w_σ = ∂G/∂σ(σ̄)(σ − 1) by the mean value in σ, enclosed the same way. With δ the largest
-‖L d‖ over the disturbances' box, E = {x : ‖x‖_P ≤ δ / (1 − ρ)} is robustly invariant, provided
-the box holds what it needs: z ∈ Z ⊖ E_e (the nominal box), and |v|, |v_prev| ≤ U − max(max_E
-|Kx| + |K_e| η, max_E |α|) (the nominal input bound). ``invariant_set`` reports E and those
-bounds, or that they are empty.
+and w_σ = ∂G/∂σ(σ̄)(σ − 1) by the mean value in σ, enclosed the same way over the box Z_n the
+nominal is kept in (z ∈ Z_n, |v|, |v_prev| ≤ U_n). Upright at rest, G_σ(0, 0, 0) = 0 for every
+σ: w_σ shrinks with Z_n, and a nominal kept nearer upright leaves E more room. With δ the
+largest ‖L d‖ over the disturbances' box, E = {x : ‖x‖_P ≤ δ / (1 − ρ)} is robustly invariant,
+provided the box holds what it needs: z ∈ Z_n ∩ (Z ⊖ E_e) (the nominal box), and |v|, |v_prev|
+≤ min(U_n, U − max(max_E |Kx| + |K_e| η, max_E |α|)) (the nominal input bound).
+``invariant_set`` reports E and those bounds, or that they are empty.
 """
 from __future__ import annotations
 
@@ -161,31 +163,61 @@ def grid_axes(box: CertifiedBox, counts: tuple[int, ...]) -> list[np.ndarray]:
     return [np.linspace(c - h, c + h, n) for c, h, n in zip(centre, half, counts)]
 
 
-def enclosures(plant: PlantParams, box: CertifiedBox, counts: tuple[int, ...],
-               sample_time_s: float, delay_s: float, batch: int = 2048) -> Enclosures:
-    """The grid points' Jacobians and the remainder, (R) of the module docstring."""
+def error_map_functions(plant: PlantParams, sample_time_s: float, delay_s: float):
+    """(J, ∂²J/∂ξ_k²): CasADi functions of ξ, the Jacobian as a vector of 21 and the seven
+    diagonal second derivatives side by side (21 × 7). Building them takes seconds: a caller
+    that encloses several boxes of the same plant builds them once."""
     import casadi as ca
 
+    xi, vec = error_map(plant, sample_time_s, delay_s)
+    second = ca.jacobian(vec, xi)                                       # (21, 7)
+    return (ca.Function("error_map_jacobian", [xi], [vec]),
+            ca.Function("error_map_curvature", [xi], [ca.horzcat(
+                *[ca.jacobian(second[:, k], xi[k]) for k in range(7)])]))
+
+
+def enclosures(plant: PlantParams, box: CertifiedBox, counts: tuple[int, ...],
+               sample_time_s: float, delay_s: float, functions=None) -> Enclosures:
+    """The grid points' Jacobians and the remainder, (R) of the module docstring.
+    ``functions``: ``error_map_functions`` of the same plant, sample time and delay (built here
+    if None)."""
+    return enclosures_of(plant, [box], counts, sample_time_s, delay_s, functions)[0]
+
+
+def enclosures_of(plant: PlantParams, boxes: list[CertifiedBox], counts: tuple[int, ...],
+                  sample_time_s: float, delay_s: float, functions=None,
+                  batch: int = 4096) -> list[Enclosures]:
+    """``enclosures`` of each box, the same grid counts on each. The interval pass costs about
+    the same for one cell as for thousands (it runs over the map's instructions once, every
+    cell at a time), so the cells of every box go through it together."""
     if len(counts) != 7 or min(counts) < 2:
         raise ValueError(f"counts: at least two points along each of {XI_NAMES}, got {counts}")
-    xi, vec = error_map(plant, sample_time_s, delay_s)
-    jac_fn = ca.Function("error_map_jacobian", [xi], [vec])
-    second = ca.jacobian(vec, xi)                                       # (21, 7)
-    curvature_fn = ca.Function("error_map_curvature", [xi], [ca.horzcat(
-        *[ca.jacobian(second[:, k], xi[k]) for k in range(7)])])
-    axes = grid_axes(box, counts)
-    points = np.array(list(itertools.product(*axes)))
-    jac = np.array(jac_fn.map(len(points))(points.T)).reshape(7, 3, -1).transpose(2, 1, 0)
-    centres = np.array(list(itertools.product(*[0.5 * (a[1:] + a[:-1]) for a in axes])))
-    widths = np.array(list(itertools.product(*[0.5 * (a[1:] - a[:-1]) for a in axes])))
-    remainder = np.zeros((3, 7))
+    jac_fn, curvature_fn = functions or error_map_functions(plant, sample_time_s, delay_s)
+    points, centres, widths, owner = [], [], [], []
+    for index, box in enumerate(boxes):
+        axes = grid_axes(box, counts)
+        points.append(np.array(list(itertools.product(*axes))))
+        centres.append(np.array(list(itertools.product(*[0.5 * (a[1:] + a[:-1]) for a in axes]))))
+        widths.append(np.array(list(itertools.product(*[0.5 * (a[1:] - a[:-1]) for a in axes]))))
+        owner.append(np.full(len(centres[-1]), index))
+    all_points = np.vstack(points)
+    jac = np.array(jac_fn.map(len(all_points))(all_points.T)).reshape(7, 3, -1).transpose(2, 1, 0)
+    centres, widths, owner = np.vstack(centres), np.vstack(widths), np.concatenate(owner)
+    per_cell = np.zeros((len(centres), 3, 7))
     for start in range(0, len(centres), batch):
         c, h = centres[start:start + batch].T, widths[start:start + batch].T
         lo, hi = enclose(curvature_fn, [c - h], [c + h])
         bound = np.maximum(np.abs(lo[0]), np.abs(hi[0])).reshape(7, 21, -1)   # [k, entry, cell]
         cell = (bound * (0.5 * h**2)[:, None, :]).sum(axis=0)                    # (21, cells)
-        remainder = np.maximum(remainder, cell.max(axis=1).reshape(7, 3).T)
-    return Enclosures(box, tuple(counts), points, jac, remainder + FLOAT_SLACK)
+        per_cell[start:start + batch] = cell.T.reshape(-1, 7, 3).transpose(0, 2, 1)
+    out, first = [], 0
+    for index, box in enumerate(boxes):
+        n = len(points[index])
+        remainder = per_cell[owner == index].max(axis=0)
+        out.append(Enclosures(box, tuple(counts), points[index], jac[first:first + n],
+                              remainder + FLOAT_SLACK))
+        first += n
+    return out
 
 
 def delay_lqr_gain(plant: PlantParams, sample_time_s: float, delay_s: float,
@@ -269,11 +301,28 @@ class InvariantSet:
         return bool((self.nominal_box_half > 0).all() and self.nominal_input_nm > 0)
 
 
+def nominal_mass_bound(nominal: Enclosures) -> np.ndarray:
+    """|w_σ| ≤ this, entrywise on (θ1, θ̇0, θ̇1), for z, v_prev, v in ``nominal``'s box and σ
+    in its mass box: |G_σ − G_1| ≤ Σ_j max|∂G/∂σ_j| |σ_j − 1| by the mean value in σ, the
+    maximum over the box its points' largest plus the remainder (R)."""
+    dg_ds = np.abs(nominal.jacobian[:, :, 5:7]).max(axis=0) + nominal.remainder[:, 5:7]
+    return dg_ds.sum(axis=1) * nominal.box.mass_spread
+
+
 def invariant_set(enc: Enclosures, p: np.ndarray, gain: np.ndarray,
-                  estimate_error_half: np.ndarray) -> InvariantSet | None:
+                  estimate_error_half: np.ndarray,
+                  nominal: Enclosures | None = None,
+                  rate: float | None = None) -> InvariantSet | None:
     """E from the proven rate and the disturbances (the module docstring); None if ρ ≥ 1.
-    ``estimate_error_half``: η's box on (θ1, θ̇0, θ̇1)."""
-    rate = proven_rate(enc, p, gain)
+    ``estimate_error_half``: η's box on (θ1, θ̇0, θ̇1). ``nominal``: enclosures over the box
+    the nominal is kept in (its states and both commands; ``enc`` itself if None), which bound
+    the nominal's mass mismatch w_σ: it vanishes at z = 0, v = 0, so a smaller nominal box has a
+    smaller w_σ. The nominal box returned is the smaller of that box and Z ⊖ E. ``rate``:
+    ``proven_rate(enc, p, gain)`` if the caller has it (it is computed here if None)."""
+    nominal = enc if nominal is None else nominal
+    if nominal.box.mass_spread != enc.box.mass_spread:
+        raise ValueError("the nominal's enclosures must be over the same mass box as the proof's")
+    rate = proven_rate(enc, p, gain) if rate is None else rate
     if rate >= 1.0:
         return None
     d = coordinates()
@@ -287,9 +336,7 @@ def invariant_set(enc: Enclosures, p: np.ndarray, gain: np.ndarray,
     b_rest = np.r_[enc.remainder[:, 4], 0.0]
     through_input = k_eta * (np.linalg.norm(b_aug @ root.T, axis=1).max()
                              + np.linalg.norm(np.abs(root) @ b_rest))
-    # the nominal's mass: |G_σ − G_1| ≤ Σ_j |∂G/∂σ_j| · spread per row, a box
-    dg_ds = np.abs(enc.jacobian[:, :, 5:7]).max(axis=0) + enc.remainder[:, 5:7]
-    w_mass = np.r_[dg_ds.sum(axis=1) * enc.box.mass_spread, 0.0]
+    w_mass = np.r_[nominal_mass_bound(nominal), 0.0]
     corners = np.array(list(itertools.product((-1.0, 1.0), repeat=4)))
     through_mass = np.linalg.norm((corners * w_mass) @ root.T, axis=1).max()
     delta = float(through_input + through_mass)
@@ -297,8 +344,8 @@ def invariant_set(enc: Enclosures, p: np.ndarray, gain: np.ndarray,
     p_inv = np.linalg.inv(p)
     half = radius * np.sqrt(np.diag(p_inv))
     ancillary = radius * float(np.sqrt(gain @ p_inv @ gain)) + k_eta
-    nominal_box = enc.box.state_half() - half[:3]
-    nominal_input = enc.box.input_nm - max(ancillary, half[3])
+    nominal_box = np.minimum(nominal.box.state_half(), enc.box.state_half() - half[:3])
+    nominal_input = min(nominal.box.input_nm, enc.box.input_nm - max(ancillary, half[3]))
     return InvariantSet(p, gain, rate, radius**2, delta, half, ancillary, nominal_box,
                         nominal_input)
 

@@ -20,9 +20,12 @@ import numpy as np
 from control_nodes.tnmpc import load_tnmpc_config
 from control_nodes.tube_certificate import (
     CertifiedBox,
+    InvariantSet,
     contraction_metric,
     delay_lqr_gain,
     enclosures,
+    enclosures_of,
+    error_map_functions,
     invariant_set,
     proven_rate,
     terminal_level,
@@ -36,15 +39,20 @@ GAIN_WEIGHTS = ((10.0, 3.0, 1.0), 10.0)      # LQR Q on (e_θ1, e_θ̇0, e_θ̇1
 TARGET_RATES = (0.965, 0.97, 0.975)
 PROVEN_LIMIT = 0.99
 SPREADS = (0.1, 0.05, 0.02, 0.01)
+# the nominal's box (states and commands) as a fraction of the proof's: 1 down to 1/64, four a
+# halving; its mass mismatch vanishes upright, so a smaller nominal box leaves room for E
+NOMINAL_FRACTIONS = tuple(2.0 ** (-k / 4) for k in range(25))
 
 
 def certify_box(plant: PlantParams, box: CertifiedBox, counts=GRID_COUNTS,
                 show=lambda _: None) -> dict | None:
-    """The proof on ``box``: {"gain", "P", "rate", "target", "enclosures"} for the first target
-    whose proven rate is ≤ PROVEN_LIMIT (else the best found); None if no metric was found."""
+    """The proof on ``box``: {"gain", "P", "rate", "target", "enclosures", "nominal"} for the
+    first target whose proven rate is ≤ PROVEN_LIMIT (else the best found), "nominal" the
+    enclosures of ``nominal_ladder``; None if no metric was found."""
     ts = load_tnmpc_config(plant).nmpc.sample_time_s
     delay = plant.lockstep_command_delay_s
-    enc = enclosures(plant, box, counts, ts, delay)
+    functions = error_map_functions(plant, ts, delay)
+    enc = enclosures(plant, box, counts, ts, delay, functions)
     gain = delay_lqr_gain(plant, ts, delay, *GAIN_WEIGHTS)
     best = None
     for target in TARGET_RATES:
@@ -57,7 +65,36 @@ def certify_box(plant: PlantParams, box: CertifiedBox, counts=GRID_COUNTS,
             best = {"gain": gain, "P": p, "rate": rate, "target": target, "enclosures": enc}
         if rate <= PROVEN_LIMIT:
             break
+    if best is not None:
+        best["nominal"] = nominal_ladder(plant, box, ts, delay, functions)
     return best
+
+
+def nominal_ladder(plant: PlantParams, box: CertifiedBox, sample_time_s: float,
+                   delay_s: float, functions) -> list:
+    """Enclosures over the nominal boxes NOMINAL_FRACTIONS × ``box`` (states and commands, the
+    same mass box), one cell each: they bound the nominal's mass mismatch there."""
+    boxes = [replace(box, theta1_rad=f * box.theta1_rad, dtheta0_rad_s=f * box.dtheta0_rad_s,
+                     dtheta1_rad_s=f * box.dtheta1_rad_s, input_nm=f * box.input_nm)
+             for f in NOMINAL_FRACTIONS]
+    return enclosures_of(plant, boxes, (2,) * 7, sample_time_s, delay_s, functions)
+
+
+def _room(e: InvariantSet, box: CertifiedBox) -> float:
+    """The nominal's room in E's tube: its box and input bound as the smallest fraction of the
+    proof's (≤ 0 if empty)."""
+    return float(min((e.nominal_box_half / box.state_half()).min(),
+                     e.nominal_input_nm / box.input_nm))
+
+
+def widest_tube(found: dict, estimate_error_half: np.ndarray) -> InvariantSet | None:
+    """E whose nominal has the most room, over the nominal boxes of ``found["nominal"]`` (None
+    if ρ ≥ 1; an empty one if none has room)."""
+    sets = [invariant_set(found["enclosures"], found["P"], found["gain"], estimate_error_half,
+                          nominal, found["rate"]) for nominal in found["nominal"]]
+    if sets[0] is None:
+        return None
+    return max(sets, key=lambda e: _room(e, found["enclosures"].box))
 
 
 def _tube_rpi(plant: PlantParams, row: dict) -> dict:
@@ -117,13 +154,12 @@ def estimate_error_fraction(found: dict, eta: np.ndarray, steps: int = 20) -> fl
     """The largest fraction of the estimate's error box ``eta`` with a non-empty tube
     (bisection; 0 if even the exact state gives none)."""
     lo, hi = 0.0, 1.0
-    exact = invariant_set(found["enclosures"], found["P"], found["gain"], np.zeros(3))
+    exact = widest_tube(found, np.zeros(3))
     if exact is None or not exact.non_empty:
         return 0.0
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
-        e = invariant_set(found["enclosures"], found["P"], found["gain"], mid * eta)
-        lo, hi = (mid, hi) if e.non_empty else (lo, mid)
+        lo, hi = (mid, hi) if widest_tube(found, mid * eta).non_empty else (lo, mid)
     return lo
 
 
@@ -156,7 +192,7 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
         cells = []
         sets = {}
         for name, error in (("exact", np.zeros(3)), ("estimate", eta)):
-            e = invariant_set(found["enclosures"], found["P"], found["gain"], error)
+            e = widest_tube(found, error)
             sets[name] = e
             if e is None:
                 cells += ["rho >= 1", "-"]
@@ -183,8 +219,11 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
                            "nominal_input_nm": e.nominal_input_nm, "non_empty": e.non_empty}
                            for name, e in sets.items()}})
     lines += ["", "E's half-widths on (e_theta1 rad, e_dtheta0 rad/s, e_dtheta1 rad/s, alpha "
-              "N*m); nominal box left: the box minus E (theta1, dtheta0, dtheta1) and the "
-              "command minus the ancillary's reach; empty where any is <= 0. The rig's estimate "
+              "N*m); nominal box left: where the nominal may be (theta1, dtheta0, dtheta1) and "
+              "its command bound, the smaller of the box it is kept in (a fraction of the "
+              "proof's, 1 down to 1/64, the one with the most room: its mass mismatch bounds "
+              "E) and the box minus E, the command minus the ancillary's reach; empty where any "
+              "is <= 0. The rig's estimate "
               "error: " + ", ".join(f"{v:g}" for v in eta) + " (theta1 rad, dtheta0, dtheta1 "
               "rad/s).",
               "Proven: the contraction rho of every row, for the nonlinear model over the box "

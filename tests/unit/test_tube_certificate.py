@@ -3,6 +3,7 @@ re-checked on the nonlinear model integrated by CVODES: an engine the proof does
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -16,6 +17,8 @@ from control_nodes.tube_certificate import (
     contraction_metric,
     delay_lqr_gain,
     enclosures,
+    enclosures_of,
+    nominal_mass_bound,
     proven_rate,
 )
 from interfaces.paths import PLANT_FILE
@@ -204,3 +207,31 @@ def test_an_operation_without_an_interval_rule_is_refused_by_name():
     x = ca.SX.sym("x")
     with pytest.raises(NotImplementedError, match="no interval rule"):
         enclose(ca.Function("f", [x], [ca.exp(x)]), [[[0.0]]], [[[1.0]]])
+
+
+def test_the_nominal_mass_bound_holds_and_shrinks_with_the_nominal_box(proof):
+    """|G_σ(z, v_prev, v) − G_1(z, v_prev, v)| ≤ nominal_mass_bound, entrywise, with CVODES for
+    G, at the corners of a nominal box a quarter of the proof's and inside it, at the mass box's
+    corners; the samples come near the bound (it is not slack), and the bound over the quarter
+    box is about a quarter of the bound over the whole one (the mismatch vanishes upright)."""
+    plant, _, _, _, enc = proof
+    quarter = replace(BOX, theta1_rad=BOX.theta1_rad / 4, dtheta0_rad_s=BOX.dtheta0_rad_s / 4,
+                      dtheta1_rad_s=BOX.dtheta1_rad_s / 4, input_nm=BOX.input_nm / 4)
+    small, whole = enclosures_of(plant, [quarter, BOX], (2,) * 7, TS, DELAY)
+    bound = nominal_mass_bound(small)
+    nominal = _flow(plant, 1.0, 1.0)
+    rng = np.random.default_rng(5)
+    worst = np.zeros(3)
+    for sigma in [(0.9, 0.9), (0.9, 1.1), (1.1, 0.9), (1.1, 1.1)]:
+        true = _flow(plant, *sigma)
+        for k in range(12):
+            pick = (lambda n: rng.choice([-1.0, 1.0], n)) if k % 2 == 0 else \
+                (lambda n: rng.uniform(-1, 1, n))
+            z = pick(3) * quarter.state_half()
+            v_prev, v = pick(2) * quarter.input_nm
+            mismatch = np.abs(true(z, v_prev, v) - nominal(z, v_prev, v))
+            assert (mismatch <= bound).all(), (sigma, z, v_prev, v, mismatch, bound)
+            worst = np.maximum(worst, mismatch / bound)
+    assert worst[1:].max() > 0.5, worst
+    ratio = bound / nominal_mass_bound(whole)
+    assert (ratio > 0.2).all() and (ratio < 0.3).all(), ratio

@@ -103,9 +103,11 @@ def coordinates() -> np.ndarray:
     return np.array([1.0, RATE_SCALE_S, RATE_SCALE_S, RATE_SCALE_S])
 
 
-def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
+def error_map(plant: PlantParams, sample_time_s: float, delay_s: float,
+              arm_angle: bool = False):
     """(ξ, vec J): the SX symbol ξ (7) and the Jacobian J = ∂G/∂ξ (3 × 7) as a column-major
-    vector of 21, an expression of ξ."""
+    vector of 21, an expression of ξ. ``arm_angle``: G also gives θ0⁺ − θ0 (its first row;
+    J is 4 × 7, a vector of 28), for a law that uses the arm angle's error."""
     import casadi as ca
 
     steps = int(round(sample_time_s / STEP_S))
@@ -118,9 +120,10 @@ def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
     rhs = casadi_rhs(scaled_pendulum(plant, scales[0], scales[1]), scales)
 
     def f(r, u):
-        return rhs(ca.vertcat(0.0, r), u, xi[5:7])[1:]
+        out = rhs(ca.vertcat(0.0, r[-3:]), u, xi[5:7])
+        return out if arm_angle else out[1:]
 
-    r = xi[:3]
+    r = ca.vertcat(0.0, xi[:3]) if arm_angle else xi[:3]
     for k in range(steps):
         u = xi[3] if k < delay_steps else xi[4]
         k1 = f(r, u)
@@ -128,7 +131,43 @@ def error_map(plant: PlantParams, sample_time_s: float, delay_s: float):
         k3 = f(r + 0.5 * STEP_S * k2, u)
         k4 = f(r + STEP_S * k3, u)
         r = r + STEP_S / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return xi, ca.reshape(ca.jacobian(r, xi), 21, 1)
+    rows = 4 if arm_angle else 3
+    return xi, ca.reshape(ca.jacobian(r, xi), 7 * rows, 1)
+
+
+def frozen_spectral_radius(plant: PlantParams, box: CertifiedBox, counts: tuple[int, ...],
+                           sample_time_s: float, delay_s: float,
+                           gain_of) -> tuple[float, np.ndarray]:
+    """(largest spectral radius, ξ where): over the grid's points of ``box``, for the law u_co =
+    K(|θ1|) e with e = (e_θ0, e_θ1, e_θ̇0, e_θ̇1) and no use of its previous output (the T-NMPC's
+    ancillary law; ``gain_of(θ1)`` gives K), of its frozen closed loop on x = (e, α), α the
+    previous u_co acting for the delay:
+
+        M(ξ) = [[A + B K, J_a], [K, 0]],   A = [e_θ0-column 1, J_r],   B = J_b.
+
+    A lower bound of every rate any metric can prove for that law over the box: near ξ, for
+    small enough x, x⁺ = M(ξ) x + o(|x|) (the scheduling's own derivative multiplies e), so
+    ‖x⁺‖_P ≤ ρ‖x‖_P for all of them needs ‖M(ξ)‖_P ≤ ρ, and every induced norm of M is at least
+    its spectral radius."""
+    import casadi as ca
+
+    xi, vec = error_map(plant, sample_time_s, delay_s, arm_angle=True)
+    jac_fn = ca.Function("error_map_jacobian_arm", [xi], [vec])
+    points = np.array(list(itertools.product(*grid_axes(box, counts))))
+    jac = np.array(jac_fn.map(len(points))(points.T)).reshape(7, 4, -1).transpose(2, 1, 0)
+    worst, where = -1.0, points[0]
+    for point, j in zip(points, jac):
+        k = np.asarray(gain_of(abs(point[0])), dtype=float)
+        m = np.zeros((5, 5))
+        m[:4, 0] = (1.0, 0.0, 0.0, 0.0)
+        m[:4, 1:4] = j[:, :3]
+        m[:4, :4] += j[:, 4:5] * k[None, :]
+        m[:4, 4] = j[:, 3]
+        m[4, :4] = k
+        radius = float(np.abs(np.linalg.eigvals(m)).max())
+        if radius > worst:
+            worst, where = radius, point
+    return worst, where
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from control_nodes.tnmpc import load_tnmpc_config
+from control_nodes.ancillary_gain import design_ancillary_gain
+from control_nodes.tnmpc import CertifiedRegion, load_tnmpc_config
 from control_nodes.tube_certificate import (
     CertifiedBox,
     InvariantSet,
@@ -26,6 +27,7 @@ from control_nodes.tube_certificate import (
     enclosures,
     enclosures_of,
     error_map_functions,
+    frozen_spectral_radius,
     invariant_set,
     proven_rate,
     terminal_level,
@@ -95,6 +97,31 @@ def widest_tube(found: dict, estimate_error_half: np.ndarray) -> InvariantSet | 
     if sets[0] is None:
         return None
     return max(sets, key=lambda e: _room(e, found["enclosures"].box))
+
+
+REGION_COUNTS = (16, 7, 5, 3, 3, 2, 2)      # the in-charge region's grid for the applied law
+
+
+def applied_law_bounds(plant: PlantParams) -> dict:
+    """Lower bounds of the rate any metric proves for the T-NMPC's own ancillary law
+    (control_nodes.tube_certificate.frozen_spectral_radius): on the box at ±10 % and over the
+    region the T-NMPC is in charge of (its certified |θ1|, |θ̇0| and |θ̇1| bounds, every
+    command within the torque limit) at ±10 %."""
+    config = load_tnmpc_config(plant)
+    ts, delay = config.nmpc.sample_time_s, plant.lockstep_command_delay_s
+    ancillary = design_ancillary_gain(plant, config.grid, ts, config.q_lqr, config.r_lqr,
+                                      config.input_budget_nm, config.design_margin)
+    region = CertifiedRegion.of(config)
+    in_charge = CertifiedBox(region.theta1_abs_rad[1], region.dtheta0_abs_rad_s[1],
+                             region.dtheta1_abs_rad_s[1], config.torque_limit_nm,
+                             BOX.mass_spread)
+    out = {}
+    for name, box, counts in (("box", BOX, GRID_COUNTS),
+                              ("in_charge_region", in_charge, REGION_COUNTS)):
+        radius, where = frozen_spectral_radius(plant, box, counts, ts, delay, ancillary.gain)
+        out[name] = {"box_half": box.half_widths().tolist(), "grid_counts": list(counts),
+                     "largest_frozen_spectral_radius": radius, "at_xi": where.tolist()}
+    return out
 
 
 def _tube_rpi(plant: PlantParams, row: dict) -> dict:
@@ -229,6 +256,22 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
               "Proven: the contraction rho of every row, for the nonlinear model over the box "
               "(interval enclosures, nothing sampled). Measured: nothing. The gain is not the one "
               "the T-NMPC applies."]
+    applied = applied_law_bounds(plant)
+    box_bound = applied["box"]["largest_frozen_spectral_radius"]
+    region_bound = applied["in_charge_region"]["largest_frozen_spectral_radius"]
+    lines.append(
+        "The T-NMPC's own ancillary law (u_co = K(|theta1|) e from the LMI, e with the arm "
+        "angle's error, the delay acting on its previous output): the largest spectral radius "
+        f"of its frozen closed loops is {box_bound:.4f} over the box at x [0.9, 1.1] and "
+        f"{region_bound:.3f} over the region it is in charge of (|theta1| <= "
+        f"{applied['in_charge_region']['box_half'][0]:g} rad, |dtheta0| <= "
+        f"{applied['in_charge_region']['box_half'][1]:g}, |dtheta1| <= "
+        f"{applied['in_charge_region']['box_half'][2]:g} rad/s, |u| <= "
+        f"{applied['in_charge_region']['box_half'][3]:g} N*m). Every metric's proven rate for "
+        "that law is at least that: rho <= 0.99 is "
+        + ("out of reach" if box_bound > PROVEN_LIMIT else "not excluded") + " on the box, and "
+        + ("no metric contracts it over the region." if region_bound >= 1.0
+           else "a contraction over the region is not excluded."))
     terminal = _terminal_set(record)
     if terminal is not None:
         p_inv = np.linalg.inv(np.array(terminal["set"]["P"]))
@@ -239,6 +282,7 @@ def tube_certificate_report(plant: PlantParams, out: Path | None = None,
                      + ".")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(export_record(plant, record, eta), indent=1))
+        out.write_text(json.dumps({**export_record(plant, record, eta),
+                                   "applied_law_lower_bounds": applied}, indent=1))
         lines.append(f"wrote {out}")
     return code, "\n".join(lines)

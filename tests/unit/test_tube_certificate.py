@@ -18,6 +18,7 @@ from control_nodes.tube_certificate import (
     delay_lqr_gain,
     enclosures,
     enclosures_of,
+    frozen_spectral_radius,
     nominal_mass_bound,
     proven_rate,
 )
@@ -235,3 +236,42 @@ def test_the_nominal_mass_bound_holds_and_shrinks_with_the_nominal_box(proof):
     assert worst[1:].max() > 0.5, worst
     ratio = bound / nominal_mass_bound(whole)
     assert (ratio > 0.2).all() and (ratio < 0.3).all(), ratio
+
+
+def test_the_applied_laws_frozen_loop_is_the_one_cvodes_gives():
+    """frozen_spectral_radius at its worst point, rebuilt from finite differences of the one-
+    sample flow integrated by CVODES (θ0 included, the previous command for DELAY): the same
+    closed loop, so the same spectral radius. The exported bounds for the T-NMPC's law, which
+    README.md states: above 0.99 on the study's box, above 1 over the region it is in charge
+    of."""
+    plant = load_plant_params(PLANT_FILE)
+    gain = np.array([1.8, 40.0, 2.0, 7.8])            # the T-NMPC's upright gain, rounded
+    radius, xi = frozen_spectral_radius(plant, BOX, (2,) * 7, TS, DELAY, lambda _: gain)
+    f = casadi_rhs(scaled_pendulum(plant, xi[5], xi[6]))
+    z, u = ca.MX.sym("z", 4), ca.MX.sym("u")
+    opts = {"abstol": 1e-13, "reltol": 1e-13}
+    first = ca.integrator("first", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, DELAY, opts)
+    rest = ca.integrator("rest", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, TS - DELAY,
+                         opts)
+
+    def flow(x, a, b):
+        return np.array(rest(x0=first(x0=x, p=a)["xf"], p=b)["xf"]).ravel()
+
+    base = np.r_[0.0, xi[:3]]
+    h = 1e-6
+    columns = []
+    for k in range(6):          # θ0, θ1, θ̇0, θ̇1, the command before and after the delay
+        d = np.zeros(6)
+        d[k] = h
+        plus = flow(base + d[:4], xi[3] + d[4], xi[4] + d[5])
+        minus = flow(base - d[:4], xi[3] - d[4], xi[4] - d[5])
+        columns.append((plus - minus) / (2 * h))
+    j = np.array(columns).T                       # 4 × 6
+    m = np.zeros((5, 5))
+    m[:4, :4] = j[:, :4] + j[:, 5:6] * gain[None, :]
+    m[:4, 4] = j[:, 4]
+    m[4, :4] = gain
+    assert abs(np.abs(np.linalg.eigvals(m)).max() - radius) < 1e-6
+    bounds = json.loads(EXPORT.read_text())["applied_law_lower_bounds"]
+    assert bounds["box"]["largest_frozen_spectral_radius"] > 0.99
+    assert bounds["in_charge_region"]["largest_frozen_spectral_radius"] > 1.0

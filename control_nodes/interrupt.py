@@ -52,9 +52,11 @@ def deferred_interrupt():
 def interruptible_solve():
     """A SIGINT during the block acts at once, as Python's KeyboardInterrupt (a solver that
     checks for signals stops), and is also noted: if the block then ends without it (IPOPT
-    returns a stopped solve), it is handed to the handler that was in place. Outside the main
-    thread it does nothing. Also a decorator."""
-    if threading.current_thread() is not threading.main_thread():
+    returns a stopped solve, or Opti raises its own error for it), it is handed to the handler
+    that was in place. Outside the main thread, or where SIGINT is ignored (a background job
+    of a script), it does nothing. Also a decorator."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         yield
         return
     caught: list = []
@@ -67,8 +69,10 @@ def interruptible_solve():
     try:
         yield
     finally:
+        # also when the block raised: Opti turns the KeyboardInterrupt raised inside IPOPT
+        # into a RuntimeError ("NonIpopt_Exception_Thrown"), which the noted SIGINT replaces
         signal.signal(signal.SIGINT, previous)
-    _hand_on(caught, previous)
+        _hand_on(caught, previous)
 
 
 def _hand_on(caught: list, previous) -> None:

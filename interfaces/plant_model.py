@@ -138,6 +138,18 @@ def casadi_rhs(p: PlantParams, parameters=None):
                        names, ["zdot"])
 
 
+def casadi_forced_rhs(p: PlantParams):
+    """CasADi Function f(z[4], u[1], q_ext[2]) -> ż[4]: ``rhs`` with an external generalised
+    force q_ext (N·m on θ0 and θ1), as ``generalized_force`` gives it for a push."""
+    import casadi as ca
+
+    z, u, q_ext = ca.SX.sym("z", 4), ca.SX.sym("u", 1), ca.SX.sym("q_ext", 2)
+    ddth0, ddth1 = _accelerations([z[i] for i in range(4)], u[0], p, ca.sin, ca.cos,
+                                  (q_ext[0], q_ext[1]))
+    return ca.Function("furuta_forced_rhs", [z, u, q_ext],
+                       [ca.vertcat(z[2], z[3], ddth0, ddth1)], ["z", "u", "q_ext"], ["zdot"])
+
+
 def casadi_bar_point(z, p: PlantParams, distance_m: float):
     """bar_point_world for a CasADi expression z."""
     import casadi as ca

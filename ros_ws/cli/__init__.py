@@ -14,10 +14,10 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "campaign": ("run", "register_campaign", "every paper scenario, and report.md beside the "
                  "paper (the main job)"),
     "bag": ("bag", "register", "record, replay, info, repair, rerun, report, timeline"),
-    "study": ("study", "register", "margins, pareto, montecarlo, tube-montecarlo, delays, "
-              "swing-up-starts, estimate-error"),
-    "model": ("model", "register", "build, certify, obstruction, lmpc-design, "
-              "swing-up-limit"),
+    "study": ("study", "register", "margins, pareto, push-limit, montecarlo, tube-montecarlo, "
+              "delays, swing-up-starts, estimate-error"),
+    "model": ("model", "register", "build, certify, obstruction, push-box, tube-certificate, "
+              "lmpc-design, swing-up-limit"),
     "identify": ("identify", "register", "fit a rig's parameters to a recorded run and write "
                  "them as a rig file"),
     "bench": ("bench", "register", "controllers, graph, floor, bag, soak, codec, all: exit 1 on "

@@ -1,5 +1,5 @@
-"""``furuta study {margins, montecarlo, tube-montecarlo, delays, swing-up-starts,
-estimate-error}``: studies over many runs, on the model or in the graph."""
+"""``furuta study {margins, pareto, push-limit, montecarlo, tube-montecarlo, delays,
+swing-up-starts, estimate-error}``: studies over many runs, on the model or in the graph."""
 from __future__ import annotations
 
 import argparse
@@ -135,6 +135,31 @@ def estimate_error(args: argparse.Namespace) -> int:
     return 0
 
 
+def push_limit(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from interfaces.config import ConfigError
+    from interfaces.plant_params import load_plant_params
+    from ros_ws.studies.push_limit import main_text
+
+    margins = Path(args.margins) if args.margins else None
+    if margins is not None and not margins.is_file():
+        raise ConfigError(f"--margins {margins}: no such file (furuta study margins writes "
+                          "margins.json into its --out)")
+    plant = load_plant_params(rig(args))
+    record, text = main_text(plant, margins)
+    print(text)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "push_limit.json").write_text(json.dumps(record, indent=1))
+        print(f"report: {out / 'push_limit.json'}")
+    write_results(args, f"push-limit-{plant.name}", f"The largest push a plan exists for, rig "
+                  f"{plant.name}", text)
+    return 0
+
+
 def register(parser: argparse.ArgumentParser) -> None:
     from ros_ws.studies import delays as delay_module
     from ros_ws.studies import estimate_error as error_module
@@ -163,6 +188,16 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_plant(p)
     add_results(p)
     p.set_defaults(func=pareto)
+
+    p = action(verbs, "push-limit", "the largest push a plan exists for with the push known "
+               "in advance (IPOPT on the model): an upper bound of every stabiliser's margin "
+               "within constraints")
+    p.add_argument("--out", default=None, metavar="DIR", help="write push_limit.json there")
+    p.add_argument("--margins", default=None, metavar="FILE",
+                   help="a margins.json (furuta study margins): each margin against the limit")
+    add_plant(p)
+    add_results(p)
+    p.set_defaults(func=push_limit)
 
     f = mc_module.monte_carlo
     p = action(verbs, "montecarlo", "seeded random pushes, T-NMPC vs LMPC, many graphs "

@@ -201,6 +201,62 @@ def test_a_ctrl_c_during_an_ipopt_solve_stops_it_and_is_raised():
     assert inside == "interrupted" and inside_s < 2.0, (inside, inside_s)
 
 
+def test_a_ctrl_c_during_an_opti_solve_is_raised_not_read_as_a_failed_solve():
+    """Opti reports the KeyboardInterrupt raised inside IPOPT as a RuntimeError of its own
+    ("NonIpopt_Exception_Thrown"), which a caller reads as "no solution": inside
+    ``interruptible_solve`` it comes out as the KeyboardInterrupt it is."""
+    import os
+    import signal
+    import threading
+
+    import casadi as ca
+
+    from control_nodes.interrupt import interruptible_solve
+
+    opti = ca.Opti()
+    x = opti.variable(3000)
+    opti.minimize(ca.sumsqr(10 * (x[1:] - x[:-1] ** 2)) + ca.sumsqr(1 - x[:-1]))
+    opti.set_initial(x, np.where(np.arange(3000) % 2, 1.0, -1.2))
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes",
+                                                 "max_iter": 100000, "tol": 1e-30})
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interruptible_solve():
+                opti.solve_limited()
+    finally:
+        timer.join()
+
+
+def test_where_sigint_is_ignored_an_interruptible_solve_ignores_it_too():
+    """A background job of a script starts with SIGINT ignored: a SIGINT then must not stop
+    a solve (it would read as a failed one), nor reach Python."""
+    import os
+    import signal
+    import threading
+
+    import casadi as ca
+
+    from control_nodes.interrupt import interruptible_solve
+
+    opti = ca.Opti()
+    x = opti.variable(400)
+    opti.minimize(ca.sumsqr(10 * (x[1:] - x[:-1] ** 2)) + ca.sumsqr(1 - x[:-1]))
+    opti.set_initial(x, np.where(np.arange(400) % 2, 1.0, -1.2))
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    timer = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT))
+    try:
+        timer.start()
+        with interruptible_solve():
+            opti.solve_limited()
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
+    assert opti.stats()["success"], opti.stats()["return_status"]
+
+
 def _build_expressions_until(x, u, sent: dict, wait_s: float) -> None:
     """CasADi expression building until a SIGINT has been out for ``wait_s``."""
     import time

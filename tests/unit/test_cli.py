@@ -41,6 +41,15 @@ def test_bag_lists_its_actions():
     assert {"record", "replay", "info", "repair", "rerun", "report", "timeline"} <= names
 
 
+def test_each_verbs_line_in_the_help_names_every_action_it_has():
+    """`furuta --help`'s line for a verb with actions lists each of them (and no other)."""
+    for verb, (_, _, line) in VERBS.items():
+        names = {action for v, action, _ in actions() if v == verb and action is not None}
+        if names:
+            listed = {part.split()[0].strip(":") for part in line.split(",") if part.strip()}
+            assert names == listed, (verb, names ^ listed)
+
+
 @pytest.mark.parametrize("verb, action, parser", actions(),
                          ids=lambda x: x if isinstance(x, str) else "")
 def test_every_option_is_in_its_help_and_no_other_is_taken(verb, action, parser, capsys):

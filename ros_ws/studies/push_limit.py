@@ -134,11 +134,9 @@ def plan(plant: PlantParams, case: PushCase, limits: Limits, step=None,
                 {"print_level": 0, "sb": "yes", "max_iter": 1000, "constr_viol_tol": 1e-9})
     try:
         with interruptible_solve():          # Ctrl-C stops the study, never reads as "none"
-            solution = opti.solve_limited()
-    except RuntimeError as exc:
+            solution = opti.solve()
+    except RuntimeError as exc:              # infeasible, or no convergence: no plan found
         raise_if_interrupt(exc)
-        raise
-    if not opti.stats()["success"]:          # infeasible, or no convergence: no plan found
         return None
     return Plan(np.atleast_1d(np.asarray(solution.value(u), dtype=float)),
                 np.asarray(solution.value(x), dtype=float).T)

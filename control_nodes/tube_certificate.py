@@ -204,8 +204,8 @@ def grid_axes(box: CertifiedBox, counts: tuple[int, ...]) -> list[np.ndarray]:
 
 def error_map_functions(plant: PlantParams, sample_time_s: float, delay_s: float):
     """(J, ∂²J/∂ξ_k²): CasADi functions of ξ, the Jacobian as a vector of 21 and the seven
-    diagonal second derivatives side by side (21 × 7). Building them takes seconds: a caller
-    that encloses several boxes of the same plant builds them once."""
+    diagonal second derivatives side by side (21 × 7), for a caller that encloses several
+    boxes of the same plant to build once."""
     import casadi as ca
 
     xi, vec = error_map(plant, sample_time_s, delay_s)

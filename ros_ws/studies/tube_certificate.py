@@ -7,7 +7,10 @@ The box is one the proof closes on at ρ ≤ 0.99 with ``GRID_COUNTS``; the gain
 LQR of the delay-augmented error at ``GAIN_WEIGHTS``; the metric the least-conditioned one the
 LMI finds at the grid's points for the first of ``TARGET_RATES`` that proves ρ ≤ 0.99. The
 invariant set is then computed for the rig's estimate error box and without it, at the mass
-spreads of ``SPREADS`` (each spread its own proof), so that what keeps the tube empty is named.
+spreads of ``SPREADS`` (each spread its own proof), with the nominal kept in the box of
+``NOMINAL_FRACTIONS`` that leaves it the most room, so that what keeps the tube empty is named.
+The T-NMPC's own ancillary law gets the lower bound every metric's rate must meet, on the box
+and over the region the T-NMPC is in charge of (``applied_law_bounds``).
 """
 from __future__ import annotations
 

@@ -148,15 +148,23 @@ def push_limit(args: argparse.Namespace) -> int:
         raise ConfigError(f"--margins {margins}: no such file (furuta study margins writes "
                           "margins.json into its --out)")
     plant = load_plant_params(rig(args))
-    record, text = main_text(plant, margins)
+    record, stabilisers, text = main_text(plant, margins)
     print(text)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "push_limit.json").write_text(json.dumps(record, indent=1))
         print(f"report: {out / 'push_limit.json'}")
-    write_results(args, f"push-limit-{plant.name}", f"The largest push a plan exists for, rig "
-                  f"{plant.name}", text)
+    if args.results:
+        if stabilisers:         # the figure beside the results file, linked from its section
+            from ros_ws.studies.push_limit import plot_push_limit
+
+            figure = Path(args.results).parent / f"push-limit-{plant.name}.png"
+            plot_push_limit(record, stabilisers, figure)
+            text += (f"\n\n![each stabiliser's margins against the push limit]"
+                     f"({figure.name})")
+        write_results(args, f"push-limit-{plant.name}", f"The largest push a plan exists "
+                      f"for, rig {plant.name}", text)
     return 0
 
 

@@ -204,12 +204,40 @@ def push_limit_text(record: dict, margins: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def main_text(plant: PlantParams, margins_file=None) -> tuple[dict, str]:
-    """Run the study (progress on stderr) and its text, with a margins.json if given."""
+def main_text(plant: PlantParams, margins_file=None) -> tuple[dict, dict | None, str]:
+    """Run the study (progress on stderr): (record, the margins.json's stabilisers if given,
+    text)."""
     import json
 
-    record = push_limit(plant, show=lambda s: print(s, file=sys.stderr, flush=True))
     margins = None
     if margins_file is not None:
         margins = json.loads(margins_file.read_text())["stabilizers"]
-    return record, push_limit_text(record, margins)
+    record = push_limit(plant, show=lambda s: print(s, file=sys.stderr, flush=True))
+    return record, margins, push_limit_text(record, margins)
+
+
+def plot_push_limit(record: dict, margins: dict, path) -> None:
+    """Each stabiliser's largest push within constraints and survived, against the limit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(margins)
+    y = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(7, 0.6 * len(names) + 2.2))
+    ax.barh(y + 0.18, [margins[n]["largest_push_survived_n"] for n in names], 0.36,
+            color="0.75", label="largest push survived")
+    ax.barh(y - 0.18, [margins[n]["largest_push_within_constraints_n"] for n in names], 0.36,
+            color="tab:blue", label="largest push within every constraint")
+    limit = record["largest_plannable_push_n"]
+    ax.axvline(limit, color="tab:red", ls="--",
+               label=f"a plan within every constraint exists (push known): {limit:g} N")
+    ax.set_yticks(y, names)
+    ax.invert_yaxis()
+    ax.set_xlabel("push on the tip (N), worst of both directions and all phases")
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=8, ncol=1, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

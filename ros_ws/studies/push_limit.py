@@ -204,14 +204,30 @@ def push_limit_text(record: dict, margins: dict | None = None) -> str:
     return "\n".join(lines)
 
 
+def read_margins(path) -> dict:
+    """The stabilisers of a margins.json (``furuta study margins``), or a ConfigError saying
+    what is wrong with the file."""
+    import json
+
+    from interfaces.config import ConfigError
+
+    try:
+        stabilisers = json.loads(path.read_text())["stabilizers"]
+        for m in stabilisers.values():
+            float(m["largest_push_within_constraints_n"])
+            float(m["largest_push_survived_n"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ConfigError(f"--margins {path}: not a margins.json of furuta study margins "
+                          f"({type(exc).__name__}: {exc})") from exc
+    return stabilisers
+
+
 def main_text(plant: PlantParams, margins_file=None) -> tuple[dict, dict | None, str]:
     """Run the study (progress on stderr): (record, the margins.json's stabilisers if given,
     text)."""
-    import json
-
     margins = None
     if margins_file is not None:
-        margins = json.loads(margins_file.read_text())["stabilizers"]
+        margins = read_margins(margins_file)
     record = push_limit(plant, show=lambda s: print(s, file=sys.stderr, flush=True))
     return record, margins, push_limit_text(record, margins)
 

@@ -101,3 +101,13 @@ def test_a_bad_option_value_is_one_line(capsys):
     assert main(["study", "delays", "--parallel", "0"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["furuta study delays: --parallel in [1, 50]"]
+
+
+def test_a_file_that_is_not_a_margins_json_is_one_line_and_nothing_runs(tmp_path, capsys):
+    for text in ("nonsense", '{"stabilizers": {"tnmpc": {}}}'):
+        path = tmp_path / "margins.json"
+        path.write_text(text)
+        assert main(["study", "push-limit", "--margins", str(path)]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(
+            f"furuta study push-limit: --margins {path}: not a margins.json"), err

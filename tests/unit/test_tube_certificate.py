@@ -241,9 +241,9 @@ def test_the_nominal_mass_bound_holds_and_shrinks_with_the_nominal_box(proof):
 def test_the_applied_laws_frozen_loop_is_the_one_cvodes_gives():
     """frozen_spectral_radius at its worst point, rebuilt from finite differences of the one-
     sample flow integrated by CVODES (θ0 included, the previous command for DELAY): the same
-    closed loop, so the same spectral radius. The exported bounds for the T-NMPC's law, which
-    README.md states: above 0.99 on the study's box, above 1 over the region it is in charge
-    of."""
+    closed loop, so the same spectral radius. The exported bounds for the T-NMPC's law, as
+    README.md and docs/design.md state them: above 0.99 on the study's box, above 1 over the
+    region it is in charge of."""
     plant = load_plant_params(PLANT_FILE)
     gain = np.array([1.8, 40.0, 2.0, 7.8])            # the T-NMPC's upright gain, rounded
     radius, xi = frozen_spectral_radius(plant, BOX, (2,) * 7, TS, DELAY, lambda _: gain)

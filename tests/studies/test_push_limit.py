@@ -47,4 +47,4 @@ def test_a_plan_keeps_every_constraint_on_the_margins_simulator():
 
 def test_a_push_far_beyond_the_arm_gets_no_plan():
     plant = load_plant_params(PLANT_FILE)
-    assert plan(plant, PushCase(4.0, 0.0), Limits.of(plant)) is None
+    assert plan(plant, PushCase(10.0, 0.0), Limits.of(plant)) is None

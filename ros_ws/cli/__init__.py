@@ -101,6 +101,20 @@ def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def run() -> None:
+    """The ``furuta`` executable: ``main``, then exit with its code. Once the command is done, a
+    Ctrl-C is ignored: one that lands in the interpreter's shutdown (its logging's atexit hook)
+    would print a traceback for a command that has already ended."""
+    import signal
+
+    try:
+        code = main()
+    except KeyboardInterrupt:        # between main's own handling and here
+        code = 130
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)
+
+
 def main(argv: list[str] | None = None) -> int:
     from interfaces.ros_env import configure_environment
 

@@ -1,5 +1,3 @@
-import sys
+from ros_ws.cli import run
 
-from ros_ws.cli import main
-
-sys.exit(main())
+run()

@@ -111,3 +111,17 @@ def test_a_file_that_is_not_a_margins_json_is_one_line_and_nothing_runs(tmp_path
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(
             f"furuta study push-limit: --margins {path}: not a margins.json"), err
+
+
+def test_a_ctrl_c_after_the_command_has_ended_prints_no_traceback():
+    """A SIGINT that lands in the interpreter's shutdown, after the command is done (here from
+    an exit hook, as a Ctrl-C just after a command ends), is ignored: no traceback, the
+    command's own exit code."""
+    script = ("import atexit, os, signal, time\n"
+              "import ros_ws.cli as cli\n"
+              "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(0.2)))\n"
+              "cli.main = lambda argv=None: 0\n"
+              "cli.run()\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr

@@ -65,8 +65,8 @@ def proof():
     return plant, gain, p, rate, enc
 
 
-def _flow(plant, mass_scale, inertia_scale):
-    """(x0, a, b) -> reduced state after TS: the previous command a for DELAY, then b; CVODES."""
+def _full_flow(plant, mass_scale, inertia_scale):
+    """(x, a, b) -> the state after TS: the previous command a for DELAY, then b; CVODES."""
     f = casadi_rhs(scaled_pendulum(plant, mass_scale, inertia_scale))
     z, u = ca.MX.sym("z", 4), ca.MX.sym("u")
     opts = {"abstol": 1e-13, "reltol": 1e-13}
@@ -74,10 +74,15 @@ def _flow(plant, mass_scale, inertia_scale):
     rest = ca.integrator("rest", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, TS - DELAY,
                          opts)
 
-    def step(r, a, b):
-        x = first(x0=np.r_[0.0, r], p=a)["xf"]
-        return np.array(rest(x0=x, p=b)["xf"]).ravel()[1:]
+    def step(x, a, b):
+        return np.array(rest(x0=first(x0=x, p=a)["xf"], p=b)["xf"]).ravel()
     return step
+
+
+def _flow(plant, mass_scale, inertia_scale):
+    """(r, a, b) -> the reduced state (θ1, θ̇0, θ̇1) after TS (θ0 enters nothing)."""
+    full = _full_flow(plant, mass_scale, inertia_scale)
+    return lambda r, a, b: full(np.r_[0.0, r], a, b)[1:]
 
 
 def _samples(rng, gain, count, scale):
@@ -247,16 +252,7 @@ def test_the_applied_laws_frozen_loop_is_the_one_cvodes_gives():
     plant = load_plant_params(PLANT_FILE)
     gain = np.array([1.8, 40.0, 2.0, 7.8])            # the T-NMPC's upright gain, rounded
     radius, xi = frozen_spectral_radius(plant, BOX, (2,) * 7, TS, DELAY, lambda _: gain)
-    f = casadi_rhs(scaled_pendulum(plant, xi[5], xi[6]))
-    z, u = ca.MX.sym("z", 4), ca.MX.sym("u")
-    opts = {"abstol": 1e-13, "reltol": 1e-13}
-    first = ca.integrator("first", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, DELAY, opts)
-    rest = ca.integrator("rest", "cvodes", {"x": z, "p": u, "ode": f(z, u)}, 0.0, TS - DELAY,
-                         opts)
-
-    def flow(x, a, b):
-        return np.array(rest(x0=first(x0=x, p=a)["xf"], p=b)["xf"]).ravel()
-
+    flow = _full_flow(plant, xi[5], xi[6])
     base = np.r_[0.0, xi[:3]]
     h = 1e-6
     columns = []

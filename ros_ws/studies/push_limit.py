@@ -100,15 +100,15 @@ class Plan:
 
 
 def plan(plant: PlantParams, case: PushCase, limits: Limits, step=None,
-         reference: ArmOscillation | None = None) -> Plan | None:
-    """A plan for ``case`` meeting every limit (module docstring), from the push's start; None
-    if IPOPT finds none."""
+         reference: ArmOscillation | None = None, run_s: float = RUN_S) -> Plan | None:
+    """A plan for ``case`` meeting every limit (module docstring) over ``run_s`` from the
+    push's start; None if IPOPT finds none."""
     import casadi as ca
 
     reference = reference or ArmOscillation(plant)
     step = step or pushed_step(plant, limits.sample_time_s)
     ts = limits.sample_time_s
-    samples = int(round(RUN_S / ts))
+    samples = int(round(run_s / ts))
     pushed = int(round(plant.push_duration_s / ts))
     times = PUSH_AT_S + case.phase * reference.period_s + ts * np.arange(samples + 1)
     z_ref = reference.at(times)[0]

@@ -46,5 +46,7 @@ def test_a_plan_keeps_every_constraint_on_the_margins_simulator():
 
 
 def test_a_push_far_beyond_the_arm_gets_no_plan():
+    """10 N, five times the study's limit, gets "none": over a 1 s run, which IPOPT settles in
+    about a second (the study's 7 s run takes it ten)."""
     plant = load_plant_params(PLANT_FILE)
-    assert plan(plant, PushCase(10.0, 0.0), Limits.of(plant)) is None
+    assert plan(plant, PushCase(10.0, 0.0), Limits.of(plant), run_s=1.0) is None

@@ -95,7 +95,7 @@ def delays(args: argparse.Namespace) -> int:
     if not 1 <= args.parallel <= 50:
         raise ConfigError("--parallel in [1, 50]")
     out = out_dir(args, "delays")
-    text, _ = delay_study(out, parallel=args.parallel)
+    text, _ = delay_study(out, parallel=args.parallel, duration_s=args.duration)
     print(f"{text}\n\nreport: {out / 'delays.md'}")
     write_results(args, "delays", "Command delay, the 6.2 test, graph runs", text)
     return 0
@@ -243,6 +243,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     add_out(p, "bags/delays-<UTC>")
     p.add_argument("--parallel", type=int, default=default(f, "parallel"),
                    help=f"graphs at once (default {default(f, 'parallel')})")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated seconds per run (default: the 6.2 scenario's); a shorter "
+                        "run is pushed at half its length")
     add_results(p)
     p.set_defaults(func=delays)
 

@@ -18,8 +18,9 @@ from support.recorder_hold import run_with_recorder_held
 
 def test_both_stabilisers_hold_the_bar_with_2_and_10_ms_of_delay(tmp_path):
     """The 6.2 push with a command delay of 0, 2 ± 1 and 10 ms: both keep the bar (the
-    paper's cascade LMPC at 10 ms included), the T-NMPC within its constraints."""
-    text, rows = delay_study(tmp_path / "delays", parallel=2)
+    paper's cascade LMPC at 10 ms included), the T-NMPC within its constraints. Runs of 5 s
+    pushed at 2.5 s, the short variant of ``furuta study delays`` (10 s, pushed at 5 s)."""
+    text, rows = delay_study(tmp_path / "delays", parallel=2, duration_s=5.0)
     print("\n" + text)
     by = {(r["stabilizer"], r["delay_ms"]): r for r in rows}
     for delay in (0.0, 2.0, 10.0):

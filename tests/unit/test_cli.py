@@ -103,6 +103,16 @@ def test_a_bad_option_value_is_one_line(capsys):
     assert err == ["furuta study delays: --parallel in [1, 50]"]
 
 
+def test_a_delay_study_longer_than_its_scenario_is_one_line_and_writes_nothing(tmp_path,
+                                                                              capsys):
+    out = tmp_path / "delays"
+    assert main(["study", "delays", "--duration", "20", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["furuta study delays: the delay study's runs last at most the 6.2 "
+                   "scenario's 10 s, got 20"]
+    assert not out.exists()
+
+
 def test_a_file_that_is_not_a_margins_json_is_one_line_and_nothing_runs(tmp_path, capsys):
     for text in ("nonsense", '{"stabilizers": {"tnmpc": {}}}'):
         path = tmp_path / "margins.json"

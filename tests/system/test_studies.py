@@ -35,7 +35,7 @@ def burst(tmp_path_factory):
     """Ten graphs at once (Monte Carlo, 5 samples of each stabiliser): its folder, its text and
     summary. Both tests below need such a burst; one serves them."""
     folder = tmp_path_factory.mktemp("burst") / "mc"
-    text, summary = monte_carlo(folder, samples=5, parallel=10, seed=0, duration_s=5.0)
+    text, summary = monte_carlo(folder, samples=5, parallel=10, seed=0, duration_s=4.0)
     return folder, text, summary
 
 

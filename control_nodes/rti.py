@@ -108,20 +108,23 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
     rows = [(i + 1) * n + s for i in range(horizon) for s in design.constrained_states]
     last = list(range(horizon * n, (horizon + 1) * n))
     h_term = ca.DM(np.array(design.terminal_rows, dtype=float).reshape(-1, n))
-    c_rows = ca.vertcat(gamma[rows, :], h_term @ gamma[last, :])
+    c_stage = gamma[rows, :]
     guess = ca.reshape(x, n * (horizon + 1), 1) + gvec    # the predicted z̄ for no step
     pred0 = ca.vertcat(guess[rows], h_term @ (guess[last] - zref[:, horizon]))
     pred_x = ca.vertcat(phi[rows, :], h_term @ phi[last, :])
-    ones = ca.DM.ones(design.constraint_rows)
+    ones = ca.DM.ones(len(rows))
     hess = ca.blockcat([[ca.hessian(cost, du)[0], ca.DM.zeros(horizon, 1)],
                         [ca.DM.zeros(1, horizon), ca.DM(design.slack_weight_quadratic)]])
-    a_qp = ca.vertcat(ca.horzcat(c_rows, -ones), ca.horzcat(c_rows, ones))
+    # the stage rows' two sides; the terminal rows' are H Γ_N (NominalRti builds them: most
+    # samples need a few of them only, TerminalWorkingSet)
+    a_stage = ca.vertcat(ca.horzcat(c_stage, -ones), ca.horzcat(c_stage, ones))
     prepare = ca.Function(
         "rti_prepare", [x, u, zref, uref],
         [ca.densify(e) for e in
-         (hess, a_qp, ca.substitute(grad, deltas, no_delta), ca.jacobian(grad, dx0),
-          pred0, pred_x, phi, gamma, gvec)],
-        ["x", "u", "zref", "uref"], ["H", "A", "g0", "Gx", "c0", "Cx", "Phi", "Gamma", "gvec"])
+         (hess, a_stage, gamma[last, :], ca.substitute(grad, deltas, no_delta),
+          ca.jacobian(grad, dx0), pred0, pred_x, phi, gamma, gvec)],
+        ["x", "u", "zref", "uref"],
+        ["H", "A_stage", "Gamma_N", "g0", "Gx", "c0", "Cx", "Phi", "Gamma", "gvec"])
 
     # feedback data: gradient and bounds for the nominal state z0 and the tightened bounds
     g0, gx = ca.SX.sym("g0", horizon), ca.SX.sym("Gx", horizon, n)
@@ -160,12 +163,16 @@ def build_rti_functions(plant: PlantParams, design: NmpcDesign) -> dict:
             "rti_update": update}
 
 
-def make_qp(design: NmpcDesign, rows: int | None = None):
-    """The condensed QP's solver for ``rows`` soft state rows (default: all of the design's)."""
+def make_qp(design: NmpcDesign):
+    """The condensed QP's solver with every soft state row of the design, both sides."""
+    return make_qp_rows(design, 2 * design.constraint_rows)
+
+
+def make_qp_rows(design: NmpcDesign, ncon: int):
+    """The condensed QP's solver for ``ncon`` rows of A (one side or two each)."""
     import casadi as ca
 
     nvar = design.horizon + 1
-    ncon = 2 * (design.constraint_rows if rows is None else rows)
     options = {"error_on_fail": False}
     if design.qp_solver == "qrqp":
         options.update(print_iter=False, print_header=False)
@@ -184,31 +191,38 @@ class TerminalWorkingSet:
     full QP is solved, and its solution chooses the rows from then on. The result is that of
     the full QP either way; only the time differs."""
 
-    def __init__(self, design: NmpcDesign, size: int, prep: BufferedFunction,
-                 fb: BufferedFunction, solution: np.ndarray) -> None:
-        self.stage_rows = len(design.constrained_states) * design.horizon
+    def __init__(self, design: NmpcDesign, size: int, rows: ConstraintRows,
+                 fb: BufferedFunction, hessian: np.ndarray, solution: np.ndarray) -> None:
+        self.terminal = rows.terminal_rows
         self.terminal_bounds = np.array(design.terminal_bounds, dtype=float)
         self.size = min(size, len(self.terminal_bounds))
-        self.total_rows = design.constraint_rows
-        self.qp = BufferedFunction(make_qp(design, self.stage_rows + self.size))
-        self.qp.bind_input("h", prep.outputs["H"])
+        self._rows = rows
+        s, n, k, horizon = rows.stage_rows, rows.total_rows, self.size, design.horizon
+        # the QP's rows: the stages' upper sides, the carried terminal rows' upper sides, then
+        # the same two lower (the full QP's order, row r of the terminal set at s + r)
+        self.qp = BufferedFunction(make_qp_rows(design, 2 * (s + k)))
+        self.qp.bind_input("h", hessian)
         for name in ("g", "lbx", "ubx"):
             self.qp.bind_input(name, fb.outputs[name])
         self.qp.bind_output("x", solution)
-        self._a_full, self._a = prep.view("A"), self.qp.view("a", output=False)
+        a = self.qp.view("a", output=False)
+        self._stage_a = (a[:s], a[s + k:2 * s + k])
+        self._terminal_a = (a[s:s + k, :horizon], a[2 * s + k:, :horizon])
+        a[s:s + k, horizon], a[2 * s + k:, horizon] = -1.0, 1.0
         self._lba, self._uba = fb.outputs["lba"], fb.outputs["uba"]
-        s, n = self.stage_rows, self.total_rows
-        self._upper = slice(s, n)                 # the terminal rows' two sides in A
-        self._lower = slice(n + s, 2 * n)
-        # carried rows: stages, then `size` terminal rows, for each side of A
-        self.rows = np.concatenate([np.arange(s), np.arange(s, s + self.size),
-                                    n + np.arange(s), n + np.arange(s, s + self.size)])
-        self._chosen = [slice(s, s + self.size), slice(2 * s + self.size, 2 * (s + self.size))]
+        self.rows = np.concatenate([np.arange(s), s + np.arange(k),
+                                    n + np.arange(s), n + s + np.arange(k)])
+        self._chosen = np.arange(k)
         self._room = np.empty(len(self.terminal_bounds))
         self.full_solves = 0            # samples whose relaxation missed a row (full QP solved)
 
     def __call__(self) -> None:
-        np.take(self._a_full, self.rows, axis=0, out=self._a)
+        s = self._rows.stage_rows
+        a_stage = self._rows.a_stage
+        self._stage_a[0][:] = a_stage[:s]
+        self._stage_a[1][:] = a_stage[s:]
+        np.matmul(self.terminal[self._chosen], self._rows.gamma_n, out=self._terminal_a[0])
+        self._terminal_a[1][:] = self._terminal_a[0]
         np.take(self._lba, self.rows, out=self.qp.inputs["lba"])
         np.take(self._uba, self.rows, out=self.qp.inputs["uba"])
         self.qp()
@@ -216,24 +230,60 @@ class TerminalWorkingSet:
     def choose(self, rows_at_solution: np.ndarray) -> None:
         """The next sample's rows: those with the least room at this solution (A y), in
         units of their bound."""
+        s, n, k = self._rows.stage_rows, self._rows.total_rows, self.size
         room = self._room
-        np.minimum(self._uba[self._upper] - rows_at_solution[self._upper],
-                   rows_at_solution[self._lower] - self._lba[self._lower], out=room)
+        np.minimum(self._uba[s:n] - rows_at_solution[s:n],
+                   rows_at_solution[n + s:] - self._lba[n + s:], out=room)
         room /= self.terminal_bounds
-        chosen = np.argpartition(room, self.size - 1)[:self.size] \
-            if self.size < len(room) else np.arange(self.size)
-        chosen += self.stage_rows
-        self.rows[self._chosen[0]] = chosen
-        self.rows[self._chosen[1]] = chosen + self.total_rows
+        chosen = np.argpartition(room, k - 1)[:k] if k < len(room) else np.arange(k)
+        self._chosen[:] = chosen
+        self.rows[s:s + k] = s + chosen
+        self.rows[2 * s + k:] = n + s + chosen
+
+
+class ConstraintRows:
+    """The full QP's soft state rows, A = [[C, −1], [C, +1]] with C = [C_stage; H Γ_N] (the
+    upper sides, then the lower), from the preparation's stage rows and Γ_N: ``rows_at(y)``
+    is A y; ``fill(a)`` writes A (only the full QP needs it whole)."""
+
+    def __init__(self, design: NmpcDesign, prep: BufferedFunction) -> None:
+        self.terminal_rows = np.array(design.terminal_rows, dtype=float).reshape(-1, 4)
+        self.total_rows = design.constraint_rows
+        self.stage_rows = self.total_rows - len(self.terminal_rows)
+        self.horizon = design.horizon
+        self.a_stage = prep.view("A_stage")
+        self.gamma_n = prep.view("Gamma_N")
+        self._ay = np.empty(2 * self.total_rows)
+
+    def rows_at(self, y: np.ndarray) -> np.ndarray:
+        """A y (a buffer overwritten at the next call)."""
+        s, n, ay = self.stage_rows, self.total_rows, self._ay
+        stage = self.a_stage @ y
+        ay[:s], ay[n:n + s] = stage[:s], stage[s:]
+        if n > s:
+            terminal = self.terminal_rows @ (self.gamma_n @ y[:self.horizon])
+            slack = y[self.horizon]
+            np.subtract(terminal, slack, out=ay[s:n])
+            np.add(terminal, slack, out=ay[n + s:])
+        return ay
+
+    def fill(self, a: np.ndarray) -> None:
+        """A into ``a`` (2 n × (N + 1))."""
+        s, n, N = self.stage_rows, self.total_rows, self.horizon
+        a[:s], a[n:n + s] = self.a_stage[:s], self.a_stage[s:]
+        terminal = self.terminal_rows @ self.gamma_n
+        a[s:n, :N], a[n + s:, :N] = terminal, terminal
+        a[s:n, N], a[n + s:, N] = -1.0, 1.0
 
 
 class NominalRti:
     """RTI on the nominal model: ``prepare``, then ``feedback``, then ``update`` each sample.
 
     ``functions`` are build_rti_functions' (compiled or not). ``feedback_data`` replaces
-    rti_feedback_data (the T-NMPC computes its bounds inside it); its first seven inputs and
-    first six outputs must be rti_feedback_data's. Every call goes through a FunctionBuffer and
-    the phases share their arrays, so nothing is converted or copied between them.
+    rti_feedback_data (the T-NMPC computes its nominal state and bounds inside it); its first
+    six inputs and first six outputs must be rti_feedback_data's. Every call goes through a
+    FunctionBuffer and the phases share their arrays, so nothing is converted or copied
+    between them.
     """
 
     def __init__(self, design: NmpcDesign, functions: dict, feedback_data=None) -> None:
@@ -255,13 +305,16 @@ class NominalRti:
         self.fb.bind_input("u", u)
         self.fb.bind_input("x0", x[:4])
         self.qp.bind_input("h", self.prep.outputs["H"])
-        self.qp.bind_input("a", self.prep.outputs["A"])
+        self.rows = ConstraintRows(design, self.prep)
+        self._a_whole = not design.terminal_rows    # the stage rows are all of A
+        if self._a_whole:
+            self.qp.bind_input("a", self.prep.outputs["A_stage"])
+        self._a_filled = self._a_whole
         for name in ("g", "lba", "uba", "lbx", "ubx"):
             self.qp.bind_input(name, self.fb.outputs[name])
         self.working_set = TerminalWorkingSet(
-            design, TERMINAL_WORKING_ROWS, self.prep, self.fb, self.qp.outputs["x"]) \
-            if len(design.terminal_rows) > TERMINAL_WORKING_ROWS else None
-        self._a_full = self.prep.view("A")
+            design, TERMINAL_WORKING_ROWS, self.rows, self.fb, self.prep.outputs["H"],
+            self.qp.outputs["x"]) if len(design.terminal_rows) > TERMINAL_WORKING_ROWS else None
         self._qp_bounds = tuple(self.fb.outputs[k] for k in ("lbx", "ubx", "lba", "uba"))
         self.x, self.u = x, u
         self.success = True
@@ -288,6 +341,7 @@ class NominalRti:
         self.prep.inputs["zref"][:] = np.ravel(zref)
         self.prep.inputs["uref"][:] = uref
         self.prep()
+        self._a_filled = self._a_whole
 
     def _qp_ok(self, y: np.ndarray, tol: float = 1e-6) -> np.ndarray | None:
         """A y (every row of the full QP) if y is a feasible step, else None. (A sum is finite
@@ -297,8 +351,15 @@ class NominalRti:
         lbx, ubx, lba, uba = self._qp_bounds
         if (lbx - y).max() > tol or (y - ubx).max() > tol:
             return None
-        ay = self._a_full @ y
+        ay = self.rows.rows_at(y)
         return None if (lba - ay).max() > tol or (ay - uba).max() > tol else ay
+
+    def full_qp(self) -> None:
+        """The QP with every row, into the solution y (A built once per preparation)."""
+        if not self._a_filled:
+            self.rows.fill(self.qp.view("a", output=False))
+            self._a_filled = True
+        self.qp()
 
     def _solve_qp(self, y: np.ndarray) -> np.ndarray | None:
         """The full QP's solution in y (through the working set where there is one); A y."""
@@ -312,7 +373,7 @@ class NominalRti:
             if rows is not None:
                 return rows
             self.working_set.full_solves += 1
-        self.qp()
+        self.full_qp()
         rows = self._qp_ok(y)
         if rows is not None and self.working_set is not None:
             self.working_set.choose(rows)

@@ -346,22 +346,33 @@ class TubeNmpc:
         self.guess_restarts = 0
 
     def _feedback_data_function(self, rti_functions: dict):
-        """tube(θ1) and the RTI's feedback data in one function: one call per sample."""
+        """The re-centre test, tube(θ1), the RTI's feedback data and the ancillary term in
+        one function of the estimate ẑ and the nominal z̄: one call per sample. With e = ẑ − z̄,
+        z̄ is kept where e ∈ D (and the tube is on), else it becomes ẑ and e = 0; u_co =
+        sat_V(K(θ1) e), θ1 = ẑ's."""
         import casadi as ca
 
         d = self.design
         tube_fn = casadi_tube(self.ancillary, self.tube, d.constrained_states, d.horizon)
         data_fn = rti_functions["rti_feedback_data"]
-        syms = [ca.SX.sym(name, data_fn.sparsity_in(i)) for i, name in
-                enumerate(data_fn.name_in()[:7])]
-        theta1 = ca.SX.sym("theta1")
-        gain, half, k_margin, u_upper, z_upper = tube_fn(theta1)
-        outs = data_fn(*syms, u_upper, z_upper)
-        return ca.Function("tnmpc_feedback_data", [*syms, theta1],
-                           [*outs, ca.densify(gain), ca.densify(half[:, -1]),
-                            ca.densify(u_upper[0])],
-                           [*data_fn.name_in()[:7], "theta1"],
-                           [*data_fn.name_out(), "K", "half_N", "u_upper0"])
+        names = data_fn.name_in()[:6]                  # z0 (the 7th) is decided here
+        syms = [ca.SX.sym(name, data_fn.sparsity_in(i)) for i, name in enumerate(names)]
+        z_hat, z_bar = ca.SX.sym("z_hat", 4), ca.SX.sym("z_nominal", 4)
+        error = z_hat - z_bar
+        keep = ca.DM(1.0 if self.with_tube else 0.0)
+        for row, bound in zip(self._d_rows, self._d_bounds):
+            keep = keep * (ca.fabs(ca.dot(ca.DM(row), error)) <= bound)     # e ∈ D
+        z0 = ca.if_else(keep, z_bar, z_hat)
+        gain, half, k_margin, u_upper, z_upper = tube_fn(z_hat[1])
+        outs = data_fn(*syms, z0, u_upper, z_upper)
+        v = self.sets.v_nm
+        u_co = ca.fmin(ca.fmax(ca.dot(gain, error) * keep, -v), v)   # inactive on D
+        return ca.Function("tnmpc_feedback_data", [*syms, z_hat, z_bar],
+                           [*outs, ca.densify(half[:, -1]), ca.densify(u_upper[0]),
+                            ca.densify(z0), ca.densify(1.0 - keep), ca.densify(u_co)],
+                           [*names, "z_hat", "z_nominal"],
+                           [*data_fn.name_out(), "half_N", "u_upper0", "z0", "recentred",
+                            "u_co"])
 
     # ---- life cycle ------------------------------------------------------------------------
     def reset(self, t: float, z_hat: np.ndarray) -> None:
@@ -403,7 +414,8 @@ class TubeNmpc:
         another state can diverge."""
         self.rti.update()
         zref, uref = self.reference.horizon(t_next, self.ts, self.horizon)
-        if self._restart_guess or not np.abs(self.rti.x).max() < GUESS_LIMIT:
+        x = self.rti.x
+        if self._restart_guess or not -GUESS_LIMIT < x.min() <= x.max() < GUESS_LIMIT:
             self.rti.initialize(self.z_nominal, uref)
             self.guess_restarts += 1
         self._prepare_at(zref, uref)
@@ -418,29 +430,22 @@ class TubeNmpc:
         turns false only after N failures in a row: then the stabiliser reports itself failed
         and the supervisor hands back."""
         start = time.perf_counter()
-        z_hat = np.asarray(z_hat, dtype=float)
-        error = z_hat - self.z_nominal
-        recentred = not self.with_tube or \
-            not (np.abs(self._d_rows @ error) <= self._d_bounds).all()      # e ∉ D
-        if recentred:
-            self.z_nominal = z_hat.copy()
-            error = np.zeros(4)
-            self.recentre_count += 1
         fb = self.rti.fb
-        fb.inputs["z0"][:] = self.z_nominal
-        fb.inputs["theta1"][0] = z_hat[1]
-        fb()
+        fb.inputs["z_hat"][:] = z_hat
+        fb.inputs["z_nominal"][:] = self.z_nominal
+        fb()                                  # e ∉ D: z̄ = ẑ (_feedback_data_function)
+        recentred = bool(fb.outputs["recentred"][0])
+        self.recentre_count += recentred
         u_bar = self.rti.solve()
-        gain, half_n = fb.outputs["K"], fb.outputs["half_N"].copy()
-        v = self.sets.v_nm
-        u_co = min(max(float(gain @ error), -v), v)      # inactive on D (module docstring)
+        half_n = fb.outputs["half_N"].copy()
+        u_co = float(fb.outputs["u_co"][0])   # inactive on D (module docstring)
         u_ff = self._uref0
         u = u_bar + u_co
         limit = self.config.torque_limit_nm
         if abs(u) > limit:
             self.actuator_clips += 1
             u = math.copysign(limit, u)
-        self.z_nominal = self.rti.predict(self.z_nominal, u_bar)
+        self.z_nominal = self.rti.predict(fb.outputs["z0"], u_bar)
         self.failed_in_a_row = 0 if self.rti.success else self.failed_in_a_row + 1
         self._restart_guess = recentred and not self.rti.success
         return TnmpcStep(u=u, u_ff=u_ff, u_nm=u_bar - u_ff, u_co=u_co,

@@ -438,7 +438,7 @@ def test_the_qp_with_a_few_terminal_rows_gives_the_full_qps_torque(plant_params)
         out = c.feedback(t, z)
         if out.success:
             used = y.copy()
-            c.rti.qp()                       # the full QP, on the same data, into y
+            c.rti.full_qp()                  # the full QP, on the same data, into y
             assert c.rti._qp_ok(y) is not None
             worst = max(worst, float(np.abs(y - used).max()))
             samples += 1

@@ -184,22 +184,34 @@ def streams_never_recorded(graph: Graph) -> list[str]:
             for t in topics if summary.get(c.absolute_name(t), (None, 0))[0] == 0]
 
 
+def _written_by(names) -> set[str]:
+    return {c.absolute_name(t) for name in names if name in c.NODE_TOPICS
+            for t in c.NODE_TOPICS[name].publishes}
+
+
 def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
-    """A recorder that lost messages only on topics a node killed by the scenario writes: the
-    samples a SIGKILLed writer had in flight die with it (a fault's effect, said in faults.log),
-    not a bag the graph failed to record. '' when that is not the case (any other loss fails
-    the run)."""
-    killed = {k.node for k in graph.scenario.faults.kills}
+    """A recorder that lost messages only on topics a node killed by the scenario writes: a
+    fault's effect, said in faults.log, not a bag the graph failed to record. '' when that is
+    not the case (any other loss fails the run). The recorder counts a stream's gaps and its
+    missing start (TopicCounts), not its missing end, so what a SIGKILLed writer had in
+    flight is not in the count; a restarted writer's missing start is: what it published
+    before it had matched the recorder (a restart, unlike the start, is not held until every
+    writer has)."""
+    kills = graph.scenario.faults.kills
+    killed = {k.node for k in kills}
     if codes.get("recorder") != 1 or not killed:
         return ""
     lost = {topic: n for topic, (_, n) in recorder_summary(graph).items() if n}
-    written = {c.absolute_name(t) for name in killed if name in c.NODE_TOPICS
-               for t in c.NODE_TOPICS[name].publishes}
-    if not lost or not set(lost) <= written:
+    if not lost or not set(lost) <= _written_by(killed):
         return ""
-    return (f"recorder: {sum(lost.values())} messages lost on {sorted(lost)}, every one a topic "
-            f"the killed {sorted(killed)} wrote (what a SIGKILLed writer has in flight dies "
-            "with it)")
+    restarted = {k.node for k in kills if k.restart_s is not None}
+    if set(lost) <= _written_by(restarted):
+        why = (f"every one a topic the restarted {sorted(restarted)} writes: what it "
+               "published after its restart before it had matched the recorder")
+    else:
+        why = (f"every one a topic the killed {sorted(killed)} wrote (what a SIGKILLed writer "
+               "has in flight dies with it)")
+    return f"recorder: {sum(lost.values())} messages lost on {sorted(lost)}, {why}"
 
 
 def _timed_faults(scenario: Scenario, realtime: bool) -> list[tuple[float, str, str]]:

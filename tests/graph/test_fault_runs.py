@@ -180,7 +180,17 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     back = [e for e in evs if e[1] == "stabilize" and e[0] > fell[0][0]]
     assert back and back[0][2] == "stabiliser back"
     assert m["safe_actions"] == 0 and m["recovered"] and m["max_abs_e_theta1_rad"] < 0.15
-    assert (result.out_dir / "faults.log").read_text().count("tnmpc") == 2
+    # one kill and one restart; any other line is the recorder's account of the restarted
+    # node's first samples, published before it had matched the recorder (on a busy machine
+    # its discovery takes a while of simulated time; the rest of the bag is whole, or the
+    # run would have failed)
+    lines = log.splitlines()
+    assert [x for x in lines if x.startswith("t = ")] == [
+        "t = 3.00 s: killed 'tnmpc' (SIGKILL, at its own clock)",
+        "t = 5.00 s: restarted 'tnmpc'"], log
+    assert all(x.startswith("recorder: ") and x.endswith(
+        "every one a topic the restarted ['tnmpc'] writes: what it published after its restart "
+        "before it had matched the recorder") for x in lines if not x.startswith("t = ")), log
 
 
 def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):

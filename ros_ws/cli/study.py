@@ -38,12 +38,17 @@ def margins(args: argparse.Namespace) -> int:
 def pareto(args: argparse.Namespace) -> int:
     import sys
 
+    from interfaces.config import ConfigError
     from interfaces.plant_params import load_plant_params
     from ros_ws.studies.pareto import pareto_table, run_pareto
 
+    if not all(s > 0.0 for s in args.pendulum_rate_scales):
+        raise ConfigError(f"--pendulum-rate-scales must be positive, got "
+                          f"{args.pendulum_rate_scales}")
     plant = load_plant_params(rig(args))
     out = out_dir(args, "pareto")
-    record = run_pareto(out, plant, show=lambda s: print(s, file=sys.stderr, flush=True))
+    record = run_pareto(out, plant, show=lambda s: print(s, file=sys.stderr, flush=True),
+                        rate_scales=tuple(args.pendulum_rate_scales))
     text = pareto_table(record) + f"\n\n![the 6.2 push, every design]({out / 'pareto.png'})"
     print(f"{text}\n\nreport: {out / 'pareto.md'}")
     if args.results:            # the figure beside the results file, linked from its section
@@ -172,6 +177,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     from ros_ws.studies import delays as delay_module
     from ros_ws.studies import estimate_error as error_module
     from ros_ws.studies import montecarlo as mc_module
+    from ros_ws.studies import pareto as pareto_module
     from ros_ws.studies import swing_up_starts as starts_module
     from ros_ws.studies import tube_montecarlo as tube_module
 
@@ -194,6 +200,11 @@ def register(parser: argparse.ArgumentParser) -> None:
                "and the design each family's rule picks (pareto.json, .md, .png)")
     add_out(p, "bags/pareto-<UTC>")
     add_plant(p)
+    p.add_argument("--pendulum-rate-scales", type=float, nargs="+", metavar="S",
+                   default=list(pareto_module.PENDULUM_RATE_SCALES),
+                   help="scales of the pendulum rate's weight in the T-NMPC's and the LQR's "
+                        "grid (default: the file's alone, the grid the weights were picked "
+                        "from)")
     add_results(p)
     p.set_defaults(func=pareto)
 

@@ -21,7 +21,8 @@ ties by the smaller input energy. A family none of whose designs meets the rule 
 design its file holds (the table says so). The families:
 
 * T-NMPC: the nominal stage weights on the arm (θ0, θ̇0) and the input weight scaled by the
-  grid below (the terminal weight follows: the LQR cost-to-go of the same weights);
+  grid below, and the pendulum rate's (θ̇1) by the scales asked for (by default the file's
+  alone; the terminal weight follows: the LQR cost-to-go of the same weights);
 * LQR: the same weights, the same grid;
 * LMPC, the paper's cascade: Γ and the arm loop's K_p, K_d over a grid around the paper's.
 """
@@ -44,6 +45,7 @@ RUN_S = 7.0
 NOISE_SEED = 20261218
 ARM_SCALES = (1.0, 0.3, 0.1, 0.03, 0.01, 0.003, 0.001)     # × the grid's arm weights
 INPUT_SCALES = (1.0, 0.1)                                   # × the grid's input weight
+PENDULUM_RATE_SCALES = (1.0,)                               # × the grid's θ̇1 weight
 # the T-NMPC's and the LQR's grid is anchored here, not at the file (which holds the pick), so
 # the sweep is the same whatever the file holds: Q̄ on [θ0, θ1, θ̇0, θ̇1], R̄ on (u/u_max)²
 GRID_STATE_WEIGHTS = (5.0, 200.0, 0.5, 5.0)
@@ -138,17 +140,19 @@ def sweep(plant: PlantParams, families: dict[str, list[tuple[dict, Callable[[], 
     return out
 
 
-def weight_designs() -> list[dict]:
-    """The T-NMPC's and the LQR's grid: scales of the arm's stage weights and of the input's."""
-    return [{"arm_weight_scale": a, "input_weight_scale": r}
-            for a, r in itertools.product(ARM_SCALES, INPUT_SCALES)]
+def weight_designs(rate_scales: tuple[float, ...] = PENDULUM_RATE_SCALES) -> list[dict]:
+    """The T-NMPC's and the LQR's grid: scales of the arm's stage weights, of the input's and
+    (``rate_scales``, by default the file's alone) of the pendulum rate's."""
+    return [{"arm_weight_scale": a, "input_weight_scale": r, "pendulum_rate_weight_scale": q}
+            for a, r, q in itertools.product(ARM_SCALES, INPUT_SCALES, rate_scales)]
 
 
 def scaled_weights(state_weights, input_weight: float, design: dict) -> tuple[tuple, float]:
-    """(state weights with θ0's and θ̇0's scaled, input weight scaled)."""
+    """(state weights with θ0's and θ̇0's scaled and θ̇1's, input weight scaled)."""
     w = list(state_weights)
     w[0] *= design["arm_weight_scale"]
     w[2] *= design["arm_weight_scale"]
+    w[3] *= design["pendulum_rate_weight_scale"]
     return tuple(w), input_weight * design["input_weight_scale"]
 
 
@@ -169,7 +173,8 @@ def travel_limit(plant: PlantParams) -> float:
     return getattr(plant.arm, "travel_limit_rad", math.pi)
 
 
-def families(plant: PlantParams, compiled: bool = False) -> dict:
+def families(plant: PlantParams, compiled: bool = False,
+             rate_scales: tuple[float, ...] = PENDULUM_RATE_SCALES) -> dict:
     """The three families of the module docstring, each a list of (design, make)."""
     from control_nodes.lmpc import LinearMpc, load_lmpc_design
     from control_nodes.lqr import Lqr
@@ -205,9 +210,9 @@ def families(plant: PlantParams, compiled: bool = False) -> dict:
                               d.sample_time_s)
         return make
 
-    return {"tnmpc": [(d, tnmpc(d)) for d in weight_designs()],
+    return {"tnmpc": [(d, tnmpc(d)) for d in weight_designs(rate_scales)],
             "lmpc": [(d, lmpc(d)) for d in lmpc_designs()],
-            "lqr": [(d, lqr(d)) for d in weight_designs()]}
+            "lqr": [(d, lqr(d)) for d in weight_designs(rate_scales)]}
 
 
 def file_design(name: str, plant: PlantParams) -> dict:
@@ -219,11 +224,14 @@ def file_design(name: str, plant: PlantParams) -> dict:
     d = load_tnmpc_config(plant).nmpc
     return {"arm_weight_scale": round(d.state_weights[0] / GRID_STATE_WEIGHTS[0], 12),
             "input_weight_scale": round(d.input_weight * plant.torque_limit_nm ** 2
-                                        / GRID_INPUT_WEIGHT, 12)}
+                                        / GRID_INPUT_WEIGHT, 12),
+            "pendulum_rate_weight_scale": round(d.state_weights[3] / GRID_STATE_WEIGHTS[3], 12)}
 
 
-def run_pareto(out, plant: PlantParams, show=lambda _: None) -> dict:
-    """The sweep, the rule's picks, pareto.json, pareto.md and pareto.png in ``out``."""
+def run_pareto(out, plant: PlantParams, show=lambda _: None,
+               rate_scales: tuple[float, ...] = PENDULUM_RATE_SCALES) -> dict:
+    """The sweep, the rule's picks, pareto.json, pareto.md and pareto.png in ``out``;
+    rate_scales: the pendulum rate weight's scales in the T-NMPC's and the LQR's grid."""
     import json
     from pathlib import Path
 
@@ -232,7 +240,7 @@ def run_pareto(out, plant: PlantParams, show=lambda _: None) -> dict:
     out = Path(out)
     config = load_tnmpc_config(plant)
     limit = travel_limit(plant)
-    record = sweep(plant, families(plant), config.estimate_half,
+    record = sweep(plant, families(plant, rate_scales=rate_scales), config.estimate_half,
                    float(config.state_limits[2]), limit, show)
     record = {"rig": plant.name, "push_n": plant.push_force_n, "travel_limit_rad": limit,
               "file_designs": {name: file_design(name, plant) for name in record},

@@ -6,7 +6,16 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ros_ws.studies.pareto import PushResponse, admissible, pick, robust_response, travel_limit
+from ros_ws.studies.pareto import (
+    PushResponse,
+    admissible,
+    file_design,
+    pick,
+    robust_response,
+    scaled_weights,
+    travel_limit,
+    weight_designs,
+)
 
 
 def _row(e, travel, kept=True, violations=0, twice=True, energy=1.0):
@@ -21,6 +30,21 @@ def test_the_rule_picks_the_smallest_deviation_among_the_admissible():
         pick(rows, np.pi)["response"]["input_energy"] == 1.0      # ties: the smaller energy
     assert pick(rows, 5.0)["design"] == {"e": 0.05}                # no travel limit to speak of
     assert pick(rows[1:4], np.pi) is None                          # none admissible
+
+
+def test_the_default_grid_holds_the_files_design_and_the_rate_axis_scales_dtheta1(plant_params):
+    """The table falls back on the file's design where none is admissible: the default grid
+    must hold it. A pendulum-rate scale multiplies θ̇1's weight alone."""
+    from control_nodes.tnmpc import load_tnmpc_config
+
+    assert file_design("tnmpc", plant_params) in weight_designs()
+    design = {"arm_weight_scale": 0.01, "input_weight_scale": 0.1,
+              "pendulum_rate_weight_scale": 4.0}
+    assert design in weight_designs((1.0, 4.0)) and design not in weight_designs()
+    weights, r = scaled_weights((5.0, 200.0, 0.5, 5.0), 0.01, design)
+    assert np.allclose(weights, (0.05, 200.0, 0.005, 20.0)) and np.isclose(r, 0.001)
+    w, _ = scaled_weights((5.0, 200.0, 0.5, 5.0), 0.01, file_design("tnmpc", plant_params))
+    assert np.allclose(w, load_tnmpc_config(plant_params).nmpc.state_weights)
 
 
 def test_the_shipped_tnmpc_meets_the_rule(plant_params):

@@ -103,6 +103,15 @@ def test_a_bad_option_value_is_one_line(capsys):
     assert err == ["furuta study delays: --parallel in [1, 50]"]
 
 
+def test_a_pareto_study_with_a_scale_that_is_not_positive_is_one_line(tmp_path, capsys):
+    out = tmp_path / "pareto"
+    assert main(["study", "pareto", "--pendulum-rate-scales", "1", "-2", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["furuta study pareto: --pendulum-rate-scales must be positive, got "
+                   "[1.0, -2.0]"]
+    assert not out.exists()
+
+
 def test_a_delay_study_longer_than_its_scenario_is_one_line_and_writes_nothing(tmp_path,
                                                                               capsys):
     out = tmp_path / "delays"

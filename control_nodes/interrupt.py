@@ -75,6 +75,35 @@ def interruptible_solve():
         _hand_on(caught, previous)
 
 
+@contextmanager
+def interrupt_at_safe_points():
+    """A SIGINT during the block is noted, not raised where it lands, and raised as a
+    KeyboardInterrupt by the next call of the ``check`` the block is given, at a point the
+    code chose. Raised inside one of rclpy's C++ calls (taking a message), a
+    KeyboardInterrupt surfaces as pybind11's RuntimeError "Unable to convert call argument",
+    not as itself. A SIGINT no check has raised goes to the handler that was in place when
+    the block ends. Outside the main thread, or where SIGINT is ignored, it does nothing."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        yield lambda: None
+        return
+    caught: list = []
+    raised: list = []
+
+    def check() -> None:
+        if caught and not raised:
+            raised.append(True)
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield check
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if not raised:
+            _hand_on(caught, previous)
+
+
 def _hand_on(caught: list, previous) -> None:
     """A SIGINT noted while ``previous`` was set aside goes to it now: a Python handler is
     called, the default action is taken by signalling this process again."""

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from control_nodes.interrupt import interrupt_at_safe_points
 from interfaces.config import ConfigError
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
@@ -119,35 +120,38 @@ def rerun(bag: str | Path, out: Path, through: list[str] | None = None,
         executor = SingleThreadedExecutor(context=context)
         for n in (*made, driver):
             executor.add_node(n)
-        deadline = time.monotonic() + 60.0
-        # every input has the chain's reader and the recorder's
-        while not all(p.get_subscription_count() >= 2 for p in pubs.values()) \
-                or driver.count_publishers(answer_topic.name) == 0:
-            executor.spin_once(timeout_sec=0.05)
-            recorder.poll()
-            if time.monotonic() > deadline:
-                raise ConfigError("rerun: the nodes did not come up within 60 s")
-        from rosgraph_msgs.msg import Clock
-
-        missing = 0
-        start = time.monotonic()
-        for i, ns in enumerate(periods):
-            for m in sorted(by_period[ns], key=lambda m: order[m.topic]):
-                pubs[m.topic].publish(m.data)
-            pubs[c.absolute_name(c.CLOCK)].publish(Clock(clock=_time(ns)))
-            until = time.monotonic() + ANSWER_TIMEOUT_S
-            while ns not in answered and time.monotonic() < until:
-                executor.spin_once(timeout_sec=0.01)
+        with interrupt_at_safe_points() as check:      # a Ctrl-C acts between spins
+            def spin(timeout_s: float) -> None:
+                check()
+                executor.spin_once(timeout_sec=timeout_s)
                 recorder.poll()
-            missing += ns not in answered
-            if i % 100 == 0:
-                progress.show(f"rerun: {i + 1}/{len(periods)} periods "
-                              f"({time.monotonic() - start:.0f} s)")
-        progress.show(f"rerun: {len(periods)}/{len(periods)} periods", last=True)
-        settle = time.monotonic() + 0.5
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.01)
-            recorder.poll()
+
+            deadline = time.monotonic() + 60.0
+            # every input has the chain's reader and the recorder's
+            while not all(p.get_subscription_count() >= 2 for p in pubs.values()) \
+                    or driver.count_publishers(answer_topic.name) == 0:
+                spin(0.05)
+                if time.monotonic() > deadline:
+                    raise ConfigError("rerun: the nodes did not come up within 60 s")
+            from rosgraph_msgs.msg import Clock
+
+            missing = 0
+            start = time.monotonic()
+            for i, ns in enumerate(periods):
+                for m in sorted(by_period[ns], key=lambda m: order[m.topic]):
+                    pubs[m.topic].publish(m.data)
+                pubs[c.absolute_name(c.CLOCK)].publish(Clock(clock=_time(ns)))
+                until = time.monotonic() + ANSWER_TIMEOUT_S
+                while ns not in answered and time.monotonic() < until:
+                    spin(0.01)
+                missing += ns not in answered
+                if i % 100 == 0:
+                    progress.show(f"rerun: {i + 1}/{len(periods)} periods "
+                                  f"({time.monotonic() - start:.0f} s)")
+            progress.show(f"rerun: {len(periods)}/{len(periods)} periods", last=True)
+            settle = time.monotonic() + 0.5
+            while time.monotonic() < settle:
+                spin(0.01)
         recorder.close()
     finally:
         for n in made:

@@ -316,3 +316,29 @@ def test_a_ctrl_c_while_casadi_builds_expressions_acts_once_the_build_is_done():
           f"{lost_deferred} of 20 inside deferred_interrupt")
     assert lost_plain > 0              # the oracle: CasADi does lose them
     assert lost_deferred == 0
+
+
+def test_a_sigint_in_a_block_of_safe_points_acts_at_the_next_check_and_only_there():
+    """``interrupt_at_safe_points``: the SIGINT does not land where it arrives (inside an rclpy
+    call it would surface as pybind11's RuntimeError), the next check raises it as a
+    KeyboardInterrupt; one no check raised goes to the previous handler at the block's end."""
+    import os
+    import signal
+
+    from control_nodes.interrupt import interrupt_at_safe_points
+
+    got = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupt_at_safe_points() as check:
+                check()                                  # nothing noted: nothing raised
+                os.kill(os.getpid(), signal.SIGINT)
+                landed = True                            # it did not raise where it arrived
+                check()
+        assert landed and got == []                      # raised by the check, not handed on
+        with interrupt_at_safe_points():
+            os.kill(os.getpid(), signal.SIGINT)
+        assert got == [signal.SIGINT]                    # no check: handed on at the end
+    finally:
+        signal.signal(signal.SIGINT, previous)

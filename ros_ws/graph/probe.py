@@ -157,6 +157,7 @@ class Probe:
         return json.loads(future.result().message)
 
     def start_plant(self) -> None:
+        """Start the plant stepping, or resume it from a hold (plant/start)."""
         from std_srvs.srv import Trigger
 
         client = self.node.create_client(Trigger, c.START_SERVICE)
@@ -164,6 +165,10 @@ class Probe:
             raise LaunchError(f"node 'plant' never offered {c.START_SERVICE}")
         future = client.call_async(Trigger.Request())
         self.executor.spin_until_future_complete(future, timeout_sec=START_TIMEOUT_S)
+        answer = future.result() if future.done() else None
+        if answer is None or not answer.success:
+            raise LaunchError(f"node 'plant' did not start on {c.START_SERVICE}: "
+                              f"{answer.message if answer else 'no answer'}")
 
     def close(self) -> None:
         self.executor.shutdown()

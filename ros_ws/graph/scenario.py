@@ -215,6 +215,9 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     plant = node("plant")
     plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,
                  seed=scenario.seed, lockstep=lockstep, autostart=False, push_frame="arm_link")
+    restarts = sorted(float(k.restart_s) for k in scenario.faults.kills if k.restart_s is not None)
+    if lockstep and restarts:      # held there until the restarted node has matched the graph
+        plant["hold_times_s"] = restarts
     if scenario.pushes:
         plant["push_times_s"] = [float(p.time_s) for p in scenario.pushes]
         plant["push_forces_n"] = [float(v) for p in scenario.pushes for v in (0.0, p.force_n, 0.0)]

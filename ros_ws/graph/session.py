@@ -51,28 +51,30 @@ class _Session:
     def request_stop(self, *_) -> None:
         self.stop_requested = True
 
-    def wait_connected(self) -> None:
+    def wait_connected(self, when: str = "at start-up") -> None:
         """Until the graph shows every connection of the contract's node table and every
         endpoint has matched its topic's others (Probe.unmatched: what is published before
-        then may never reach the recorder, or reach a node only seconds later). The wait
-        follows progress, not a fixed time: a node that is not up yet but uses CPU (building,
-        planning, loading on a busy machine) is waited for; one that has used none for STALL_S
-        is named as stuck, with the last line of its log; a node that exits first is named
-        with its last log line (and where its parameter came from)."""
+        then may never reach the recorder, or reach a node only seconds later), for the nodes
+        alive (not killed by a fault). The wait follows progress, not a fixed time: a node
+        that is not up yet but uses CPU (building, planning, loading on a busy machine) is
+        waited for; one that has used none for STALL_S is named as stuck, with the last line
+        of its log; a node that exits first is named with its last log line (and where its
+        parameter came from)."""
         graph, start = self.graph, time.monotonic()
         progress: dict[str, tuple[float, float]] = {}     # node -> (CPU s, when it last grew)
         next_look, all_up_since = start, None
         while not self.stop_requested:
             self.probe.spin(0.1)
-            exited = graph.exited()
+            graph.reap_self_kills()
+            nodes = [n for n in graph.node_names if n not in graph.killed]
+            exited = [n for n in graph.exited() if n in nodes]
             if exited:
                 name = exited[0]
                 line = graph.last_log_line(name)
-                raise LaunchError(f"node '{name}' exited at start-up (exit "
+                raise LaunchError(f"node '{name}' exited {when} (exit "
                                   f"{graph.procs[name].returncode}): {line}"
                                   f"{parameter_origin(line, graph.scenario, name)}")
-            missing = (self.probe.missing_connections(graph.node_names)
-                       or self.probe.unmatched(graph.node_names))
+            missing = self.probe.missing_connections(nodes) or self.probe.unmatched(nodes)
             if not missing:
                 return
             now = time.monotonic()
@@ -80,10 +82,10 @@ class _Session:
                 continue
             next_look = now + 1.0
             cpu = graph.cpu_seconds()
-            for name in graph.node_names:
+            for name in nodes:
                 if cpu.get(name, 0.0) > progress.get(name, (-1.0, start))[0] + 0.02:
                     progress[name] = (cpu.get(name, 0.0), now)
-            down = self.probe.nodes_not_up(graph.node_names)
+            down = self.probe.nodes_not_up(nodes)
             all_up_since = None if down else (all_up_since or now)
             stuck = [n for n in down if now - progress.get(n, (0.0, start))[1] > STALL_S]
             if stuck:
@@ -106,6 +108,8 @@ class _Session:
         while self.faults and probe.sim_s >= self.faults[0][0] - 1e-9:
             _, action, name = self.faults.pop(0)
             getattr(graph, action)(name, probe.sim_s)
+            if action == "restart" and not graph.realtime:
+                self.resume_after_restart(name)
         graph.reap_self_kills()
         dead = graph.dead()
         if dead:
@@ -123,6 +127,17 @@ class _Session:
         if self.progress and now >= self.next_draw:
             self.next_draw = now + PROGRESS_DRAW_S
             self.draw(probe.sim_s)
+
+    def resume_after_restart(self, name: str) -> None:
+        """Lockstep: the plant holds at the restart's time (its hold_times_s) until the
+        restarted node's endpoints have matched the graph's, as at the start, so that nothing
+        it publishes is lost to the recorder or to the supervisor; then it steps on."""
+        held_at, held_from = self.probe.sim_s, time.monotonic()
+        self.wait_connected(when=f"at its restart ('{name}')")
+        self.probe.start_plant()
+        self.graph.fault_log.append(
+            f"t = {held_at:.2f} s: plant held {time.monotonic() - held_from:.1f} s "
+            f"(wall clock) until the restarted '{name}' had matched the graph")
 
     def draw(self, sim_s: float, end: str = "") -> None:
         total_s = self.graph.scenario.duration_s
@@ -194,17 +209,18 @@ def _loss_from_killed_writers(graph: Graph, codes: dict) -> str:
     fault's effect, said in faults.log, not a bag the graph failed to record. '' when that is
     not the case (any other loss fails the run). The recorder counts a stream's gaps and its
     missing start (TopicCounts), not its missing end, so what a SIGKILLed writer had in
-    flight is not in the count; a restarted writer's missing start is: what it published
-    before it had matched the recorder (a restart, unlike the start, is not held until every
-    writer has)."""
+    flight is not in the count; a restarted writer's missing start is, in real time: what it
+    published before it had matched the recorder. In lockstep the plant holds at a restart
+    until the node has matched the graph (Session.resume_after_restart), so there a restarted
+    node's loss is not forgiven."""
     kills = graph.scenario.faults.kills
-    killed = {k.node for k in kills}
+    restarted = {k.node for k in kills if k.restart_s is not None}
+    killed = {k.node for k in kills} - (set() if graph.realtime else restarted)
     if codes.get("recorder") != 1 or not killed:
         return ""
     lost = {topic: n for topic, (_, n) in recorder_summary(graph).items() if n}
     if not lost or not set(lost) <= _written_by(killed):
         return ""
-    restarted = {k.node for k in kills if k.restart_s is not None}
     if set(lost) <= _written_by(restarted):
         why = (f"every one a topic the restarted {sorted(restarted)} writes: what it "
                "published after its restart before it had matched the recorder")

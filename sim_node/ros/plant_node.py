@@ -89,6 +89,9 @@ class PlantNodeParameters:
     blackout_times_s: tuple = setting((), "fault: start of each sensor blackout", lo=0.0)
     blackout_durations_s: tuple = setting((), "fault: duration of each sensor blackout",
                                           lo=0.0)
+    hold_times_s: tuple = setting((), "lockstep: simulated times at which the plant holds, "
+                                  "its samples of that period published, until plant/start is "
+                                  "called again (the launcher restarting a node)", lo=0.0)
     command_delay_s: float = setting(0.0, "fault: delay of every command", lo=0.0, hi=1.0)
     command_jitter_s: float = setting(0.0, "fault: uniform jitter of that delay (at most the "
                                       "delay)", lo=0.0, hi=1.0)
@@ -149,11 +152,12 @@ class Stepping:
 
 class LockstepStepping(Stepping):
     """After publishing the samples stamped t_k, wait for the command stamped t_k, then advance
-    one control period. A 1 ms poll free-runs the plant while nobody commands; with a commander
-    it rests, and a 20 ms watch handles the command timeout (and wakes the poll if the
-    commander goes away). The timeout is lockstep_timeout_s for a commander that is gone (its
-    writer's liveliness lost) and live_commander_timeout_s for one that is alive: a busy
-    machine only slows a run down, it never makes the plant step without its command."""
+    one control period; at a hold (hold_times_s) rest, those samples out, until resumed. A 1 ms
+    poll free-runs the plant while nobody commands; with a commander it rests, and a 20 ms
+    watch handles the command timeout (and wakes the poll if the commander goes away). The
+    timeout is lockstep_timeout_s for a commander that is gone (its writer's liveliness lost)
+    and live_commander_timeout_s for one that is alive: a busy machine only slows a run down,
+    it never makes the plant step without its command."""
 
     POLL_S = 0.001
     WATCH_S = 0.02
@@ -181,7 +185,7 @@ class LockstepStepping(Stepping):
         return self._commander
 
     def _on_poll(self) -> None:
-        if self.node.finished:
+        if self.node.finished or self.node.held:
             self._poll.cancel()
         elif not self._has_commander():
             self.advance()
@@ -190,7 +194,7 @@ class LockstepStepping(Stepping):
 
     def _on_watch(self) -> None:
         node = self.node
-        if not node.started or node.finished:
+        if not node.started or node.finished or node.held:
             return
         if not self._has_commander():
             if self._poll.is_canceled():
@@ -208,7 +212,7 @@ class LockstepStepping(Stepping):
 
     def command(self, stamp_ns: int) -> None:
         node = self.node
-        if node.started and not node.finished and stamp_ns == self.sim.now_ns:
+        if node.started and not node.finished and not node.held and stamp_ns == self.sim.now_ns:
             self.advance()
 
     def advance(self) -> None:
@@ -217,6 +221,16 @@ class LockstepStepping(Stepping):
         self.node.publish_samples(self.sim.advance_period())
         self._waiting_since = time.monotonic()
         self.node.period_done()
+        self.node.hold_if_due()
+
+    def resume(self) -> None:
+        """After a hold: the period's command may have come meanwhile (it was kept, not acted
+        on); the timeout counts from now."""
+        self._waiting_since = time.monotonic()
+        if self.sim.last_command_stamp_ns >= self.sim.now_ns:
+            self.advance()
+        elif self._poll.is_canceled() and not self._has_commander():
+            self._poll.reset()
 
 
 class RealTimeStepping(Stepping):
@@ -311,6 +325,11 @@ class PlantNode(Node):
         self.create_service(Trigger, c.START_SERVICE, self._on_start_request)
         self.started = False
         self.finished = False
+        if p.hold_times_s and not p.lockstep:
+            raise ConfigError("parameter 'hold_times_s' is for lockstep runs only: in real time "
+                              "the plant cannot wait")
+        self._holds_ns = sorted(round(t * NS_PER_S) for t in p.hold_times_s)
+        self.held = False
         self._published_wall: dict[int, float] = {}   # period stamp -> wall time of its samples
         self.deferred: list[tuple[int, list[Sample]]] = []   # real time: /clock, true states
         self.latencies = LatencyHistogram()           # samples published -> command for them
@@ -345,11 +364,26 @@ class PlantNode(Node):
 
     def _on_start_request(self, _request: Trigger.Request,
                           response: Trigger.Response) -> Trigger.Response:
-        response.success = not self.started
-        response.message = "started" if response.success else "already running"
-        if response.success:
+        response.success = not self.started or self.held
+        response.message = ("resumed" if self.held else "started") if response.success \
+            else "already running"
+        if self.held:
+            self.held = False
+            self.get_logger().info(f"resumed at t = {self.sim.now_s:.3f} s")
+            self.stepping.resume()
+        elif response.success:
             self._start()
         return response
+
+    def hold_if_due(self) -> None:
+        """Lockstep: hold at the next of hold_times_s once its period's samples are out, until
+        plant/start (the graph's clock stops with the plant: a node restarted meanwhile has
+        matched its readers before it is sent a sample)."""
+        if self._holds_ns and self.sim.now_ns >= self._holds_ns[0] and not self.finished:
+            while self._holds_ns and self._holds_ns[0] <= self.sim.now_ns:
+                self._holds_ns.pop(0)
+            self.held = True
+            self.get_logger().info(f"holding at t = {self.sim.now_s:.3f} s until plant/start")
 
     def _start(self) -> None:
         self.started = True

@@ -157,10 +157,7 @@ def test_late_samples_and_foreign_commands_are_rejected_and_counted(tmp_path, ro
 
 
 def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path):
-    # the restarted T-NMPC needs its start-up (up to some 20 s of wall clock on a loaded
-    # machine) while the graph runs on at several times real time: 55 s of simulation leave
-    # it room
-    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=60.0, fallback="lmpc",
+    result, m = fault_run(tmp_path, "kill_tnmpc", duration_s=10.0, fallback="lmpc",
                           faults={"kills": [{"node": "tnmpc", "time_s": 3.0,
                                              "restart_s": 5.0}]})
     evs = events(result.bag_dir)
@@ -172,25 +169,25 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
     # period goes without a command. (The bag may miss the dead node's last proposals: what a
     # SIGKILLed writer had not yet delivered to the recorder is gone with it.)
     log = (result.out_dir / "faults.log").read_text()
-    assert "t = 3.00 s: killed 'tnmpc' (SIGKILL, at its own clock)" in log, log
     assert 3.0 <= fell[0][0] <= 3.0 + 0.01 + 1e-9, fell
     stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
-    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 6000   # (the last may
+    assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 999   # (the last may
     # be cut by the shutdown)
+    # the plant held at 5.00 s until the restarted node had matched the graph: its first
+    # proposal answers the first estimate after it, and each of its proposals reached the bag
+    proposals = sorted(ns_from_stamp(x.header.stamp)
+                       for x in messages(result.bag_dir, c.PROPOSALS["tnmpc"]))
+    after = [t for t in proposals if t > 3_000_000_000]
+    assert after[0] == 5_010_000_000 and np.all(np.diff(after) == 10_000_000), after[:3]
     back = [e for e in evs if e[1] == "stabilize" and e[0] > fell[0][0]]
-    assert back and back[0][2] == "stabiliser back"
+    assert back and back[0][2] == "stabiliser back" and back[0][0] >= 5.01, back
     assert m["safe_actions"] == 0 and m["recovered"] and m["max_abs_e_theta1_rad"] < 0.15
-    # one kill and one restart; any other line is the recorder's account of the restarted
-    # node's first samples, published before it had matched the recorder (on a busy machine
-    # its discovery takes a while of simulated time; the rest of the bag is whole, or the
-    # run would have failed)
+    # one kill, one restart, the hold, and no message lost
     lines = log.splitlines()
-    assert [x for x in lines if x.startswith("t = ")] == [
-        "t = 3.00 s: killed 'tnmpc' (SIGKILL, at its own clock)",
-        "t = 5.00 s: restarted 'tnmpc'"], log
-    assert all(x.startswith("recorder: ") and x.endswith(
-        "every one a topic the restarted ['tnmpc'] writes: what it published after its restart "
-        "before it had matched the recorder") for x in lines if not x.startswith("t = ")), log
+    assert lines[:2] == ["t = 3.00 s: killed 'tnmpc' (SIGKILL, at its own clock)",
+                         "t = 5.00 s: restarted 'tnmpc'"], log
+    assert len(lines) == 3 and lines[2].startswith("t = 5.00 s: plant held ") and lines[2].endswith(
+        "until the restarted 'tnmpc' had matched the graph"), log
 
 
 def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):

@@ -13,9 +13,18 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from interfaces.config import ConfigError
 from interfaces.ros import contract as c
 from interfaces.units import ns_from_stamp
-from support.graph_tools import Collector, drain, peers_matched, run_plant, spin_until
+from support.graph_tools import (
+    Collector,
+    drain,
+    make_plant,
+    peers_matched,
+    run_plant,
+    spin_until,
+    start_plant,
+)
 
 SENSOR_TOPICS = (c.CLOCK, c.JOINT_STATES, c.IMU, c.RTK, c.TRUE_STATE)
 HANGING = [0.0, math.pi, 0.0, 0.0]
@@ -115,6 +124,41 @@ class Commander(Node):
         cmd = JointState(name=[c.ARM_JOINT_NAME], effort=[torque])
         cmd.header.stamp = msg.header.stamp
         self.pub.publish(cmd)
+
+
+def test_a_lockstep_hold_stops_the_clock_until_plant_start(ros_context):
+    """hold_times_s (the launcher restarting a node): the plant stops at 0.2 s with that
+    period's samples out, keeps the command that answers them, steps neither on it nor on a
+    timeout while held, and on plant/start goes on as if it had never stopped."""
+    commander = Commander(ros_context, lambda t: 1.0)
+    plant = make_plant(ros_context, duration_s=0.4, initial_state=HANGING, hold_times_s=[0.2],
+                       lockstep_timeout_s=0.05, live_commander_timeout_s=0.05)
+    col = Collector(ros_context, (c.CLOCK, c.TRUE_STATE))
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (plant, col, commander):
+        executor.add_node(node)
+    assert spin_until(executor, col.all_matched, 10.0)
+    assert spin_until(executor, lambda: peers_matched([commander]), 10.0)
+    start_plant(executor, col)
+    assert spin_until(executor, lambda: plant.held, 10.0)
+    spin_until(executor, lambda: False, 0.5)             # ten times either timeout
+    assert plant.held and plant.sim.now_ns == 200_000_000
+    assert plant.sim.last_command_stamp_ns == 200_000_000 and plant.lockstep_timeouts == 0
+    start_plant(executor, col)                           # resumes
+    assert spin_until(executor, lambda: plant.finished, 10.0)
+    drain(executor, col)
+    executor.shutdown()
+    clock = [ns_from_stamp(m.clock) for m in col.messages[c.CLOCK.name]]
+    assert clock == [k * 10_000_000 for k in range(41)]
+    assert all(tau == 1.0 for t, tau in applied_torques(col) if t > 0.0)
+    assert plant.missed_periods == 0 and plant.lockstep_timeouts == 0
+    for node in (plant, commander):
+        node.destroy_node()
+
+
+def test_a_hold_in_real_time_is_refused(ros_context):
+    with pytest.raises(ConfigError, match="'hold_times_s' is for lockstep runs only"):
+        make_plant(ros_context, lockstep=False, hold_times_s=[1.0])
 
 
 def applied_torques(col):

@@ -60,16 +60,17 @@ def test_an_empty_domain_id_in_the_environment_is_taken_as_unset(tmp_path):
 
 def test_a_loss_is_forgiven_only_on_what_the_killed_node_wrote(tmp_path):
     """A recorder that lost messages only on topics the killed node writes is a fault's effect
-    (noted, and for a restarted node said to be its start before it had matched the
-    recorder); any other loss fails."""
+    (noted, and for a node restarted in real time said to be its start before it had matched
+    the recorder; in lockstep the plant waits for that match, and a loss fails); any other
+    loss fails."""
     from types import SimpleNamespace
 
     from ros_ws.graph.session import _loss_from_killed_writers
 
     (tmp_path / "logs").mkdir()
     log = tmp_path / "logs" / "recorder.log"
-    graph = SimpleNamespace(out_dir=tmp_path, scenario=SimpleNamespace(faults=SimpleNamespace(
-        kills=[SimpleNamespace(node="tnmpc", restart_s=None)])))
+    graph = SimpleNamespace(out_dir=tmp_path, realtime=True, scenario=SimpleNamespace(
+        faults=SimpleNamespace(kills=[SimpleNamespace(node="tnmpc", restart_s=None)])))
     log.write_text("  /diagnostics        received 2359 written 2359  LOST 2\n"
                    "recorder: 2 messages were lost before reaching the recorder\n")
     assert "2 messages lost on ['/diagnostics']" in _loss_from_killed_writers(
@@ -86,3 +87,8 @@ def test_a_loss_is_forgiven_only_on_what_the_killed_node_wrote(tmp_path):
         "recorder: 81 messages lost on ['/controllers/tnmpc/torque'], every one a topic the "
         "restarted ['tnmpc'] writes: what it published after its restart before it had matched "
         "the recorder")
+    graph.realtime = False                  # lockstep: held until it had matched the recorder
+    assert _loss_from_killed_writers(graph, {"recorder": 1}) == ""
+    graph.scenario.faults.kills.append(SimpleNamespace(node="lmpc", restart_s=None))
+    log.write_text("  /controllers/lmpc/torque received 5162 written 5162  LOST 1\n")
+    assert "the killed ['lmpc'] wrote" in _loss_from_killed_writers(graph, {"recorder": 1})

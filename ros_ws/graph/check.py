@@ -18,6 +18,7 @@ CHECK_TIMEOUT_S = 10.0
 
 def run_check(timeout_s: float = CHECK_TIMEOUT_S) -> int:
     """Print versions; publish and receive one message on a private domain. 0 when it works."""
+    from control_nodes.interrupt import interrupt_at_safe_points
     from interfaces.ros_env import private_domain_id
 
     if not os.environ.get("ROS_DOMAIN_ID", "").strip():     # unset or empty: a private one
@@ -50,9 +51,11 @@ def run_check(timeout_s: float = CHECK_TIMEOUT_S) -> int:
         executor.add_node(talker)
         executor.add_node(listener)
         deadline = time.monotonic() + timeout_s
-        while not received and time.monotonic() < deadline:
-            pub.publish(String(data="hello"))
-            executor.spin_once(timeout_sec=0.05)
+        with interrupt_at_safe_points() as check:      # a Ctrl-C acts between spins
+            while not received and time.monotonic() < deadline:
+                check()
+                pub.publish(String(data="hello"))
+                executor.spin_once(timeout_sec=0.05)
         ok = bool(received)
         print(f"graph        {'a message crossed Fast DDS' if ok else 'NO message within timeout'}")
         executor.shutdown()

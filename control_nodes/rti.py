@@ -193,7 +193,6 @@ class TerminalWorkingSet:
 
     def __init__(self, design: NmpcDesign, size: int, rows: ConstraintRows,
                  fb: BufferedFunction, hessian: np.ndarray, solution: np.ndarray) -> None:
-        self.terminal = rows.terminal_rows
         self.terminal_bounds = np.array(design.terminal_bounds, dtype=float)
         self.size = min(size, len(self.terminal_bounds))
         self._rows = rows
@@ -221,7 +220,8 @@ class TerminalWorkingSet:
         a_stage = self._rows.a_stage
         self._stage_a[0][:] = a_stage[:s]
         self._stage_a[1][:] = a_stage[s:]
-        np.matmul(self.terminal[self._chosen], self._rows.gamma_n, out=self._terminal_a[0])
+        np.matmul(self._rows.terminal_rows[self._chosen], self._rows.gamma_n,
+                  out=self._terminal_a[0])
         self._terminal_a[1][:] = self._terminal_a[0]
         np.take(self._lba, self.rows, out=self.qp.inputs["lba"])
         np.take(self._uba, self.rows, out=self.qp.inputs["uba"])
@@ -306,10 +306,9 @@ class NominalRti:
         self.fb.bind_input("x0", x[:4])
         self.qp.bind_input("h", self.prep.outputs["H"])
         self.rows = ConstraintRows(design, self.prep)
-        self._a_whole = not design.terminal_rows    # the stage rows are all of A
-        if self._a_whole:
+        if not design.terminal_rows:                # the stage rows are all of A
             self.qp.bind_input("a", self.prep.outputs["A_stage"])
-        self._a_filled = self._a_whole
+        self._a_stale = False                       # A's terminal rows are behind Γ_N
         for name in ("g", "lba", "uba", "lbx", "ubx"):
             self.qp.bind_input(name, self.fb.outputs[name])
         self.working_set = TerminalWorkingSet(
@@ -341,7 +340,7 @@ class NominalRti:
         self.prep.inputs["zref"][:] = np.ravel(zref)
         self.prep.inputs["uref"][:] = uref
         self.prep()
-        self._a_filled = self._a_whole
+        self._a_stale = len(self.rows.terminal_rows) > 0
 
     def _qp_ok(self, y: np.ndarray, tol: float = 1e-6) -> np.ndarray | None:
         """A y (every row of the full QP) if y is a feasible step, else None. (A sum is finite
@@ -356,9 +355,9 @@ class NominalRti:
 
     def full_qp(self) -> None:
         """The QP with every row, into the solution y (A built once per preparation)."""
-        if not self._a_filled:
+        if self._a_stale:
             self.rows.fill(self.qp.view("a", output=False))
-            self._a_filled = True
+            self._a_stale = False
         self.qp()
 
     def _solve_qp(self, y: np.ndarray) -> np.ndarray | None:

@@ -24,12 +24,46 @@ def configure_environment(env: dict | None = None) -> dict:
     env.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
     # the nodes' matrices are 4x4: a BLAS thread pool per process only adds threads
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    # UDP over loopback, not Fast DDS's shared memory: a process killed with SIGKILL (a fault
-    # run's kill, the launcher's last resort) leaves its segments and port locks in /dev/shm,
-    # a state for which eProsima advises disabling the transport (eProsima/Fast-DDS#1144);
-    # the graph's messages are small
+    # Fast DDS's built-in transports: UDP only, for a wider discovery range (the cross-host
+    # runs). With LOCALHOST, rmw_fastrtps sets its own transports, shared memory and UDP, and
+    # this has no effect: there a killed process's leftovers in /dev/shm are dealt with by
+    # clear_dead_shm_ports.
     env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     return env
+
+
+SHM_DIR = Path("/dev/shm")
+DEAD_PORT_AGE_S = 5.0     # a live creator sizes a port segment within microseconds of making it
+
+
+def clear_dead_shm_ports(shm_dir: Path = SHM_DIR, age_s: float = DEAD_PORT_AGE_S) -> list[str]:
+    """Remove Fast DDS shared-memory port segments (``fastrtps_port<N>``) that are empty and
+    older than ``age_s``; the names removed. Such a file is what a process leaves that was
+    killed between creating a port's segment and sizing it (the graph kills nodes on purpose:
+    fault runs, the launcher's last resort), and the next participant to use that port (one
+    per domain and participant index) waits for its creator to finish, forever: it never
+    comes up. Fast DDS removes a dead owner's port that is whole, not an empty one. Files
+    this user may not remove are left."""
+    import time
+
+    removed = []
+    now = time.time()
+    try:
+        entries = list(os.scandir(shm_dir))
+    except OSError:
+        return removed
+    for entry in entries:
+        name = entry.name
+        if not (name.startswith("fastrtps_port") and name[len("fastrtps_port"):].isdigit()):
+            continue
+        try:
+            info = entry.stat()
+            if info.st_size == 0 and now - info.st_mtime > age_s:
+                os.unlink(entry.path)
+                removed.append(name)
+        except OSError:
+            continue
+    return removed
 
 
 # Domain ids whose Fast DDS ports stay clear of Linux's ephemeral range (ROS 2 docs).

@@ -5,7 +5,11 @@ import os
 
 import pytest
 
-from interfaces.ros_env import claim_private_domain, configure_environment
+from interfaces.ros_env import (
+    claim_private_domain,
+    clear_dead_shm_ports,
+    configure_environment,
+)
 
 configure_environment()
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -31,6 +35,7 @@ def ros_context(ros_domain):
     """A fresh rclpy context on a private ROS_DOMAIN_ID, shut down after the test."""
     import rclpy
 
+    clear_dead_shm_ports()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)
     yield context

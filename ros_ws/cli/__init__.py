@@ -116,9 +116,10 @@ def run() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from interfaces.ros_env import configure_environment
+    from interfaces.ros_env import clear_dead_shm_ports, configure_environment
 
     configure_environment()
+    clear_dead_shm_ports()
     argv = translate(list(sys.argv[1:] if argv is None else argv))
     verb = argv[0] if argv and argv[0] in VERBS else None
     args = build_parser(verb).parse_args(argv)

@@ -9,7 +9,12 @@ import sys
 import time
 from pathlib import Path
 
-from interfaces.ros_env import KILL_AT_ENV, claim_private_domain, configure_environment
+from interfaces.ros_env import (
+    KILL_AT_ENV,
+    claim_private_domain,
+    clear_dead_shm_ports,
+    configure_environment,
+)
 from ros_ws.graph.network import Network
 from ros_ws.graph.scenario import Scenario
 
@@ -57,6 +62,7 @@ class Graph:
         self.params_file = params_file
         self.self_kills = {name: list(times) for name, times in (self_kills or {}).items()}
         (self.out_dir / "logs").mkdir(exist_ok=True)
+        clear_dead_shm_ports()          # a node on a dead, empty port would never come up
         for name in self.node_names:
             self._spawn(name, f"{name}.log", self._armed(name))
 

@@ -215,7 +215,8 @@ def run_parameters(scenario: Scenario, bag_dir: Path, lockstep: bool = True,
     plant = node("plant")
     plant.update(initial_state=list(scenario.initial_state), duration_s=scenario.duration_s,
                  seed=scenario.seed, lockstep=lockstep, autostart=False, push_frame="arm_link")
-    restarts = sorted(float(k.restart_s) for k in scenario.faults.kills if k.restart_s is not None)
+    restarts = sorted(float(k.restart_s) for k in scenario.faults.kills
+                      if k.restart_s is not None and k.restart_s < scenario.duration_s)
     if lockstep and restarts:      # held there until the restarted node has matched the graph
         plant["hold_times_s"] = restarts
     if scenario.pushes:

@@ -108,7 +108,8 @@ class _Session:
         while self.faults and probe.sim_s >= self.faults[0][0] - 1e-9:
             _, action, name = self.faults.pop(0)
             getattr(graph, action)(name, probe.sim_s)
-            if action == "restart" and not graph.realtime:
+            if action == "restart" and not graph.realtime \
+                    and probe.sim_s < graph.scenario.duration_s - 1e-9:   # (none at the end)
                 self.resume_after_restart(name)
         graph.reap_self_kills()
         dead = graph.dead()

@@ -92,3 +92,22 @@ def test_a_loss_is_forgiven_only_on_what_the_killed_node_wrote(tmp_path):
     graph.scenario.faults.kills.append(SimpleNamespace(node="lmpc", restart_s=None))
     log.write_text("  /controllers/lmpc/torque received 5162 written 5162  LOST 1\n")
     assert "the killed ['lmpc'] wrote" in _loss_from_killed_writers(graph, {"recorder": 1})
+
+
+def test_the_plant_holds_at_a_lockstep_restart_only(tmp_path):
+    """run_parameters: a restart before the run's end is a hold of the lockstep plant; one at
+    the very end is none (nothing is left to wait for), and real time never holds."""
+    from ros_ws.graph.scenario import load_scenario, run_parameters
+    from support.runs import scenario_file
+
+    kills = [{"node": "tnmpc", "time_s": 1.0, "restart_s": 2.0},
+             {"node": "lmpc", "time_s": 3.0, "restart_s": 6.0}]
+    scenario = load_scenario(scenario_file(tmp_path, "restarts", duration_s=6.0,
+                                           faults={"kills": kills}))
+
+    def plant(lockstep):
+        return run_parameters(scenario, tmp_path / "bag", lockstep=lockstep)["plant"][
+            "ros__parameters"]
+
+    assert plant(True)["hold_times_s"] == [2.0]
+    assert "hold_times_s" not in plant(False)

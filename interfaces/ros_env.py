@@ -34,16 +34,24 @@ def configure_environment(env: dict | None = None) -> dict:
 
 SHM_DIR = Path("/dev/shm")
 DEAD_PORT_AGE_S = 5.0     # a live creator sizes a port segment within microseconds of making it
+_PORT, _LOCK = "fastrtps_port", "_el"
 
 
 def clear_dead_shm_ports(shm_dir: Path = SHM_DIR, age_s: float = DEAD_PORT_AGE_S) -> list[str]:
-    """Remove Fast DDS shared-memory port segments (``fastrtps_port<N>``) that are empty and
-    older than ``age_s``; the names removed. Such a file is what a process leaves that was
-    killed between creating a port's segment and sizing it (the graph kills nodes on purpose:
-    fault runs, the launcher's last resort), and the next participant to use that port (one
-    per domain and participant index) waits for its creator to finish, forever: it never
-    comes up. Fast DDS removes a dead owner's port that is whole, not an empty one. Files
-    this user may not remove are left."""
+    """Remove what dead Fast DDS participants left in shared memory; the names removed.
+
+    * An empty port segment (``fastrtps_port<N>``) older than ``age_s``: what a process leaves
+      that was killed between creating a port's segment and sizing it (the graph kills nodes
+      on purpose: fault runs, the launcher's last resort). The next participant to use that
+      port (one per domain and participant index) waits for its creator to finish, forever:
+      it never comes up. Fast DDS reclaims a dead owner's port that is whole, not an empty one.
+    * A participant's data segment (``fastrtps_<id>``, 0.5 MB) whose lock file
+      (``fastrtps_<id>_el``, older than ``age_s``) no process holds: its owner, which holds a
+      flock on it for its life, is dead (a SIGKILLed one never removes them; Fast DDS never
+      reclaims them, and they fill /dev/shm).
+
+    Files this user may not remove are left."""
+    import fcntl
     import time
 
     removed = []
@@ -54,14 +62,29 @@ def clear_dead_shm_ports(shm_dir: Path = SHM_DIR, age_s: float = DEAD_PORT_AGE_S
         return removed
     for entry in entries:
         name = entry.name
-        if not (name.startswith("fastrtps_port") and name[len("fastrtps_port"):].isdigit()):
+        if not name.startswith("fastrtps_"):
             continue
         try:
-            info = entry.stat()
-            if info.st_size == 0 and now - info.st_mtime > age_s:
-                os.unlink(entry.path)
-                removed.append(name)
-        except OSError:
+            if name.startswith(_PORT) and name[len(_PORT):].isdigit():
+                info = entry.stat()
+                if info.st_size == 0 and now - info.st_mtime > age_s:
+                    os.unlink(entry.path)
+                    removed.append(name)
+            elif name.endswith(_LOCK) and not name.startswith(_PORT) \
+                    and now - entry.stat().st_mtime > age_s:
+                fd = os.open(entry.path, os.O_RDWR)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)    # held: its owner lives
+                    segment = entry.path[:-len(_LOCK)]
+                    for path in (segment, entry.path):
+                        try:
+                            os.unlink(path)
+                            removed.append(os.path.basename(path))
+                        except FileNotFoundError:
+                            pass
+                finally:
+                    os.close(fd)
+        except OSError:          # held by its owner, gone meanwhile, or not ours to remove
             continue
     return removed
 

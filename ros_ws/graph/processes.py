@@ -62,7 +62,8 @@ class Graph:
         self.params_file = params_file
         self.self_kills = {name: list(times) for name, times in (self_kills or {}).items()}
         (self.out_dir / "logs").mkdir(exist_ok=True)
-        clear_dead_shm_ports()          # a node on a dead, empty port would never come up
+        clear_dead_shm_ports()          # dead participants' leftovers (an empty port would
+        #                                 keep the node that takes it from ever coming up)
         for name in self.node_names:
             self._spawn(name, f"{name}.log", self._armed(name))
 

@@ -61,6 +61,19 @@ def set_fifo(priority: int, pid: int | str = "self") -> int:
             done.add(tid)
 
 
+def set_normal(pid: int | str = "self") -> int:
+    """SCHED_OTHER for every thread of the process (as far as it is allowed); returns how
+    many threads were set."""
+    done = 0
+    for tid in _threads(pid):
+        try:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            done += 1
+        except (ProcessLookupError, PermissionError):
+            pass
+    return done
+
+
 # sched_setattr / sched_getattr (no wrapper in Python's os module), by architecture
 _SCHED_ATTR_CALLS = {"x86_64": (314, 315), "aarch64": (274, 275)}
 _SCHED_ATTR = struct.Struct("IIQiIQQQII")     # struct sched_attr, version 1 (56 bytes)

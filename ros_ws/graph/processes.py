@@ -15,6 +15,7 @@ from interfaces.ros_env import (
     clear_dead_shm_ports,
     configure_environment,
 )
+from interfaces.scheduling import set_normal
 from ros_ws.graph.network import Network
 from ros_ws.graph.scenario import Scenario
 
@@ -96,8 +97,15 @@ class Graph:
             preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
     def kill(self, name: str, sim_s: float) -> None:
-        """A fault: SIGKILL the node (its exit is then expected)."""
+        """A fault: SIGKILL the node (its exit is then expected). A SCHED_FIFO node is first
+        set to normal priority: the kernel tears a killed process down in its own context, at
+        its priority, and at the loop's that competes with the nodes that must answer for it
+        (the fault is the node's death, not its teardown). In real time ``sim_s`` is the
+        launcher's view of the clock, which lags the plant's (the launcher is at normal
+        priority beside the loop's)."""
         self.killed.add(name)
+        if self.realtime_priority:
+            set_normal(self.procs[name].pid)
         self.procs[name].kill()
         self.procs[name].wait()
         self.fault_log.append(f"t = {sim_s:.2f} s: killed '{name}' (SIGKILL)")

@@ -191,14 +191,18 @@ def test_tnmpc_killed_mid_balance_falls_back_to_the_lmpc_and_hands_back(tmp_path
 
 
 def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):
-    """Real time: the supervisor's proposal timeout is one period (10 ms of wall clock), so the
-    period the dead T-NMPC cannot answer is commanded with the LMPC's proposal about 10 ms
-    after its samples, not 0.5 s (lockstep's timeout) later."""
+    """Real time: the supervisor's proposal timeout is one period (10 ms of wall clock), so
+    once the T-NMPC is dead the LMPC commands about 10 ms after the samples, not 0.5 s
+    (lockstep's timeout) later. When it died is read from the bag (the period after the
+    T-NMPC's last proposal): the launcher, at normal priority beside the loop's SCHED_FIFO
+    nodes, lands the kill as late as it lags the plant's clock (70 ms once), and faults.log
+    has the launcher's view."""
     result, m = fault_run(tmp_path, "kill_tnmpc_rt", duration_s=5.0, fallback="lmpc",
                           realtime=True, faults={"kills": [{"node": "tnmpc", "time_s": 3.0}]})
-    killed_at = float((result.out_dir / "faults.log").read_text().split("t = ")[1].split(" s")[0])
+    proposals = [ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.TNMPC_TORQUE)]
+    unanswered_ns = max(proposals) + 10_000_000
     fell = [e for e in events(result.bag_dir) if e[1] == "fallback"]
-    assert fell and 0.0 <= fell[0][0] - killed_at <= 0.05, (killed_at, fell)
+    assert fell and 0.0 <= fell[0][0] - unanswered_ns / 1e9 <= 0.05, fell
     sent = {}            # stamp -> when (wall) the plant published the period's first sample
     for msg in BagReader(result.bag_dir).messages([c.absolute_name(c.IMU)]):
         sent[serialized_stamp_ns(msg.data)] = msg.publish_time_ns
@@ -206,7 +210,8 @@ def test_tnmpc_killed_in_real_time_the_lmpc_commands_within_a_period(tmp_path):
     command = next(msg for msg in BagReader(result.bag_dir).messages(
         [c.absolute_name(c.COMMAND)]) if serialized_stamp_ns(msg.data) == fallback_ns)
     waited_ms = (command.publish_time_ns - sent[fallback_ns]) / 1e6
-    print(f"killed at {killed_at:.2f} s, fallback from {fell[0][0]:.2f} s, {waited_ms:.1f} ms")
+    print(f"last T-NMPC proposal {max(proposals) / 1e9:.2f} s, fallback from "
+          f"{fell[0][0]:.2f} s, {waited_ms:.1f} ms")
     assert 9.0 <= waited_ms <= 20.0, waited_ms          # the 10 ms timeout, then at once
     stamps = sorted(ns_from_stamp(x.header.stamp) for x in messages(result.bag_dir, c.COMMAND))
     assert np.all(np.diff(stamps) == 10_000_000) and len(stamps) >= 499

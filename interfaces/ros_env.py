@@ -47,8 +47,8 @@ def clear_dead_shm_ports(shm_dir: Path = SHM_DIR, age_s: float = DEAD_PORT_AGE_S
       it never comes up. Fast DDS reclaims a dead owner's port that is whole, not an empty one.
     * A participant's data segment (``fastrtps_<id>``, 0.5 MB) whose lock file
       (``fastrtps_<id>_el``, older than ``age_s``) no process holds: its owner, which holds a
-      flock on it for its life, is dead (a SIGKILLed one never removes them; Fast DDS never
-      reclaims them, and they fill /dev/shm).
+      flock on it for its life, is dead (a SIGKILLed one never removes them; unless a live
+      participant of its domain reclaims them, they stay and fill /dev/shm).
 
     Files this user may not remove are left."""
     import fcntl

@@ -65,8 +65,9 @@ def _data_segment(pid: int) -> str:
 
 def test_a_killed_participants_segment_goes_and_a_live_ones_stays(ros_domain):
     """A participant holds a flock on its data segment's lock file for its life. One that was
-    SIGKILLed with no peer about leaves its 0.5 MB segment behind (Fast DDS never reclaims
-    it): the clean-up removes it; a live participant's is kept."""
+    SIGKILLed with no peer about leaves its 0.5 MB segment behind (with a live peer on its
+    domain, Fast DDS was seen to remove it): the clean-up removes it; a live participant's
+    is kept."""
     from interfaces.ros_env import clear_dead_shm_ports
 
     killed = _participant("killed", ros_domain)

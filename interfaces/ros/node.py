@@ -315,12 +315,19 @@ def flush_publishers(node, timeout_s: float = FLUSH_S) -> bool:
                for pub in list(node.publishers))
 
 
+def withdraw_readers(node) -> None:
+    """Destroy the node's subscriptions: each reader's removal is announced to its writers,
+    which then stop waiting for its acknowledgements. A process that leaves with its readers
+    matched holds every peer writer to them in flush_publishers until its timeout (a writer
+    cannot tell a reader that is slow from one that is gone): the supervisor waited FLUSH_S
+    at every run's end for the plant, which had finished with the last command in flight."""
+    for sub in list(node.subscriptions):
+        node.destroy_subscription(sub)
+
+
 def _flush_and_stop(node, executor) -> None:
-    if node is not None and rclpy.ok():
-        try:
-            flush_publishers(node)
-        except Exception:  # a context already shut down has nothing left to deliver
-            pass
+    """The executor stopped (it holds the node's handles), the readers withdrawn, then the
+    writers flushed."""
     if executor is not None:
         try:
             if node is not None:
@@ -328,14 +335,21 @@ def _flush_and_stop(node, executor) -> None:
             executor.shutdown(timeout_sec=2.0)
         except Exception:  # an executor that is already gone needs no shutdown
             pass
+    if node is not None and rclpy.ok():
+        try:
+            withdraw_readers(node)
+            flush_publishers(node)
+        except Exception:  # a context already shut down has nothing left to deliver
+            pass
 
 
 def end_node_process(node, executor, code: int) -> None:
-    """A node process's end: its writers flushed (every reader has acknowledged every sample),
-    its executor stopped, then the process exits with ``code`` without destroying the node:
-    rclpy's ``destroy_node`` can hang there inside rcl/Fast DDS, holding the GIL (seen in the
-    supervisor, after the run's data was complete), and a process about to exit has nothing
-    left for it to do; the peers see the participant go when its lease runs out."""
+    """A node process's end: its executor stopped, its readers withdrawn and its writers
+    flushed (every reader has acknowledged every sample), then the process exits with
+    ``code`` without destroying the node: rclpy's ``destroy_node`` can hang there inside
+    rcl/Fast DDS, holding the GIL (seen in the supervisor, after the run's data was
+    complete), and a process about to exit has nothing left for it to do; the peers see the
+    participant go when its lease runs out (its readers, withdrawn, they see go at once)."""
     import os
 
     _flush_and_stop(node, executor)

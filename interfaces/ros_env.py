@@ -17,6 +17,9 @@ DEFAULT_RMW = "rmw_fastrtps_cpp"
 PRIVATE_DOMAIN_RANGE = (1, 101)
 
 
+FASTDDS_PROFILES = Path(__file__).with_name("fastdds_profiles.xml")
+
+
 def configure_environment(env: dict | None = None) -> dict:
     """Set the defaults (localhost discovery, Fast DDS) in ``env`` (os.environ by default)."""
     env = os.environ if env is None else env
@@ -29,6 +32,8 @@ def configure_environment(env: dict | None = None) -> dict:
     # this has no effect: there a killed process's leftovers in /dev/shm are dealt with by
     # clear_dead_shm_ports.
     env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    # every writer's heartbeat at 100 ms, not Fast DDS's 3 s (the file says why)
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(FASTDDS_PROFILES))
     return env
 
 

@@ -12,12 +12,11 @@ import random
 import tempfile
 from pathlib import Path
 
+from interfaces.paths import FASTDDS_PROFILES_FILE
+
 DEFAULT_RMW = "rmw_fastrtps_cpp"
 # With LOCALHOST discovery Fast DDS maps a domain to ports 7400 + 250·id: ids 1..101 are safe.
 PRIVATE_DOMAIN_RANGE = (1, 101)
-
-
-FASTDDS_PROFILES = Path(__file__).with_name("fastdds_profiles.xml")
 
 
 def configure_environment(env: dict | None = None) -> dict:
@@ -33,7 +32,7 @@ def configure_environment(env: dict | None = None) -> dict:
     # clear_dead_shm_ports.
     env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     # every writer's heartbeat at 100 ms, not Fast DDS's 3 s (the file says why)
-    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(FASTDDS_PROFILES))
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(FASTDDS_PROFILES_FILE))
     return env
 
 

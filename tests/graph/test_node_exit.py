@@ -100,7 +100,7 @@ def test_a_reader_that_leaves_mid_stream_does_not_hold_its_writer(stream):
 
 def test_a_live_reader_acknowledges_within_a_heartbeat_not_seconds(stream):
     """Five bursts, each flushed: a writer learns its reader has the samples at its next
-    heartbeat, so each flush takes up to the heartbeat period (interfaces/
+    heartbeat, so each flush takes up to the heartbeat period (ros_ws/config/
     fastdds_profiles.xml: 0.1 s; Fast DDS's own, 3 s, would make most of them take seconds)."""
     waits = []
     for _ in range(5):

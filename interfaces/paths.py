@@ -33,7 +33,6 @@ LMPC_FILE = CONFIG_DIR / "lmpc.yaml"
 LMPC_TWO_OUTPUT_FILE = CONFIG_DIR / "lmpc_two_output.yaml"   # a labelled extra
 SWING_UP_FILE = CONFIG_DIR / "swing_up.yaml"
 GRAPH_FILE = CONFIG_DIR / "graph.yaml"
-FASTDDS_PROFILES_FILE = CONFIG_DIR / "fastdds_profiles.xml"   # every writer's Fast DDS defaults
 
 
 def rig_names() -> list[str]:

@@ -12,8 +12,6 @@ import random
 import tempfile
 from pathlib import Path
 
-from interfaces.paths import FASTDDS_PROFILES_FILE
-
 DEFAULT_RMW = "rmw_fastrtps_cpp"
 # With LOCALHOST discovery Fast DDS maps a domain to ports 7400 + 250·id: ids 1..101 are safe.
 PRIVATE_DOMAIN_RANGE = (1, 101)
@@ -31,8 +29,6 @@ def configure_environment(env: dict | None = None) -> dict:
     # this has no effect: there a killed process's leftovers in /dev/shm are dealt with by
     # clear_dead_shm_ports.
     env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
-    # every writer's heartbeat at 100 ms, not Fast DDS's 3 s (the file says why)
-    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(FASTDDS_PROFILES_FILE))
     return env
 
 

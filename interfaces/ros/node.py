@@ -319,8 +319,8 @@ def withdraw_readers(node) -> None:
     """Destroy the node's subscriptions: each reader's removal is announced to its writers,
     which then stop waiting for its acknowledgements. A process that leaves with its readers
     matched holds every peer writer to them in flush_publishers until its timeout (a writer
-    cannot tell a reader that is slow from one that is gone): at a run's end, the
-    supervisor's for the plant, which has finished with the last command in flight."""
+    cannot tell a reader that is slow from one that is gone): the supervisor waited FLUSH_S
+    at every run's end for the plant, which had finished with the last command in flight."""
     for sub in list(node.subscriptions):
         node.destroy_subscription(sub)
 
